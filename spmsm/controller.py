@@ -1,0 +1,63 @@
+"""Discrete PI controllers with limits and anti-windup (Section 3.2, 4).
+
+The cascaded i_d = 0 vector control is two current PI loops with dq
+decoupling, sampled every Tsi, under a speed PI sampled every Tsw.  How each
+discrete PI integrates and how it stops winding up under a limit the paper
+does not say; the variants here are the ones a Simulink "Discrete PID
+Controller" block offers.  The functions are compiled (numba) because the
+kernel calls them every sample; they are ordinary functions from Python too.
+
+Integrator forms (``form``), with T the sampling period and e the error:
+
+* 0 forward Euler   u[k] = Kp e[k] + I[k],  I[k+1] = I[k] + Ki T e[k]
+* 1 backward Euler  I[k] = I[k-1] + Ki T e[k],  u[k] = Kp e[k] + I[k]
+* 2 trapezoidal     I[k] = I[k-1] + Ki T (e[k] + e[k-1])/2,  u[k] = Kp e[k] + I[k]
+
+Anti-windup (``aw``): 0 clamping (conditional integration), 1 back-calculation
+(the integrator tracks the realised, limited output), 2 none.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+INTEGRATOR_CODES = {"forward": 0, "backward": 1, "trapezoidal": 2}
+ANTI_WINDUP_CODES = {"clamp": 0, "backcalc": 1, "none": 2}
+
+
+@njit(cache=True, inline="always")
+def pi_step(e, e_prev, integ, Kp, KiT, form):
+    """One sample of a discrete PI.
+
+    ``integ`` is the integrator state before this sample, ``KiT`` = Ki * T.
+    Returns ``(u_unlimited, integ_next)``: the output before any limit and the
+    integrator state after this sample if no limit acts.
+    """
+    if form == 0:
+        return Kp * e + integ, integ + KiT * e
+    if form == 1:
+        nxt = integ + KiT * e
+        return Kp * e + nxt, nxt
+    nxt = integ + KiT * 0.5 * (e + e_prev)
+    return Kp * e + nxt, nxt
+
+
+@njit(cache=True, inline="always")
+def anti_windup(e, integ, integ_next, u_unlimited, u_realised, limited, aw):
+    """Integrator state after a sample whose output may have been limited.
+
+    ``limited`` says whether the limit acted; ``u_realised`` is the output
+    after the limit.  Clamping keeps ``integ`` when the error pushes further
+    into the limit; back-calculation removes the excess from the integrator,
+    so that ``Kp e + I`` equals the realised output.
+    """
+    if not limited:
+        return integ_next
+    excess = u_unlimited - u_realised
+    if aw == 0:
+        if e * excess > 0.0:
+            return integ
+        return integ_next
+    if aw == 1:
+        return integ_next - excess
+    return integ_next

@@ -1,0 +1,180 @@
+"""Run the closed loop: one scenario with its time series, or a batch.
+
+A *scenario* is a gain set and a plant perturbation under one set of
+:class:`~spmsm.parameters.Parameters`.  The controller always uses the
+nominal motor values of ``params`` for its decoupling; a perturbation
+multiplies the plant's values only, so it is a true mismatch.  A change of the
+motor itself (``--set`` on the command line) goes into ``params`` and so into
+plant and controller alike.
+
+Single runs and batches go through the same compiled kernel
+(:mod:`spmsm.kernel`), so a scenario gives the same numbers in either.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import kernel
+from .controller import ANTI_WINDUP_CODES, INTEGRATOR_CODES
+from .metrics import cost_F
+from .parameters import PAPER, ParameterError, Parameters
+from .tuning import Gains
+
+PLANT_NAMES = ("Rs", "Ld", "Lq", "psi_f", "J", "B")
+"""Motor values a perturbation may scale."""
+PERTURB_ALIASES = {"Ldq": ("Ld", "Lq")}
+"""``Ldq`` scales both inductances, as in Table 6."""
+
+TABLE5_METRICS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
+                  "recovery_time_s", "iq_error_A")
+STATUS_OK, STATUS_UNSTABLE, STATUS_NOT_SETTLED = "ok", "unstable", "not_settled"
+
+Perturbation = Mapping[str, float]
+
+
+def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
+    """Expand aliases and check a ``{name: factor}`` perturbation."""
+    out: dict[str, float] = {}
+    for name, factor in (perturb or {}).items():
+        targets = PERTURB_ALIASES.get(name, (name,))
+        for target in targets:
+            if target not in PLANT_NAMES:
+                raise ParameterError(
+                    f"unknown perturbation '{name}' (known: "
+                    f"{', '.join(PLANT_NAMES + tuple(PERTURB_ALIASES))})")
+        try:
+            f = float(factor)
+        except (TypeError, ValueError):
+            raise ParameterError(f"perturbation '{name}' must be a number "
+                                 f"(got {factor!r})") from None
+        if not math.isfinite(f) or f <= 0:
+            raise ParameterError(f"perturbation '{name}' must be a positive "
+                                 f"finite factor (got {factor!r})")
+        for target in targets:
+            out[target] = out.get(target, 1.0) * f
+    return out
+
+
+def check_gains(gains: Gains) -> Gains:
+    """Gains must be finite and not negative (zero integral gain is allowed)."""
+    for name, value in gains.as_dict().items():
+        if not math.isfinite(value) or value < 0:
+            raise ParameterError(f"gain '{name}' must be a finite number >= 0 "
+                                 f"(got {value})")
+    return gains
+
+
+def scenario_row(params: Parameters, gains: Gains,
+                 perturb: Perturbation | None = None) -> np.ndarray:
+    """The kernel's input row (see :data:`spmsm.kernel.ROW`)."""
+    m = params.motor
+    f = check_perturbation(perturb)
+    plant = [getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES]
+    return np.array(plant + [m.p, m.Rs, m.Ld, m.Lq, m.psi_f,
+                             *check_gains(gains).as_tuple(), m.Vdc, m.iq_max],
+                    dtype=np.float64)
+
+
+def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's shared configuration and option arrays."""
+    t, s, r = params.timing, params.scenario, params.reading
+    cfg = np.array([t.h, params.n_steps, params.steps_per_current_sample,
+                    params.current_samples_per_speed_sample, s.n_ref, s.t_ramp,
+                    s.T_load, round(s.t_load_on / t.h), round(s.t_load_off / t.h),
+                    s.band], dtype=np.float64)
+    opt = np.array([INTEGRATOR_CODES[r.current_integrator], r.current_delay,
+                    r.speed_delay, ANTI_WINDUP_CODES[r.anti_windup],
+                    ("sample", "average").index(r.speed_measurement),
+                    INTEGRATOR_CODES[r.speed_integrator],
+                    ("vector", "d_priority").index(r.voltage_limit)], dtype=np.int64)
+    return cfg, opt
+
+
+def _metrics_frame(raw: np.ndarray) -> pd.DataFrame:
+    df = pd.DataFrame(raw[:, 1:], columns=list(kernel.METRICS[1:]))
+    unstable = raw[:, 0] != kernel.STATUS_OK
+    not_settled = ~unstable & df[["start_time_s", "recovery_time_s"]].isna().any(axis=1).to_numpy()
+    df.insert(0, "status", np.where(unstable, STATUS_UNSTABLE,
+                                    np.where(not_settled, STATUS_NOT_SETTLED, STATUS_OK)))
+    df["F"] = cost_F(df["overshoot_pct"], df["load_drop_rpm"],
+                     df["recovery_time_s"], df["iq_error_A"])
+    return df
+
+
+@dataclass
+class Run:
+    """One simulated scenario.
+
+    ``trace``: one row per plant step (columns :data:`spmsm.kernel.TRACE`:
+    t_s, n_rpm, n_ref_rpm, id_A, iq_A, iq_ref_A, Te_Nm, ud_V, uq_V and also
+    omega_m in rad/s and the load T_L_Nm); the voltages of a row are those
+    applied from that instant to the next.  ``metrics``: the indicators
+    (NaN where undefined) and ``status``.
+    """
+
+    params: Parameters
+    gains: Gains
+    perturb: dict[str, float]
+    trace: pd.DataFrame
+    metrics: dict
+
+    @property
+    def stable(self) -> bool:
+        return self.metrics["status"] != STATUS_UNSTABLE
+
+
+def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0
+             ) -> tuple[pd.DataFrame, np.ndarray]:
+    """Low level: simulate kernel rows; returns metrics and traces."""
+    cfg, opt = kernel_config(params)
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    metrics = np.zeros((rows.shape[0], len(kernel.METRICS)))
+    shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(kernel.TRACE))
+    trace = np.zeros(shape)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record)
+    return _metrics_frame(metrics), trace
+
+
+def simulate(params: Parameters = PAPER, gains: Gains | None = None,
+             perturb: Perturbation | None = None) -> Run:
+    """Simulate one scenario and keep its time series.
+
+    ``gains`` defaults to the matched scheme of ``params``.
+    """
+    from .tuning import matched
+    gains = matched(params) if gains is None else gains
+    row = scenario_row(params, gains, perturb)[None, :]
+    frame, trace = run_rows(params, row, n_record=1)
+    tr = pd.DataFrame(trace[0], columns=list(kernel.TRACE))
+    if frame.loc[0, "status"] == STATUS_UNSTABLE:
+        tr = tr.dropna()
+    return Run(params, gains, check_perturbation(perturb), tr, frame.iloc[0].to_dict())
+
+
+def simulate_batch(params: Parameters, gains: Sequence[Gains],
+                   perturbs: Sequence[Perturbation | None] | None = None
+                   ) -> pd.DataFrame:
+    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
+
+    Returns one row of metrics per scenario, in order.
+    """
+    if perturbs is None:
+        perturbs = [None] * len(gains)
+    if len(perturbs) != len(gains):
+        raise ValueError("gains and perturbs must have the same length")
+    rows = np.array([scenario_row(params, g, p) for g, p in zip(gains, perturbs)])
+    frame, _ = run_rows(params, rows.reshape(len(gains), len(kernel.ROW)))
+    return frame
+
+
+def product(gains: Iterable[Gains], perturbs: Iterable[Perturbation | None]
+            ) -> tuple[list[Gains], list[Perturbation | None]]:
+    """Every gain set under every perturbation, as two aligned lists."""
+    gains, perturbs = list(gains), list(perturbs)
+    return ([g for g in gains for _ in perturbs], [p for _ in gains for p in perturbs])
