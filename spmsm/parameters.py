@@ -21,7 +21,7 @@ selectable so that the book can report how much each one moves each result.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -356,8 +356,7 @@ PAPER = Parameters()
 """The paper's parameters (Table 1, Sections 3.2 and 4)."""
 
 
-def with_plant(params: Parameters, **factors: float) -> Parameters:
-    """Helper: ``params`` with motor values multiplied by ``factors``."""
-    m = params.motor
-    return replace(params, motor=replace(
-        m, **{k: getattr(m, k) * f for k, f in factors.items()}))
+def from_namespace(namespace: Mapping[str, Any]) -> Parameters:
+    """Parameters from those variables of ``namespace`` that are parameter
+    names (a notebook's ``globals()`` after its ``parameters`` cell)."""
+    return from_flat({k: namespace[k] for k in NAMES if k in namespace})

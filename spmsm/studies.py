@@ -1,0 +1,224 @@
+"""The paper's studies: Table 4, Table 5, Table 6, the local gain sweep, and
+the sensitivity of every result to the unstated implementation details.
+
+Every function takes :class:`~spmsm.parameters.Parameters` (the paper's by
+default) and returns a :class:`pandas.DataFrame` whose columns carry their
+units.  Runs that diverge or do not settle keep their row: ``status`` says
+which, and the undefined metrics are NaN.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import reference, tuning
+from .parameters import PAPER, Parameters
+from .simulate import TABLE5_METRICS, Perturbation, product, simulate_batch
+
+# -- Table 6 ----------------------------------------------------------------
+COMBINED: dict[str, float] = {"Rs": 1.2, "Ldq": 0.8, "psi_f": 0.9, "J": 1.5}
+"""The combined perturbation.  The paper does not say which combination it
+used.  We take a hot, heavily loaded machine: winding resistance +20 %
+(copper at about +50 K), magnet flux -10 % (magnets at about +80 K),
+inductances -20 % (saturation under load) and inertia +50 % (coupled load).
+Of the 36 corner combinations of the paper's single perturbations this one
+is also the closest to the paper's printed combined row; see
+:func:`combined_cases` for all of them."""
+
+PERTURBATION_CASES: dict[str, dict[str, float]] = {
+    "nominal": {},
+    "Rs+20%": {"Rs": 1.2},
+    "Rs-20%": {"Rs": 0.8},
+    "Ldq+20%": {"Ldq": 1.2},
+    "Ldq-20%": {"Ldq": 0.8},
+    "psi_f-10%": {"psi_f": 0.9},
+    "J+50%": {"J": 1.5},
+    "combined": COMBINED,
+}
+"""Table 6's cases as factors on the plant's values (the controller keeps the
+nominal ones)."""
+
+TABLE6_COLUMNS = ("manual_drop_rpm", "matched_drop_rpm",
+                  "manual_recovery_s", "matched_recovery_s")
+
+
+def table4(params: Parameters = PAPER) -> pd.DataFrame:
+    """Table 4: the three schemes' gains (Kpi V/A, Kii V/(A s), Kpw A s/rad,
+    Kiw A/rad)."""
+    rows = [{"scheme": name, **tuning.scheme(name, params).as_dict()}
+            for name in tuning.SCHEMES]
+    return pd.DataFrame(rows).set_index("scheme")
+
+
+def schemes_metrics(params: Parameters = PAPER,
+                    perturb: Perturbation | None = None) -> pd.DataFrame:
+    """All metrics of the three schemes, one row each (index ``scheme``)."""
+    gains = [tuning.scheme(name, params) for name in tuning.SCHEMES]
+    df = simulate_batch(params, gains, [perturb] * len(gains))
+    df.index = pd.Index(tuning.SCHEMES, name="scheme")
+    return df
+
+
+def table5(params: Parameters = PAPER) -> pd.DataFrame:
+    """Table 5: the nominal comparison (start time s, overshoot %, load drop
+    r/min, recovery time s, i_q error A), plus ``status``."""
+    df = schemes_metrics(params)
+    return df[["status", *TABLE5_METRICS]]
+
+
+def table6(params: Parameters = PAPER,
+           cases: Mapping[str, Perturbation] | None = None) -> pd.DataFrame:
+    """Table 6: load drop and recovery of the manual and matched schemes under
+    each plant perturbation (index ``case``)."""
+    cases = PERTURBATION_CASES if cases is None else cases
+    gains = [tuning.MANUAL, tuning.matched(params)]
+    g, p = product(gains, list(cases.values()))
+    df = simulate_batch(params, g, p)
+    n = len(cases)
+    manual, matched = df.iloc[:n].reset_index(drop=True), df.iloc[n:].reset_index(drop=True)
+    out = pd.DataFrame({
+        "case": list(cases),
+        "manual_drop_rpm": manual["load_drop_rpm"],
+        "matched_drop_rpm": matched["load_drop_rpm"],
+        "manual_recovery_s": manual["recovery_time_s"],
+        "matched_recovery_s": matched["recovery_time_s"],
+        "manual_status": manual["status"],
+        "matched_status": matched["status"],
+    }).set_index("case")
+    return out
+
+
+def combined_cases(params: Parameters = PAPER,
+                   Rs: Sequence[float] = (0.8, 1.0, 1.2),
+                   Ldq: Sequence[float] = (0.8, 1.0, 1.2),
+                   psi_f: Sequence[float] = (0.9, 1.0),
+                   J: Sequence[float] = (1.0, 1.5)) -> pd.DataFrame:
+    """Table 6's last row for every combination of the single perturbations:
+    how the "combined" result depends on which combination is meant."""
+    combos = list(itertools.product(Rs, Ldq, psi_f, J))
+    cases = {f"Rs x{a:g}, Ldq x{b:g}, psi_f x{c:g}, J x{d:g}":
+             {"Rs": a, "Ldq": b, "psi_f": c, "J": d} for a, b, c, d in combos}
+    df = table6(params, cases)
+    for name, values in zip(("Rs", "Ldq", "psi_f", "J"), zip(*combos)):
+        df[f"{name}_factor"] = values
+    return df
+
+
+# -- the local gain sweep ------------------------------------------------------
+SWEEP_COLUMNS = ("speed_scale", "current_scale", "Kpi", "Kii", "Kpw", "Kiw",
+                 "overshoot_pct", "load_drop_rpm", "recovery_time_s",
+                 "iq_error_A", "F")
+
+
+def sweep(params: Parameters = PAPER,
+          speed_scales: Sequence[float] = reference.SWEEP_SPEED_SCALES,
+          current_scales: Sequence[float] = reference.SWEEP_CURRENT_SCALES,
+          base: tuning.Gains | None = None) -> pd.DataFrame:
+    """The local sweep of Section 3.2: the matched gains (or ``base``) with the
+    speed-loop pair scaled by each ``speed_scales`` and the current-loop pair
+    by each ``current_scales``; F of Eq. 14 for each point, plus ``stable``
+    and ``status``."""
+    base = tuning.matched(params) if base is None else base
+    grid = [(a, b) for a in speed_scales for b in current_scales]
+    gains = [base.scaled(a, b) for a, b in grid]
+    df = simulate_batch(params, gains)
+    out = pd.DataFrame(grid, columns=["speed_scale", "current_scale"])
+    out = pd.concat([out, pd.DataFrame([g.as_dict() for g in gains]), df], axis=1)
+    out["stable"] = df["status"] != "unstable"
+    return out[[*SWEEP_COLUMNS, "stable", "status"]]
+
+
+def sweep_best(df: pd.DataFrame) -> pd.Series:
+    """The row of a :func:`sweep` with the least F among settled runs."""
+    ok = df[df["status"] == "ok"]
+    if ok.empty:
+        raise ValueError("no point of the sweep settled")
+    return ok.loc[ok["F"].idxmin()]
+
+
+# -- the unstated implementation details ----------------------------------
+READING_VARIANTS: dict[str, tuple] = {
+    "current_integrator": ("forward", "backward", "trapezoidal"),
+    "speed_integrator": ("forward", "backward", "trapezoidal"),
+    "current_delay": (0, 1),
+    "speed_delay": (0, 1),
+    "anti_windup": ("clamp", "backcalc", "none"),
+    "speed_measurement": ("sample", "average"),
+    "voltage_limit": ("vector", "d_priority"),
+}
+
+
+def readings(params: Parameters = PAPER) -> pd.DataFrame:
+    """Table 5's metrics under each implementation reading, changing one
+    detail at a time from ``params.reading``.
+
+    Index: (``detail``, ``value``, ``scheme``); the default reading appears
+    once as detail ``default``.
+    """
+    frames = []
+    base = schemes_metrics(params)
+    frames.append(base.assign(detail="default", value="-"))
+    for detail, values in READING_VARIANTS.items():
+        for value in values:
+            if value == getattr(params.reading, detail):
+                continue
+            variant = replace(params, reading=replace(params.reading, **{detail: value}))
+            frames.append(schemes_metrics(variant).assign(detail=detail, value=str(value)))
+    df = pd.concat(frames).reset_index()
+    return df.set_index(["detail", "value", "scheme"])
+
+
+def start_time_readings(params: Parameters = PAPER) -> pd.DataFrame:
+    """Readings of "start time" beside the paper's, per scheme, s.
+
+    * ``sustained_band`` — our definition (stays in n_ref +- band);
+    * ``first_band`` — first entry into the band;
+    * ``rise_10_90`` — 10 %-90 % rise time;
+    * ``sustained_band_minus_20ms`` — the first minus 0.02 s: this one agrees
+      with all three of the paper's values to 0.01 %, so we take the paper to
+      have measured from t = 0.02 s (its text gives no reason).
+    """
+    df = schemes_metrics(params)
+    out = pd.DataFrame({
+        "sustained_band": df["start_time_s"],
+        "first_band": df["t_first_band_s"],
+        "rise_10_90": df["rise_time_s"],
+        "sustained_band_minus_20ms": df["start_time_s"] - 0.02,
+        "paper": reference.TABLE5["start_time_s"],
+    })
+    return out
+
+
+def iq_error_readings(params: Parameters = PAPER) -> pd.DataFrame:
+    """Readings of the i_q tracking error of Eq. 15 beside the paper's, A:
+    the RMS over the whole run (our definition), over the load window, and
+    over the last quarter before the load step (steady state)."""
+    df = schemes_metrics(params)
+    return pd.DataFrame({
+        "whole_run": df["iq_error_A"],
+        "load_window": df["iq_error_load_A"],
+        "steady_before_load": df["iq_error_steady_A"],
+        "paper": reference.TABLE5["iq_error_A"],
+    })
+
+
+# -- comparison with the paper -------------------------------------------------
+def compare(reproduced: pd.DataFrame, paper: pd.DataFrame) -> pd.DataFrame:
+    """Long table: every value the paper prints, ours, and the deviation in %.
+
+    Columns: ``row``, ``quantity``, ``paper``, ``reproduced``, ``deviation_pct``.
+    """
+    records = []
+    for row in paper.index:
+        for col in paper.columns:
+            ours = reproduced.loc[row, col] if row in reproduced.index else np.nan
+            theirs = paper.loc[row, col]
+            dev = (ours - theirs) / abs(theirs) * 100.0 if theirs else np.nan
+            records.append({"row": row, "quantity": col, "paper": theirs,
+                            "reproduced": ours, "deviation_pct": dev})
+    return pd.DataFrame(records)
