@@ -117,11 +117,12 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     sq_all = 0.0
     sq_load = 0.0
     sq_steady = 0.0
-    n_steady = 0
     iq_peak = 0.0
     u_peak = 0.0
     itae = 0.0
     k_steady0 = k_on - (k_on // 4)                # last quarter before the load
+    k_final0 = n_steps - (n_steps - k_off) // 4   # last quarter after the load
+    limit_cycle = False
 
     for k in range(n_steps + 1):
         t = k * h
@@ -139,6 +140,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                 e_w = w_ref - w_meas
                 u_unl, I_next = pi_step(e_w, e_w_prev, I_w, Kpw, KiT_w, form_w)
                 iq_cmd = min(max(u_unl, -iq_max), iq_max)   # current limit
+                if k >= k_final0 and abs(u_unl) > iq_max:
+                    limit_cycle = True
                 I_w = anti_windup(e_w, I_w, I_next, u_unl, iq_cmd, abs(u_unl) > iq_max, aw)
                 e_w_prev = e_w
                 if sdel == 1:
@@ -158,6 +161,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             uq_c = vq_unl + dec_q
             mag = math.sqrt(ud_c * ud_c + uq_c * uq_c)
             v_limited = mag > u_max                           # |u| <= Vdc/sqrt(3)
+            if k >= k_final0 and v_limited:
+                limit_cycle = True
             if v_limited:
                 if vlim == 0:                                 # shrink the vector
                     scale = u_max / mag
@@ -184,8 +189,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
 
         # ---------------- metrics at t_k --------------------------------
         n = w * RPM_PER_RAD_S
-        err_iq = i_q - iq_ref
-        sq_all += err_iq * err_iq
+        err_iq = i_q - iq_ref          # at t_k, with the reference held over [t_k, t_k+1)
         a_iq = abs(i_q)
         if a_iq > iq_peak:
             iq_peak = a_iq
@@ -199,19 +203,17 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             rise90 = level_crossing_update(rise90, t_prev, n_prev, t, n, 0.9 * n_ref)
             if n > n_max:
                 n_max = n
-            if k >= k_steady0:
-                sq_steady += err_iq * err_iq
-                n_steady += 1
         elif k < k_off:
             if k == k_on:
                 rec_entry = t if (n >= lo and n <= hi) else math.nan
             else:
                 rec_entry = band_entry_update(rec_entry, t_prev_load, n_prev, t, n, lo, hi)
             t_prev_load = t
-            sq_load += err_iq * err_iq
             if n < n_min:
                 n_min = n
             itae += (t - k_on * h) * abs(n_ref - n) * h
+        if k >= k_final0 and (n < lo or n > hi):
+            limit_cycle = True
         t_prev = t
         n_prev = n
 
@@ -245,6 +247,16 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         i_q += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
         w += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
 
+        # Eq. 15 error as a time integral over the step (trapezoid; the
+        # reference is constant within it, so this converges as h^2)
+        err_next = i_q - iq_ref
+        sq_step = 0.5 * h * (err_iq * err_iq + err_next * err_next)
+        sq_all += sq_step
+        if k >= k_on and k < k_off:
+            sq_load += sq_step
+        if k >= k_steady0 and k < k_on:
+            sq_steady += sq_step
+
         if not (abs(i_d) < i_div and abs(i_q) < i_div and abs(w) < w_div):
             status = STATUS_UNSTABLE                 # diverged (or NaN): stop early
             if record:
@@ -253,6 +265,10 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                         trace[kk, c] = math.nan
             break
 
+    # A stable drive ends the run at rest in its speed band, unloaded, with
+    # neither limit acting; anything else is a limit cycle (or a collapse).
+    if limit_cycle:
+        status = STATUS_UNSTABLE
     metrics[0] = status
     if status != STATUS_OK:
         for c in range(1, metrics.shape[0]):
@@ -262,9 +278,9 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     metrics[2] = (n_max - n_ref) / n_ref * 100.0
     metrics[3] = n_ref - n_min
     metrics[4] = rec_entry - k_on * h
-    metrics[5] = math.sqrt(sq_all / (n_steps + 1))
-    metrics[6] = math.sqrt(sq_load / max(k_off - k_on, 1))
-    metrics[7] = math.sqrt(sq_steady / max(n_steady, 1))
+    metrics[5] = math.sqrt(sq_all / (n_steps * h))
+    metrics[6] = math.sqrt(sq_load / ((k_off - k_on) * h))
+    metrics[7] = math.sqrt(sq_steady / ((k_on - k_steady0) * h))
     metrics[8] = rise90 - rise10
     metrics[9] = first_band
     metrics[10] = iq_peak

@@ -16,7 +16,8 @@ Definitions (n in r/min, t in s):
 * load drop — ``n_ref - min n`` over [t_load_on, t_load_off] (Eq. 15);
 * recovery time — from t_load_on to the instant from which the speed stays
   inside the band until t_load_off;
-* i_q tracking error — ``sqrt(mean((i_q - i_q*)^2))`` (Eq. 15);
+* i_q tracking error — ``sqrt(mean((i_q - i_q*)^2))`` (Eq. 15), the mean
+  taken over time over the whole run (the paper does not give the window);
 * F — ``M_p + 0.01 dn_load + 100 t_rec + 2 e_iq`` (Eq. 14).
 
 A band entry instant is interpolated linearly between the two samples that
@@ -116,10 +117,20 @@ def recovery_time(t, n_rpm, n_ref: float, band: float,
     return entry - t_load_on
 
 
-def iq_error_rms(iq, iq_ref) -> float:
-    """Eq. 15: root-mean-square q-axis current tracking error, A."""
-    d = np.asarray(iq, float) - np.asarray(iq_ref, float)
-    return float(np.sqrt(np.mean(d * d)))
+def iq_error_rms(t, iq, iq_ref) -> float:
+    """Eq. 15: root-mean-square q-axis current tracking error, A.
+
+    The mean is a time average over [t[0], t[-1]]: ``iq_ref[k]`` is the
+    reference held from ``t[k]`` to ``t[k+1]`` (a sampled controller's
+    output), and the squared error is integrated by the trapezoidal rule over
+    each such interval.  ``t``, ``iq``, ``iq_ref``: shape (n,).
+    """
+    t = np.asarray(t, float)
+    iq = np.asarray(iq, float)
+    r = np.asarray(iq_ref, float)[:-1]
+    e0, e1 = iq[:-1] - r, iq[1:] - r
+    sq = np.sum(0.5 * np.diff(t) * (e0 * e0 + e1 * e1))
+    return float(np.sqrt(sq / (t[-1] - t[0])))
 
 
 def cost_F(overshoot: float, load_drop: float, recovery: float, iq_error: float) -> float:

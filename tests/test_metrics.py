@@ -1,0 +1,80 @@
+"""Metrics on synthetic signals with known answers, and against the kernel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from spmsm import metrics, tuning
+from spmsm.parameters import PAPER
+from spmsm.simulate import simulate
+
+
+def test_sustained_band_entry_interpolates_the_last_crossing():
+    t = np.linspace(0, 1, 1001)
+    x = np.exp(-5 * t) * np.cos(40 * t)            # decaying oscillation
+    lo, hi = -0.05, 0.05
+    entry = metrics.sustained_band_entry(t, x, lo, hi)
+    outside = np.flatnonzero((x < lo) | (x > hi))
+    assert t[outside[-1]] < entry <= t[outside[-1] + 1]
+    k = outside[-1]
+    edge = hi if x[k] > hi else lo
+    assert x[k] + (x[k + 1] - x[k]) * (entry - t[k]) / (t[k + 1] - t[k]) == pytest.approx(edge)
+
+
+def test_band_entry_is_nan_when_the_signal_ends_outside():
+    t = np.linspace(0, 1, 11)
+    assert math.isnan(metrics.sustained_band_entry(t, t, -0.5, 0.5))
+    assert metrics.sustained_band_entry(t, np.zeros(11), -0.5, 0.5) == 0.0
+
+
+def test_ramp_first_crossing_and_start_time():
+    t = np.linspace(0, 0.2, 2001)
+    n = np.minimum(t / 0.1, 1.0) * 1000.0
+    assert metrics.first_crossing(t, n, 980.0) == pytest.approx(0.098)
+    assert metrics.start_time(t, n, 1000.0, 0.02, 0.2) == pytest.approx(0.098)
+
+
+def test_overshoot_drop_and_recovery_of_a_synthetic_response():
+    t = np.arange(0, 0.6, 1e-5)
+    n = np.full_like(t, 1500.0)
+    n[(t > 0.12) & (t < 0.2)] += 30 * np.exp(-(t[(t > 0.12) & (t < 0.2)] - 0.13) ** 2 / 1e-5)
+    on = (t >= 0.2) & (t < 0.4)
+    tau = t[on] - 0.2
+    n[on] = 1500 - 100 * (tau / 0.002) * np.exp(1 - tau / 0.002)    # peak 100 at 2 ms
+    assert metrics.overshoot_pct(t, n, 1500, 0.2) == pytest.approx(2.0, rel=1e-6)
+    assert metrics.load_drop_rpm(t, n, 1500, 0.2, 0.4) == pytest.approx(100.0, rel=1e-6)
+    rec = metrics.recovery_time(t, n, 1500, 0.02, 0.2, 0.4)
+    # 100 x e^(1-x) = 30 on the falling side
+    from scipy.optimize import brentq
+    x = brentq(lambda x: 100 * x * math.exp(1 - x) - 30, 1.0, 20.0)
+    assert rec == pytest.approx(x * 0.002, rel=1e-4)
+
+
+def test_iq_error_of_known_signals():
+    t = np.linspace(0, 1, 100001)
+    assert metrics.iq_error_rms(t, np.sin(2 * np.pi * 5 * t), np.zeros_like(t)) == \
+        pytest.approx(1 / math.sqrt(2), rel=1e-6)
+    assert metrics.iq_error_rms(t, np.full_like(t, 3.0), np.ones_like(t)) == pytest.approx(2.0)
+
+
+def test_cost_F_eq14():
+    assert metrics.cost_F(1.0, 100.0, 0.01, 0.5) == pytest.approx(1 + 1 + 1 + 1)
+
+
+@pytest.mark.parametrize("scheme", tuning.SCHEMES)
+def test_kernel_metrics_equal_the_array_metrics_on_the_trace(scheme):
+    run = simulate(PAPER, tuning.scheme(scheme, PAPER))
+    tr, m, s = run.trace, run.metrics, PAPER.scenario
+    t, n = tr.t_s.to_numpy(), tr.n_rpm.to_numpy()
+    assert m["overshoot_pct"] == pytest.approx(metrics.overshoot_pct(t, n, s.n_ref, s.t_load_on), rel=1e-12)
+    assert m["load_drop_rpm"] == pytest.approx(
+        metrics.load_drop_rpm(t, n, s.n_ref, s.t_load_on, s.t_load_off), rel=1e-12)
+    assert m["recovery_time_s"] == pytest.approx(
+        metrics.recovery_time(t, n, s.n_ref, s.band, s.t_load_on, s.t_load_off), rel=1e-9)
+    assert m["start_time_s"] == pytest.approx(
+        metrics.start_time(t, n, s.n_ref, s.band, s.t_load_on), rel=1e-12)
+    assert m["iq_error_A"] == pytest.approx(
+        metrics.iq_error_rms(t, tr.iq_A.to_numpy(), tr.iq_ref_A.to_numpy()), rel=1e-9)
+    assert m["F"] == pytest.approx(metrics.cost_F(m["overshoot_pct"], m["load_drop_rpm"],
+                                                  m["recovery_time_s"], m["iq_error_A"]))
