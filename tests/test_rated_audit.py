@@ -63,7 +63,7 @@ def test_maxwell_inductances_and_controller_implications():
     assert mx.loc["q", "deviation_pct"] == pytest.approx(71.95, abs=0.01)
     ci = ra.controller_implications(PAPER)
     # Eq. 13: Kii = Kpi R_s / L_s = 0.5 R_s / Tsi, independent of L
-    assert (ci["Kii_V_per_As"] == pytest.approx(0.5 * ci["Rs_ohm"] / 1e-4))
+    assert list(ci["Kii_V_per_As"]) == pytest.approx(list(0.5 * ci["Rs_ohm"] / 1e-4))
     assert ci.loc["L_d, L_q at Maxwell check values", "Kpi_V_per_A"] == pytest.approx(70.5)
     # the Table 1 gains on the 14.1 mH motor cross over near Kpi/L = 41/0.0141
     wc = ci.loc["L_d, L_q at Maxwell check values", "crossover_with_Table1_gains_rad_s"]
