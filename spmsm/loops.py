@@ -35,7 +35,7 @@ The last section simulates the plant alone (no controller) with RK4 on
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Iterable, Sequence
 
 import control as ct
@@ -46,6 +46,8 @@ from scipy.optimize import brentq
 from .parameters import Motor, Parameters
 from .plant import derivatives
 from .rated import torque_constant
+from .plant import steady_state
+from .reference import TABLE4
 from .tuning import SCHEMES, Gains, scheme
 
 # ---------------------------------------------------------------------------
@@ -396,6 +398,28 @@ def reading_table(params: Parameters, gains: Gains,
     return pd.DataFrame(rows).set_index(["reading", "loop"])
 
 
+def perturbation_table(params: Parameters, gains: Gains,
+                       perturbs: dict[str, dict[str, float]]) -> pd.DataFrame:
+    """Margins of one gain set when the motor differs from its nominal values.
+
+    ``perturbs`` maps a label to ``{motor field: factor}``, e.g.
+    ``{"J+50%": {"J": 1.5}}``; ``Ldq`` scales both inductances (Table 6).
+    The gains stay those given, so this is the linear counterpart of the
+    paper's perturbation test.  (The decoupling is still taken as exact.)
+    One row per (case, loop).
+    """
+    rows = []
+    for label, factors in perturbs.items():
+        expanded: dict[str, float] = {}
+        for name, f in factors.items():
+            for target in (("Ld", "Lq") if name == "Ldq" else (name,)):
+                expanded[target] = getattr(params.motor, target) * f
+        p = replace(params, motor=replace(params.motor, **expanded))
+        for loop, fn in (("current", current_margins), ("speed", speed_margins)):
+            rows.append({"case": label, "loop": loop, **fn(p, gains).as_dict()})
+    return pd.DataFrame(rows).set_index(["case", "loop"])
+
+
 def bode_frame(sys, omega: np.ndarray | None = None, n: int = 600) -> pd.DataFrame:
     """Magnitude (dB) and unwrapped phase (deg) of ``sys`` up to Nyquist."""
     if omega is None:
@@ -445,8 +469,103 @@ def plot_bode(frames: dict[str, pd.DataFrame], title: str = "", axes=None):
 
 
 # ---------------------------------------------------------------------------
+# Table 4 and display
+# ---------------------------------------------------------------------------
+
+
+def gains_table(params: Parameters, schemes: Iterable[str] = SCHEMES,
+                ref: pd.DataFrame = TABLE4) -> pd.DataFrame:
+    """Table 4: the gains of each scheme beside the paper's, deviation in %.
+
+    Columns ``(gain, 'reproduced' | 'paper' | 'deviation_pct')``.  The manual
+    gains are the paper's input, so they agree by construction.
+    """
+    cols = {}
+    for name in ("Kpi", "Kii", "Kpw", "Kiw"):
+        ours = pd.Series({s: getattr(scheme(s, params), name) for s in schemes})
+        theirs = ref.loc[list(schemes), name]
+        cols[(name, "reproduced")] = ours
+        cols[(name, "paper")] = theirs
+        cols[(name, "deviation_pct")] = 100.0 * (ours - theirs) / theirs
+    df = pd.DataFrame(cols)
+    df.index.name = "scheme"
+    return df
+
+
+LABELS = {
+    "design_crossover_rad_s": "design crossover (rad/s)",
+    "crossover_rad_s": "crossover (rad/s)",
+    "phase_margin_deg": "phase margin (deg)",
+    "gain_margin_dB": "gain margin (dB)",
+    "phase_crossover_rad_s": "phase crossover (rad/s)",
+    "bandwidth_rad_s": "-3 dB bandwidth (rad/s)",
+    "bandwidth_Hz": "-3 dB bandwidth (Hz)",
+    "resonance_peak_dB": "closed-loop peak (dB)",
+    "nyquist_rad_s": "Nyquist (rad/s)",
+    "stable": "stable",
+}
+"""Column headers with units for :class:`LoopMargins` fields."""
+
+DIGITS = {"phase_margin_deg": 1, "gain_margin_dB": 2, "resonance_peak_dB": 2,
+          "bandwidth_Hz": 1}
+
+
+def rounded(df: pd.DataFrame, digits: int | dict = 2) -> pd.DataFrame:
+    """``df`` rounded for display, with negative zeros turned into zeros
+    (so that a text comparison of outputs is stable)."""
+    out = df.round(digits)
+    num = out.select_dtypes("number").columns
+    out[num] = out[num] + 0.0
+    return out
+
+
+def for_display(df: pd.DataFrame, columns: Sequence[str] | None = None) -> pd.DataFrame:
+    """Margins frame rounded for display (frequencies to 1 rad/s, margins to
+    0.1 deg / 0.01 dB) with unit-bearing headers."""
+    cols = list(columns) if columns is not None else [c for c in LABELS if c in df.columns]
+    out = df[cols].copy()
+    for c in cols:
+        if c != "stable":
+            out[c] = out[c].astype(float).round(DIGITS.get(c, 0)) + 0.0
+    return out.rename(columns=LABELS)
+
+
+# ---------------------------------------------------------------------------
 # open-loop checks of the plant (no controller)
 # ---------------------------------------------------------------------------
+
+
+def steady_state_table(motor: Motor, points: dict[str, tuple[float, float, float]]) -> pd.DataFrame:
+    """Steady states of Eq. 5-8 (``spmsm.plant.steady_state``).
+
+    ``points`` maps a label to ``(n_rpm, i_d A, i_q A)``.  Columns: the point,
+    u_d, u_q, |u_dq| (V), its share of the SVPWM limit Vdc/sqrt(3) (%), the
+    torque T_e (Eq. 7) and the load T_L = T_e - B omega_m that holds the
+    speed (N m).
+    """
+    rows = []
+    u_max = motor.Vdc / math.sqrt(3.0)
+    for label, (n, i_d, i_q) in points.items():
+        ss = steady_state(motor, n * math.pi / 30.0, i_d, i_q)
+        u = math.hypot(ss.u_d, ss.u_q)
+        rows.append({"operating point": label, "n_rpm": n, "i_d_A": i_d, "i_q_A": i_q,
+                     "u_d_V": ss.u_d, "u_q_V": ss.u_q, "u_abs_V": u,
+                     "u_of_limit_pct": 100.0 * u / u_max, "T_e_Nm": ss.T_e, "T_L_Nm": ss.T_L})
+    return pd.DataFrame(rows).set_index("operating point")
+
+
+def torque_constant_table(motor: Motor, i_q: float = 1.0, i_d: float = -5.0) -> pd.DataFrame:
+    """Eq. 11 against Eq. 7: K_t, and the torque per ampere of i_q that the
+    full Eq. 7 gives with i_d = 0 and with ``i_d`` (A) (only a salient
+    machine, Ld != Lq, sees a difference)."""
+    Kt = torque_constant(motor)
+    T0 = steady_state(motor, 0.0, 0.0, i_q).T_e / i_q
+    T1 = steady_state(motor, 0.0, i_d, i_q).T_e / i_q
+    return pd.DataFrame(
+        [("K_t = 1.5 p psi_f (Eq. 11)", Kt), ("T_e/i_q from Eq. 7, i_d = 0", T0),
+         (f"T_e/i_q from Eq. 7, i_d = {i_d:g} A", T1)],
+        columns=["quantity", "N m/A"]).set_index("quantity")
+
 
 
 def time_constants(motor: Motor) -> pd.DataFrame:

@@ -61,6 +61,12 @@ class RatedPoint:
         return asdict(self)
 
 
+def copper_loss_W(Rs: float, I_rms):
+    """Copper loss of a three-phase winding, W: 3 R_s I_rms^2 (R_s in ohm per
+    phase, I_rms in A; scalar or array)."""
+    return 3.0 * Rs * I_rms ** 2
+
+
 def rated_point(params: Parameters) -> RatedPoint:
     """The rated point of the dq model of ``params`` (module text)."""
     m = params.motor
@@ -79,7 +85,7 @@ def rated_point(params: Parameters) -> RatedPoint:
         n_s_rpm=synchronous_speed(m.f_N, m.p),               # Eq. 2
         p_from_Eq2=pole_pairs(m.f_N, m.n_N),
         K_t_Nm_per_A=K_t, i_q_A=i_q, I_rms_A=I_rms,
-        P_cu_W=3.0 * m.Rs * I_rms ** 2,
+        P_cu_W=copper_loss_W(m.Rs, I_rms),
         omega_e_rad_s=m.p * w_m,
         u_d_V=ss.u_d, u_q_V=ss.u_q, U_phase_peak_V=U_pk,
         U_line_rms_V=U_pk * math.sqrt(1.5),
@@ -98,6 +104,7 @@ class Implied:
     Rs_from_copper_loss_ohm: float      # P_cu / (3 I^2)
     I_rms_from_copper_loss_A: float     # sqrt(P_cu / (3 R_s))
     P_cu_at_table2_current_W: float     # 3 R_s I^2
+    P_cu_if_Rs_line_to_line_W: float    # 3 (R_s/2) I^2: R_s read as a line-to-line value
     psi_f_from_torque_Wb: float         # T / (1.5 p sqrt(2) I)
     K_t_from_torque_Nm_per_A: float     # T / (sqrt(2) I), per dq ampere
     P_in_from_efficiency_W: float       # P_out / eta
@@ -128,7 +135,8 @@ def implied(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
     return Implied(
         Rs_from_copper_loss_ohm=P_cu / (3.0 * I ** 2),
         I_rms_from_copper_loss_A=math.sqrt(P_cu / (3.0 * m.Rs)),
-        P_cu_at_table2_current_W=3.0 * m.Rs * I ** 2,
+        P_cu_at_table2_current_W=copper_loss_W(m.Rs, I),
+        P_cu_if_Rs_line_to_line_W=copper_loss_W(0.5 * m.Rs, I),
         psi_f_from_torque_Wb=ref["torque_Nm"] / (1.5 * m.p * SQRT2 * I),   # Eq. 11
         K_t_from_torque_Nm_per_A=ref["torque_Nm"] / (SQRT2 * I),
         P_in_from_efficiency_W=P_in,
@@ -178,6 +186,9 @@ def audit_table(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
          ref["copper_loss_W"], "3 R_s I^2 with Table 2's I"),
         ("current and copper loss", "resistance implied by Table 2", "ohm", imp.Rs_from_copper_loss_ohm, m.Rs,
          "P_cu/(3 I^2) vs Table 1's R_s"),
+        ("current and copper loss", "copper loss at 6.74 A if R_s were line-to-line", "W",
+         imp.P_cu_if_Rs_line_to_line_W, ref["copper_loss_W"],
+         "3 (R_s/2) I^2: a hypothesis, not the paper's statement"),
         ("current and copper loss", "current implied by Table 2's copper loss", "A", imp.I_rms_from_copper_loss_A,
          ref["phase_current_rms_A"], "sqrt(P_cu/(3 R_s))"),
         ("current and copper loss", "flux linkage implied by Table 2", "Wb", imp.psi_f_from_torque_Wb, m.psi_f,
@@ -264,3 +275,47 @@ def controller_implications(params: Parameters,
                      "phase_margin_with_Table1_gains_deg": lm.phase_margin_deg,
                      "bandwidth_with_Table1_gains_rad_s": lm.bandwidth_rad_s})
     return pd.DataFrame(rows).set_index("motor")
+
+
+def for_display(table: pd.DataFrame, group: str | None = None, digits: int = 3) -> pd.DataFrame:
+    """Rows of :func:`audit_table` (one ``group`` or all), rounded, with the
+    deviation in %; negative zeros shown as zeros."""
+    df = table if group is None else table[table["group"] == group]
+    df = df.drop(columns="group").copy()
+    for c in ("reproduced", "paper"):
+        df[c] = df[c].round(digits) + 0.0
+    df["deviation_pct"] = df["deviation_pct"].round(1) + 0.0
+    return df.rename(columns={"deviation_pct": "deviation (%)"})
+
+
+def findings(params: Parameters, ref: Mapping[str, float] = RATED_POINT) -> list[str]:
+    """The inconsistencies between Table 1 and Table 2, as sentences with the
+    numbers computed for ``params`` (Markdown)."""
+    m = params.motor
+    r, imp = rated_point(params), implied(params, ref)
+    I = ref["phase_current_rms_A"]
+    P_cu = ref["copper_loss_W"]
+    return [
+        f"Table 2's copper loss of {P_cu:.1f} W at {I:.2f} A needs "
+        f"R_s = {imp.Rs_from_copper_loss_ohm:.3f} ohm; Table 1's R_s = {m.Rs:.3f} ohm "
+        f"gives {imp.P_cu_at_table2_current_W:.1f} W at that current "
+        f"({100 * (imp.P_cu_at_table2_current_W / P_cu - 1):+.1f} %).  Read as a "
+        f"line-to-line resistance (R_s/2 per phase), it would give "
+        f"{imp.P_cu_if_Rs_line_to_line_W:.1f} W, within "
+        f"{abs(100 * (imp.P_cu_if_Rs_line_to_line_W / P_cu - 1)):.0f} % of Table 2.",
+        f"Rated torque needs i_q = {r.i_q_A:.2f} A (Eq. 11), a phase current of "
+        f"{r.I_rms_A:.2f} A RMS, not {I:.2f} A "
+        f"({100 * (r.I_rms_A / I - 1):+.1f} %); the dq model's copper loss is "
+        f"{r.P_cu_W:.1f} W.",
+        f"Conversely, {ref['torque_Nm']:.3f} N m at {I:.2f} A RMS needs "
+        f"psi_f = {imp.psi_f_from_torque_Wb:.4f} Wb instead of {m.psi_f:.4f} Wb.",
+        f"Table 2's efficiency {ref['efficiency_pct']:.2f} % does agree with its own "
+        f"losses ({imp.efficiency_from_listed_losses_pct:.2f} % from copper + iron), "
+        f"but with the dq model's copper loss the efficiency is "
+        f"{r.efficiency_pct:.1f} %.",
+        f"At the rated point the dq model needs {r.U_line_rms_V:.1f} V line-to-line RMS "
+        f"({r.modulation_pct:.1f} % of the SVPWM limit), far below the 380 V "
+        f"rating: a 380 V motor at {m.f_N:g} Hz would have psi_f near "
+        f"{imp.psi_f_for_rated_voltage_Wb:.2f} Wb; with 380 V and {I:.2f} A the "
+        f"power factor would be {imp.power_factor_at_380V:.2f}.",
+    ]
