@@ -1,0 +1,13 @@
+# Table of contents of the spmsm report (Jupyter Book 1).
+# The chapters are the papermill-executed notebooks in book/.
+format: jb-book
+root: book/intro
+chapters:
+  - file: book/01_rated_point
+  - file: book/02_dq_model
+  - file: book/03_tuning
+  - file: book/04_nominal
+  - file: book/05_perturbation
+  - file: book/06_sweep
+  - file: book/audit
+  - file: book/references
