@@ -9,6 +9,10 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: test book bench clean-venv
 
+# make book PARAMS=my_motor.yaml -- the book for your parameters, in $(BOOK_OUT)
+PARAMS   ?=
+BOOK_OUT ?= _build/user
+
 $(STAMP): requirements.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -18,6 +22,16 @@ $(STAMP): requirements.txt
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# Without PARAMS: re-execute the committed notebooks in book/ with the paper's
+# values and build _build/html.  With PARAMS: execute into $(BOOK_OUT)/book
+# and build $(BOOK_OUT)/_build/html; book/ is left as it is.
+book: $(STAMP)
+ifeq ($(strip $(PARAMS)),)
+	$(PY) -m spmsm.book --golden
+else
+	$(PY) -m spmsm.book -f $(PARAMS) --out $(BOOK_OUT)
+endif
 
 bench: $(STAMP)
 	$(PY) -m spmsm bench
