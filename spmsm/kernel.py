@@ -11,7 +11,7 @@ discrete PI) and :mod:`spmsm.metrics` (Eq. 14-15), which this loop calls.
 
 numba is used because a fixed-step run of 30 000 plant steps with a
 multi-rate controller cannot be vectorised over time; compiled, one run takes
-about a millisecond and a batch uses both cores.
+about 3 ms and a batch uses every core.
 """
 
 from __future__ import annotations
