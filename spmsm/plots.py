@@ -2,10 +2,10 @@
 
 Every plotting function takes results of :mod:`spmsm.simulate` or
 :mod:`spmsm.studies` and returns a :class:`matplotlib.figure.Figure`; none of
-them shows, saves or simulates anything.  Figures are built with the
-object-oriented interface (:class:`~matplotlib.figure.Figure` directly, not
-``pyplot``), so they work under any backend, ``Agg`` included, and leave no
-global figure state behind.
+them shows, saves or simulates anything.  Figures are opened through
+``pyplot`` so that a notebook's ``plt.show()`` displays (and closes) them;
+they draw under any backend, ``Agg`` included.  Outside a notebook, close a
+figure with ``plt.close(fig)`` when done with it.
 
 The table helpers turn a reproduced and a printed table into one frame with
 readable headers (units included) and the deviation in %, and write a frame
@@ -19,9 +19,12 @@ from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from .parameters import PAPER, Parameters
 from .rated import torque_constant
 
 # -- names, colours, units ------------------------------------------------------
@@ -79,7 +82,16 @@ def significant(x: float, digits: int = 5) -> float:
     return float(f"{x:.{digits}g}")
 
 
-# -- tables -----------------------------------------------------------------
+# -- tables ----------------------------------------------------------------
+def parameter_differences(params: Parameters, reference: Parameters = PAPER) -> pd.DataFrame:
+    """The parameters whose value differs from ``reference`` (the paper's):
+    one row each, columns ``paper`` and ``used`` (empty if none differ)."""
+    ours, theirs = params.flat(), reference.flat()
+    rows = [(k, theirs[k], ours[k]) for k in ours if ours[k] != theirs[k]]
+    return pd.DataFrame(rows, columns=["parameter", "paper", "used"]).set_index("parameter")
+
+
+# -- comparison tables -----------------------------------------------------------------
 def deviation_pct(reproduced, paper):
     """(reproduced - paper) / |paper| * 100, elementwise."""
     return (reproduced - paper) / np.abs(paper) * 100.0
@@ -92,7 +104,8 @@ def side_by_side(reproduced: pd.DataFrame, paper: pd.DataFrame,
 
     Rows: the paper's index.  Columns: a two-level index
     (quantity header with unit, ``reproduced`` / ``paper`` / ``deviation (%)``).
-    With ``rounded`` the values get the decimals of :data:`DECIMALS`.
+    With ``rounded`` the reproduced values get the decimals of
+    :data:`DECIMALS` and the deviation two; the paper's values stay as printed.
     """
     columns = list(paper.columns if columns is None else columns)
     ours = reproduced.reindex(paper.index)
@@ -103,7 +116,7 @@ def side_by_side(reproduced: pd.DataFrame, paper: pd.DataFrame,
         d = deviation_pct(r, p)
         if rounded:
             k = DECIMALS.get(col, 4)
-            r, p, d = r.round(k), p.round(k), d.round(DEVIATION_DECIMALS)
+            r, d = r.round(k), d.round(DEVIATION_DECIMALS) + 0.0  # no "-0.00"
         parts[(label(col), "reproduced")] = r
         parts[(label(col), "paper")] = p
         parts[(label(col), "deviation (%)")] = d
@@ -199,7 +212,7 @@ def _mark_load(ax, scenario, window=None) -> None:
 
 
 def _two_panels(title: str) -> tuple[Figure, object, object]:
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    fig = plt.figure(figsize=(11, 4.2), layout="constrained")
     ax_full, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.2, 1]})
     fig.suptitle(title)
     return fig, ax_full, ax_zoom
@@ -244,7 +257,6 @@ def speed_figure(runs: Mapping[str, object],
     handles.append(Patch(color="0.85", label=f"±{s.band * 100:g} % band"))
     ax_full.legend(handles=handles, loc="lower right", fontsize="small")
     if paper_drop is not None:
-        from matplotlib.lines import Line2D
         ax_zoom.legend(handles=[Line2D([], [], color="0.3", ls="--",
                                        label=r"$n_{ref}$ − paper's load drop")],
                        loc="lower right", fontsize="small")
@@ -307,7 +319,7 @@ def perturbation_bars(table6: pd.DataFrame, paper: pd.DataFrame | None = None) -
     cases = list(table6.index)
     x = np.arange(len(cases))
     w = 0.38
-    fig = Figure(figsize=(11, 4.4), layout="constrained")
+    fig = plt.figure(figsize=(11, 4.4), layout="constrained")
     axes = fig.subplots(1, 2)
     panels = (("drop_rpm", r"load drop $\Delta n_{load}$ (r/min)", "Load drop"),
               ("recovery_s", r"recovery time $t_{rec}$ (s)", "Recovery time"))
@@ -334,7 +346,7 @@ def combined_scatter(cases: pd.DataFrame, paper_row: pd.Series | None = None,
     """Drop against recovery time of every combination of
     :func:`spmsm.studies.combined_cases`, manual (left) and matched (right);
     the paper's combined row as a star and the ``chosen`` case ringed."""
-    fig = Figure(figsize=(11, 4.4), layout="constrained")
+    fig = plt.figure(figsize=(11, 4.4), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, scheme in zip(axes, ("manual", "matched")):
         d, r = cases[f"{scheme}_drop_rpm"], cases[f"{scheme}_recovery_s"]
@@ -379,7 +391,7 @@ def sweep_heatmap(sweep: pd.DataFrame, best: pd.Series | None = None,
     settled = sweep.assign(F=sweep["F"].where(sweep["status"] == "ok"))
     grid = sweep_grid(settled)
     xs, ys = grid.columns.to_numpy(float), grid.index.to_numpy(float)
-    fig = Figure(figsize=(9, 4.6), layout="constrained")
+    fig = plt.figure(figsize=(9, 4.6), layout="constrained")
     ax = fig.subplots()
     mesh = ax.pcolormesh(_edges(xs), _edges(ys), grid.to_numpy(), cmap="viridis_r",
                          shading="flat")
@@ -419,7 +431,7 @@ def reading_heatmap(changes: pd.DataFrame, metrics: Sequence[str] | None = None)
     metrics = [c for c in changes.columns if c != "status"] if metrics is None else list(metrics)
     data = changes[metrics].to_numpy(float)
     rows = [f"{d} = {v}, {SCHEME_LABELS.get(s, s)}" for d, v, s in changes.index]
-    fig = Figure(figsize=(10, 0.28 * len(rows) + 1.6), layout="constrained")
+    fig = plt.figure(figsize=(10, 0.28 * len(rows) + 1.6), layout="constrained")
     ax = fig.subplots()
     mesh = ax.imshow(np.clip(data, -50, 50), cmap="RdBu_r", vmin=-50, vmax=50, aspect="auto")
     fig.colorbar(mesh, ax=ax, label="change from the default reading (%), clipped to ±50")
