@@ -284,7 +284,7 @@ def for_display(table: pd.DataFrame, group: str | None = None, digits: int = 3) 
     df = df.drop(columns="group").copy()
     for c in ("reproduced", "paper"):
         df[c] = df[c].round(digits) + 0.0
-    df["deviation_pct"] = df["deviation_pct"].round(1) + 0.0
+    df["deviation_pct"] = df["deviation_pct"].round(2) + 0.0
     return df.rename(columns={"deviation_pct": "deviation (%)"})
 
 
