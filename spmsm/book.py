@@ -148,7 +148,7 @@ def _run(args: argparse.Namespace) -> None:
 
     if not args.html_only:
         notebooks = source_notebooks(root)
-        execute_all(notebooks, book_root / BOOK_DIR, parameters, cwd=root)
+        execute_all(notebooks, book_root / BOOK_DIR, parameters, root)
     if not args.no_html:
         html = build_html(book_root, book_root / "_build" / "html")
         print(f"HTML book: {html / 'index.html'}")
@@ -184,68 +184,70 @@ def source_notebooks(root: Path) -> list[Path]:
 
 def copy_book_sources(root: Path, dest: Path) -> None:
     """Copy the book's own pages into ``dest``: the root's ``_config.yml``
-    and ``_toc.yml`` (and any ``*.bib``), and every file of ``book/`` that
-    is not an executed notebook."""
+    and ``_toc.yml`` (and any ``*.bib``), and the files directly in
+    ``book/`` that are not executed notebooks (its sub-folders hold what the
+    notebooks write, which the run makes anew)."""
     (dest / BOOK_DIR).mkdir(parents=True, exist_ok=True)
     for name in BOOK_FILES:
         shutil.copy2(root / name, dest / name)
     for bib in root.glob("*.bib"):
         shutil.copy2(bib, dest / bib.name)
     for item in (root / BOOK_DIR).iterdir():
-        if item.suffix == ".ipynb" or item.name.startswith((".", "_build")):
-            continue
-        target = dest / BOOK_DIR / item.name
-        if item.is_dir():
-            shutil.copytree(item, target, dirs_exist_ok=True)
-        else:
-            shutil.copy2(item, target)
+        # pages, not what the notebooks write (tables/...): the run makes its own
+        if item.is_file() and item.suffix != ".ipynb" and not item.name.startswith("."):
+            shutil.copy2(item, dest / BOOK_DIR / item.name)
 
 
 # -- execution ---------------------------------------------------------------
 
 def execute_all(notebooks: Sequence[Path], dest: Path,
-                parameters: dict[str, Any], cwd: Path) -> list[Path]:
+                parameters: dict[str, Any], root: Path) -> list[Path]:
     """Execute ``notebooks`` into the folder ``dest``, all or nothing.
 
-    Each notebook is executed with papermill into a temporary folder inside
-    ``dest``; only when all succeeded are they moved into ``dest``
-    (replacing the copies there).  What the kernels write to stderr (their
-    start-up chatter) goes to ``_build/book-execute.log`` beside ``dest``.
-    Returns the paths written.
+    The notebooks run one after the other in a temporary folder inside
+    ``dest``, which is also their working directory: the files they write
+    by relative path (``tables/x.csv``) land beside the executed notebook,
+    where the book's links to them resolve, and where nbval, which runs a
+    notebook in its own folder, finds the same paths.  ``import spmsm``
+    works through ``PYTHONPATH=root``.  Only when every notebook succeeded
+    is everything in the temporary folder moved into ``dest``, replacing
+    what was there (a folder such as ``tables/`` is replaced whole).
+
+    What the kernels write to stderr (their start-up chatter) goes to
+    ``_build/book-execute.log`` beside ``dest``.  Returns the notebooks
+    written.
     """
     dest.mkdir(parents=True, exist_ok=True)
     log = dest.parent / "_build" / "book-execute.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     log.write_text("", encoding="utf-8")
-    env_path = os.environ.get("PYTHONPATH", "")
+    env_path = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = os.pathsep.join(
-        p for p in (str(cwd), env_path) if p)
+        p for p in (str(root), env_path) if p)
     staging = Path(tempfile.mkdtemp(prefix=".executing-", dir=dest))
     try:
-        done = []
         for nb in notebooks:
-            out = staging / nb.name
             start = time.perf_counter()
-            print(f"executing {_show(nb, cwd)} ...", end=" ", flush=True)
+            print(f"executing {_show(nb, root)} ...", end=" ", flush=True)
             try:
                 with _stderr_to(log):
-                    execute_one(nb, out, parameters, cwd)
+                    execute_one(nb, staging / nb.name, parameters, staging, root)
             except BookError:
                 print("failed", flush=True)
                 raise
             print(f"{time.perf_counter() - start:.1f} s", flush=True)
-            done.append(out)
-        written = []
-        for out in done:
-            target = dest / out.name
-            os.replace(out, target)
-            written.append(target)
-        return written
+        for item in sorted(staging.iterdir()):
+            target = dest / item.name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            os.replace(item, target)
+        return [dest / nb.name for nb in notebooks]
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-        os.environ["PYTHONPATH"] = env_path
-        if not env_path:
-            del os.environ["PYTHONPATH"]
+        if env_path is None:
+            os.environ.pop("PYTHONPATH", None)
+        else:
+            os.environ["PYTHONPATH"] = env_path
 
 
 @contextlib.contextmanager
@@ -264,8 +266,9 @@ def _stderr_to(path: Path) -> Iterator[None]:
 
 
 def execute_one(source: Path, output: Path, parameters: dict[str, Any],
-                cwd: Path) -> None:
-    """Execute one notebook with papermill and tidy the result.
+                cwd: Path, root: Path) -> None:
+    """Execute one notebook with papermill (working directory ``cwd``) and
+    tidy the result.  ``root`` only shortens the paths in messages.
 
     Raises :class:`BookError` naming the notebook and the failing cell.
     """
@@ -282,11 +285,11 @@ def execute_one(source: Path, output: Path, parameters: dict[str, Any],
     except PapermillExecutionError as exc:
         cell = _source_cell_number(source, exc.source, exc.cell_index)
         value = " ".join(str(exc.evalue).split())
-        raise BookError(f"{_show(source, cwd)}: cell {cell + 1} (In [{exc.exec_count}]) "
+        raise BookError(f"{_show(source, root)}: cell {cell + 1} (In [{exc.exec_count}]) "
                         f"raised {exc.ename}: {value}") from None
     except Exception as exc:  # kernel death, timeout, bad notebook file...
         text = " ".join(str(exc).split()) or type(exc).__name__
-        raise BookError(f"{_show(source, cwd)}: {type(exc).__name__}: {text}") from None
+        raise BookError(f"{_show(source, root)}: {type(exc).__name__}: {text}") from None
     tidy(output)
 
 
