@@ -192,9 +192,12 @@ def copy_book_sources(root: Path, dest: Path) -> None:
         shutil.copy2(root / name, dest / name)
     for bib in root.glob("*.bib"):
         shutil.copy2(bib, dest / bib.name)
+    chapters = {nb.stem for nb in (root / SOURCE_DIR).glob("*.ipynb")}
     for item in (root / BOOK_DIR).iterdir():
-        # pages, not what the notebooks write (tables/...): the run makes its own
-        if item.is_file() and item.suffix != ".ipynb" and not item.name.startswith("."):
+        # pages, not what the notebooks write (tables/...): the run makes its
+        # own; nor a stand-in page of a chapter that is now a notebook
+        if (item.is_file() and item.suffix != ".ipynb" and not item.name.startswith(".")
+                and not (item.suffix == ".md" and item.stem in chapters)):
             shutil.copy2(item, dest / BOOK_DIR / item.name)
 
 
@@ -336,6 +339,15 @@ def build_html(book_root: Path, html_dest: Path) -> Path:
     temporary folder; ``html_dest`` is replaced only when the build
     succeeded.  The build log is kept in ``html_dest.parent/book-build.log``.
     """
+    pages: dict[str, list[str]] = {}
+    for page in sorted((book_root / BOOK_DIR).glob("*")):
+        if page.suffix in (".md", ".ipynb"):
+            pages.setdefault(page.stem, []).append(page.name)
+    twice = [names for names in pages.values() if len(names) > 1]
+    if twice:
+        raise BookError(f"{BOOK_DIR}/{twice[0][0]} and {BOOK_DIR}/{twice[0][1]} are "
+                        "one page twice: remove the stand-in .md of a chapter "
+                        "that is a notebook now")
     html_dest.parent.mkdir(parents=True, exist_ok=True)
     log = html_dest.parent / "book-build.log"
     work = Path(tempfile.mkdtemp(prefix=".building-", dir=html_dest.parent))

@@ -126,6 +126,13 @@ def test_toc_chapters_exist() -> None:
         pytest.skip(f"_toc.yml lists pages not there yet: {', '.join(missing)}")
 
 
+def test_no_page_twice() -> None:
+    """No page is in book/ both as Markdown and as a notebook (a stand-in
+    ``.md`` of a chapter that became a notebook breaks the -W build)."""
+    twice = sorted({p.stem for p in BOOK.glob("*.md")} & {p.stem for p in BOOK.glob("*.ipynb")})
+    assert not twice, f"book/ has both X.md and X.ipynb for: {', '.join(twice)}; remove the .md"
+
+
 # -- golden notebooks --------------------------------------------------------
 
 ALL_NAMES = sorted({p.name for p in source_notebooks()} | {p.name for p in golden_notebooks()})
