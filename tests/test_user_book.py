@@ -1,0 +1,58 @@
+"""A user's re-run of the book with another motor: the book's tables follow
+the user's parameter file and agree with the command line's tables."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "servo_1kw.yaml"
+
+
+def _run(*args, cwd=ROOT):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "spmsm", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def user_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("user")
+    golden_before = {p.name: p.read_bytes() for p in (ROOT / "book").glob("*.ipynb")}
+    r = _run("book", "-f", str(EXAMPLE), "--out", str(out / "book_run"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    t = _run("tables", "-f", str(EXAMPLE), "--out", str(out / "tables"))
+    assert t.returncode == 0, t.stderr
+    golden_after = {p.name: p.read_bytes() for p in (ROOT / "book").glob("*.ipynb")}
+    return out, golden_before, golden_after
+
+
+def test_user_book_is_built_and_golden_files_untouched(user_run):
+    out, before, after = user_run
+    assert (out / "book_run" / "_build" / "html" / "index.html").exists()
+    assert before == after and before
+
+
+@pytest.mark.parametrize("book_csv, cli_csv, pairs", [
+    ("table5.csv", "table5.csv", {"Load drop (r/min): reproduced": "load_drop_rpm",
+                                  "Overshoot (%): reproduced": "overshoot_pct",
+                                  "Recovery time (s): reproduced": "recovery_time_s"}),
+    ("table6.csv", "table6.csv", {"Manual PI drop (r/min): reproduced": "manual_drop_rpm",
+                                  "Matched PI drop (r/min): reproduced": "matched_drop_rpm",
+                                  "Matched PI recovery (s): reproduced": "matched_recovery_s"}),
+])
+def test_user_tables_agree_with_the_command_line_and_differ_from_the_paper(
+        user_run, book_csv, cli_csv, pairs):
+    out = user_run[0]
+    book = pd.read_csv(out / "book_run" / "book" / "tables" / book_csv, index_col=0)
+    cli = pd.read_csv(out / "tables" / cli_csv, index_col=0)
+    for book_col, cli_col in pairs.items():
+        ours = book[book_col].astype(float)
+        assert ours.to_numpy() == pytest.approx(cli.loc[book.index, cli_col].astype(float).to_numpy(),
+                                                rel=2e-3), book_col
+        paper = book[book_col.replace("reproduced", "paper")].astype(float)
+        assert ((ours - paper).abs() / paper > 0.03).any(), book_col
