@@ -30,7 +30,6 @@ ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
        "Rs_c", "Ld_c", "Lq_c", "psi_c",                 # controller's nominal values
        "Kpi", "Kii", "Kpw", "Kiw",                      # PI gains
        "Vdc", "iq_max")                                 # limits
-R = {name: i for i, name in enumerate(ROW)}
 
 # -- shared configuration ---------------------------------------------------
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
@@ -43,7 +42,6 @@ METRICS = ("status", "start_time_s", "overshoot_pct", "load_drop_rpm",
            "recovery_time_s", "iq_error_A", "iq_error_load_A",
            "iq_error_steady_A", "rise_time_s", "t_first_band_s",
            "iq_peak_A", "u_peak_V", "itae_load")
-M = {name: i for i, name in enumerate(METRICS)}
 STATUS_OK, STATUS_UNSTABLE = 0.0, 1.0
 
 # -- trace columns -------------------------------------------------------------
