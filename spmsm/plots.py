@@ -218,6 +218,18 @@ def _two_panels(title: str) -> tuple[Figure, object, object]:
     return fig, ax_full, ax_zoom
 
 
+def _finish_panels(ax_full, ax_zoom, window: tuple[float, float], t_load_on: float,
+                   ylabel: str) -> None:
+    """Common labelling of a whole-run / load-step-zoom pair of axes."""
+    ax_zoom.set_xlim(window)
+    ax_full.set_title("whole run")
+    ax_zoom.set_title(f"load step at {t_load_on:g} s")
+    for ax in (ax_full, ax_zoom):
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+
+
 # -- Figures 7-9 --------------------------------------------------------------
 def speed_figure(runs: Mapping[str, object],
                  paper_drop: Mapping[str, float] | None = None,
@@ -246,13 +258,7 @@ def speed_figure(runs: Mapping[str, object],
         if paper_drop is not None and name in paper_drop:
             ax_zoom.axhline(s.n_ref - paper_drop[name], color=SCHEME_COLORS.get(name),
                             lw=1, ls="--")
-    ax_zoom.set_xlim(window)
-    ax_full.set_title("whole run")
-    ax_zoom.set_title(f"load step at {s.t_load_on:g} s")
-    for ax in (ax_full, ax_zoom):
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel("speed n (r/min)")
-        ax.grid(alpha=0.3)
+    _finish_panels(ax_full, ax_zoom, window, s.t_load_on, "speed n (r/min)")
     handles, labels = ax_full.get_legend_handles_labels()
     handles.append(Patch(color="0.85", label=f"±{s.band * 100:g} % band"))
     ax_full.legend(handles=handles, loc="lower right", fontsize="small")
@@ -278,12 +284,7 @@ def torque_figure(runs: Mapping[str, object],
                     label=SCHEME_LABELS.get(name, name))
         z = sel(first.trace)
         ax.plot(z["t_s"], z["T_L_Nm"], color="k", lw=1, ls="--", label=r"load torque $T_L$")
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel(r"torque $T_e$ (N m)")
-        ax.grid(alpha=0.3)
-    ax_zoom.set_xlim(window)
-    ax_full.set_title("whole run")
-    ax_zoom.set_title(f"load step at {s.t_load_on:g} s")
+    _finish_panels(ax_full, ax_zoom, window, s.t_load_on, r"torque $T_e$ (N m)")
     ax_full.legend(loc="upper right", fontsize="small")
     return fig
 
@@ -302,12 +303,7 @@ def currents_figure(run, window: tuple[float, float] | None = None,
         ax.plot(z["t_s"], z["id_A"], color="#ff7f0e", lw=1.2, label=r"$i_d$")
         ax.axhline(iq_load, color="k", lw=0.8, ls=":",
                    label=rf"$T_L/K_t$ = {iq_load:.2f} A (Eq. 11)")
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel("current (A)")
-        ax.grid(alpha=0.3)
-    ax_zoom.set_xlim(window)
-    ax_full.set_title("whole run")
-    ax_zoom.set_title(f"load step at {s.t_load_on:g} s")
+    _finish_panels(ax_full, ax_zoom, window, s.t_load_on, "current (A)")
     ax_full.legend(loc="center right", fontsize="small")
     return fig
 
