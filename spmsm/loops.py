@@ -44,9 +44,8 @@ import pandas as pd
 from scipy.optimize import brentq
 
 from .parameters import Motor, Parameters
-from .plant import derivatives
+from .plant import derivatives, steady_state, torque
 from .rated import torque_constant
-from .plant import steady_state
 from .reference import TABLE4
 from .tuning import SCHEMES, Gains, scheme
 
@@ -641,7 +640,7 @@ def open_loop_run(motor: Motor, u_d: float, u_q: float, T_L: float = 0.0,
         x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     df = pd.DataFrame(out, columns=["t_s", "id_A", "iq_A", "omega_m"])
     df["n_rpm"] = df["omega_m"] * 30.0 / math.pi
-    df["Te_Nm"] = 1.5 * m.p * (m.psi_f * df["iq_A"] + (m.Ld - m.Lq) * df["id_A"] * df["iq_A"])
+    df["Te_Nm"] = torque(out[:, 1], out[:, 2], m.psi_f, m.Ld, m.Lq, m.p)        # Eq. 7
     return df
 
 

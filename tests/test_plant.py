@@ -6,20 +6,14 @@ import numpy as np
 import pytest
 
 from spmsm import plant, tuning
+from spmsm.loops import open_loop_run
 from spmsm.parameters import PAPER, from_flat
 from spmsm.simulate import simulate
 
 
-def _rk4(state, u_d, u_q, T_L, m, h, n):
-    x = np.array(state, float)
-    args = (u_d, u_q, T_L, m.Rs, m.Ld, m.Lq, m.psi_f, m.J, m.B, m.p)
-
-    def f(x):
-        return np.array(plant.derivatives(x[0], x[1], x[2], *args))
-    for _ in range(n):
-        k1 = f(x); k2 = f(x + h / 2 * k1); k3 = f(x + h / 2 * k2); k4 = f(x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
+def _run(state, u_q, motor, h, n, locked=False):
+    tr = open_loop_run(motor, 0.0, u_q, 0.0, t_end=n * h, h=h, state0=state, locked_rotor=locked)
+    return tr[["id_A", "iq_A", "omega_m"]].to_numpy()[-1]
 
 
 @pytest.mark.parametrize("motor", [PAPER.motor, from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3}).motor])
@@ -42,17 +36,17 @@ def test_reluctance_torque_of_a_salient_machine():
 
 
 def test_locked_rotor_current_rises_with_L_over_R():
-    m = from_flat({"J": 1e9}).motor      # rotor practically locked
+    m = PAPER.motor
     tau = m.Lq / m.Rs
     n = int(round(tau / 20e-6))
-    x = _rk4((0, 0, 0), 0.0, 10.0, 0.0, m, 20e-6, n)
+    x = _run((0, 0, 0), 10.0, m, 20e-6, n, locked=True)
     assert x[1] == pytest.approx(10.0 / m.Rs * (1 - math.exp(-n * 20e-6 / tau)), rel=1e-6)
     assert x[0] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_unloaded_speed_coasts_down_with_J_over_B():
     m = PAPER.motor
-    x = _rk4((0, 0, 100.0), 0.0, 0.0, 0.0, from_flat({"psi_f": 1e-9}).motor, 1e-3, 1500)
+    x = _run((0, 0, 100.0), 0.0, from_flat({"psi_f": 1e-9}).motor, 1e-3, 1500)
     assert x[2] == pytest.approx(100.0 * math.exp(-1.5 * m.B / m.J), rel=1e-6)
 
 
