@@ -9,6 +9,7 @@ into place, so an interrupted or failed command leaves no half-written file.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import os
@@ -28,6 +29,13 @@ TRACE_COLUMNS = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A",
                  "Te_Nm", "ud_V", "uq_V")
 
 
+EXTRA_COMMANDS = ("spmsm.cli_robustness", "spmsm.cli_optimize")
+"""Modules adding sub-commands; each has ``register(subparsers)`` and may use
+the helpers of this module (``add_params_args``, ``params_from_args``,
+``add_scale_args``, ``scale_from_args``, ``write_all``, ``csv_writer``,
+``check_out_file``, ``mark_undefined``, ``UsageError``)."""
+
+
 class UsageError(Exception):
     """Bad command-line input: reported in one line, exit status 2."""
 
@@ -38,16 +46,37 @@ class _Parser(argparse.ArgumentParser):
 
 
 # -- argument helpers ---------------------------------------------------------
-def _add_params_args(p: argparse.ArgumentParser) -> None:
+def add_params_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-f", "--params", metavar="PARAMS.yaml",
                    help="YAML file of parameter names and values (the rest keep the paper's)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="change one parameter (motor: plant and controller alike); repeatable")
 
 
-def _params(args) -> Parameters:
+def params_from_args(args) -> Parameters:
     overrides = dict(parse_assignment(s) for s in args.sets)
     return load(args.params, overrides)
+
+
+def add_scale_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="kernel threads on this machine (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the chunks on this dask.distributed scheduler instead")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+
+
+def scale_from_args(args) -> dict:
+    """The options of :func:`spmsm.scaleout.run_rows_chunked` given on the line."""
+    from .scaleout import check_workers
+    if args.workers is not None and args.scheduler:
+        raise UsageError("options '--workers' and '--scheduler' exclude each other")
+    try:
+        check_workers(args.workers)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return {"workers": args.workers, "scheduler": args.scheduler, "progress": args.progress}
 
 
 def _scales(text: str, option: str) -> np.ndarray:
@@ -89,7 +118,7 @@ def _gains(args, params: Parameters) -> tuning.Gains:
 
 
 # -- output helpers -----------------------------------------------------------
-def _mark_undefined(df: pd.DataFrame, columns: Sequence[str], status: pd.Series) -> pd.DataFrame:
+def mark_undefined(df: pd.DataFrame, columns: Sequence[str], status: pd.Series) -> pd.DataFrame:
     """Metric cells that are undefined (NaN) carry the run's status instead
     (``unstable`` or ``not_settled``), so that no table holds a bare NaN."""
     out = df.copy()
@@ -101,7 +130,7 @@ def _mark_undefined(df: pd.DataFrame, columns: Sequence[str], status: pd.Series)
     return out
 
 
-def _write_all(files: dict[Path, Callable[[Path], None]]) -> None:
+def write_all(files: dict[Path, Callable[[Path], None]]) -> None:
     """Write every file through a temporary neighbour, then rename them all."""
     temps: list[tuple[Path, Path]] = []
     try:
@@ -119,7 +148,7 @@ def _write_all(files: dict[Path, Callable[[Path], None]]) -> None:
                 tmp.unlink()
 
 
-def _csv(df: pd.DataFrame, **kw) -> Callable[[Path], None]:
+def csv_writer(df: pd.DataFrame, **kw) -> Callable[[Path], None]:
     return lambda path: df.to_csv(path, float_format="%.10g", **kw)
 
 
@@ -128,7 +157,7 @@ def _check_out_dir(path: Path) -> None:
         raise UsageError(f"option '--out' must be a folder (a file '{path}' is in the way)")
 
 
-def _check_out_file(path: Path) -> None:
+def check_out_file(path: Path) -> None:
     if path.exists() and path.is_dir():
         raise UsageError(f"option '--out' must be a file name ('{path}' is a folder)")
 
@@ -149,38 +178,38 @@ def _metrics_json(metrics: dict) -> str:
 def cmd_tables(args) -> int:
     out = Path(args.out)
     _check_out_dir(out)
-    params = _params(args)
+    params = params_from_args(args)
     t4 = studies.table4(params)
     t5 = studies.table5(params)
-    t5_csv = _mark_undefined(t5, TABLE5_METRICS, t5["status"])[list(TABLE5_METRICS)]
+    t5_csv = mark_undefined(t5, TABLE5_METRICS, t5["status"])[list(TABLE5_METRICS)]
     t6 = studies.table6(params)
     t6_csv = t6[list(studies.TABLE6_COLUMNS)].copy()
     for who in ("manual", "matched"):
         cols = [f"{who}_drop_rpm", f"{who}_recovery_s"]
-        t6_csv[cols] = _mark_undefined(t6, cols, t6[f"{who}_status"])[cols]
+        t6_csv[cols] = mark_undefined(t6, cols, t6[f"{who}_status"])[cols]
     sw = studies.sweep(params)
     sw_csv = _sweep_csv(sw)
-    _write_all({out / "table4.csv": _csv(t4), out / "table5.csv": _csv(t5_csv),
-                out / "table6.csv": _csv(t6_csv), out / "sweep.csv": _csv(sw_csv, index=False)})
+    write_all({out / "table4.csv": csv_writer(t4), out / "table5.csv": csv_writer(t5_csv),
+                out / "table6.csv": csv_writer(t6_csv), out / "sweep.csv": csv_writer(sw_csv, index=False)})
     print(f"wrote table4.csv, table5.csv, table6.csv, sweep.csv to {out}")
     return 0
 
 
 def _sweep_csv(sw: pd.DataFrame) -> pd.DataFrame:
     metric_cols = ["overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F"]
-    return _mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable"]]
+    return mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable"]]
 
 
 def cmd_sweep(args) -> int:
     out = Path(args.out)
-    _check_out_file(out)
-    params = _params(args)
+    check_out_file(out)
+    params = params_from_args(args)
     speed = _scales(args.speed_scales, "--speed-scales") if args.speed_scales else \
         reference.SWEEP_SPEED_SCALES
     current = _scales(args.current_scales, "--current-scales") if args.current_scales else \
         reference.SWEEP_CURRENT_SCALES
-    sw = studies.sweep(params, speed, current)
-    _write_all({out: _csv(_sweep_csv(sw), index=False)})
+    sw = studies.sweep(params, speed, current, **scale_from_args(args))
+    write_all({out: csv_writer(_sweep_csv(sw), index=False)})
     ok = sw[sw["status"] == "ok"]
     summary = {"points": len(sw), "stable": int(sw["stable"].sum()),
                "settled": len(ok)}
@@ -195,12 +224,12 @@ def cmd_sweep(args) -> int:
 
 def cmd_simulate(args) -> int:
     out = Path(args.out)
-    _check_out_file(out)
-    params = _params(args)
+    check_out_file(out)
+    params = params_from_args(args)
     gains = _gains(args, params)
     perturb = check_perturbation(dict(parse_assignment(s) for s in args.perturb))
     run = simulate(params, gains, perturb)
-    _write_all({out: _csv(run.trace[list(TRACE_COLUMNS)], index=False)})
+    write_all({out: csv_writer(run.trace[list(TRACE_COLUMNS)], index=False)})
     print(_metrics_json(run.metrics))
     return 0
 
@@ -217,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("tables", help="Tables 4, 5, 6 and the sweep as CSV files")
-    _add_params_args(p)
+    add_params_args(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(func=cmd_tables)
 
@@ -225,25 +254,35 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--scheme", choices=tuning.SCHEMES)
     g.add_argument("--gains", metavar="Kpi,Kii,Kpw,Kiw")
-    _add_params_args(p)
+    add_params_args(p)
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=FACTOR",
                    help="multiply a plant value only (Rs, Ld, Lq, Ldq, psi_f, J, B); repeatable")
     p.add_argument("--out", required=True, metavar="run.csv")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("sweep", help="the local gain sweep, ranked by F (Eq. 14)")
-    _add_params_args(p)
+    add_params_args(p)
     p.add_argument("--speed-scales", metavar="START:STOP:N",
                    help="speed-loop gain scales (default 0.6:1.4:9, the paper's)")
     p.add_argument("--current-scales", metavar="START:STOP:N",
                    help="current-loop gain scales (default 0.8:1.2:5, the paper's)")
     p.add_argument("--out", required=True, metavar="sweep.csv")
+    add_scale_args(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bench", help="speed of one run and of a batch, as JSON")
     p.add_argument("--batch", type=int, default=1000, help="scenarios in the batch (1000)")
     p.add_argument("--repeats", type=int, default=20, help="timed single runs (20)")
     p.set_defaults(func=cmd_bench)
+
+    for name in EXTRA_COMMANDS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
 
     try:
         from . import book

@@ -157,20 +157,31 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
     return Run(params, gains, check_perturbation(perturb), tr, frame.iloc[0].to_dict())
 
 
-def simulate_batch(params: Parameters, gains: Sequence[Gains],
-                   perturbs: Sequence[Perturbation | None] | None = None
-                   ) -> pd.DataFrame:
-    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
-
-    Returns one row of metrics per scenario, in order.
-    """
+def scenario_rows(params: Parameters, gains: Sequence[Gains],
+                  perturbs: Sequence[Perturbation | None] | None = None) -> np.ndarray:
+    """Kernel rows of ``len(gains)`` scenarios; ``perturbs`` (same length) or none."""
     if perturbs is None:
         perturbs = [None] * len(gains)
     if len(perturbs) != len(gains):
         raise ValueError("gains and perturbs must have the same length")
     rows = np.array([scenario_row(params, g, p) for g, p in zip(gains, perturbs)])
-    frame, _ = run_rows(params, rows.reshape(len(gains), len(kernel.ROW)))
-    return frame
+    return rows.reshape(len(gains), len(kernel.ROW))
+
+
+def simulate_batch(params: Parameters, gains: Sequence[Gains],
+                   perturbs: Sequence[Perturbation | None] | None = None,
+                   **scale) -> pd.DataFrame:
+    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
+
+    Returns one row of metrics per scenario, in order.  ``scale``: the
+    options of :func:`spmsm.scaleout.run_rows_chunked` (``workers``,
+    ``scheduler``, ``progress``, ``chunk_size``); they never change a result.
+    """
+    rows = scenario_rows(params, gains, perturbs)
+    if not scale:
+        return run_rows(params, rows)[0]
+    from .scaleout import run_rows_chunked
+    return run_rows_chunked(params, rows, **scale)
 
 
 def product(gains: Iterable[Gains], perturbs: Iterable[Perturbation | None]

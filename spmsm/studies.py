@@ -118,15 +118,16 @@ SWEEP_COLUMNS = ("speed_scale", "current_scale", "Kpi", "Kii", "Kpw", "Kiw",
 def sweep(params: Parameters = PAPER,
           speed_scales: Sequence[float] = reference.SWEEP_SPEED_SCALES,
           current_scales: Sequence[float] = reference.SWEEP_CURRENT_SCALES,
-          base: tuning.Gains | None = None) -> pd.DataFrame:
+          base: tuning.Gains | None = None, **scale) -> pd.DataFrame:
     """The local sweep of Section 3.2: the matched gains (or ``base``) with the
     speed-loop pair scaled by each ``speed_scales`` and the current-loop pair
     by each ``current_scales``; F of Eq. 14 for each point, plus ``stable``
-    and ``status``."""
+    and ``status``.  ``scale``: workers/scheduler options (see
+    :mod:`spmsm.scaleout`), which never change a result."""
     base = tuning.matched(params) if base is None else base
     grid = [(a, b) for a in speed_scales for b in current_scales]
     gains = [base.scaled(a, b) for a, b in grid]
-    df = simulate_batch(params, gains)
+    df = simulate_batch(params, gains, **scale)
     out = pd.DataFrame(grid, columns=["speed_scale", "current_scale"])
     out = pd.concat([out, pd.DataFrame([g.as_dict() for g in gains]), df], axis=1)
     out["stable"] = df["status"] != "unstable"
