@@ -1,0 +1,184 @@
+"""Sub-commands ``worst-case``, ``montecarlo`` and ``fe-inductance``.
+
+Registered by :func:`spmsm.cli.build_parser` through :func:`register`.  As
+for every command: bad input gives one line on stderr naming the option,
+exit status 2, and no output file; all arguments are checked before anything
+is computed; files are written all at once at the end (``cli.write_all``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import socket
+import time
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+import pandas as pd
+
+from . import robustness, tuning
+from .cli import (UsageError, add_params_args, add_scale_args, check_out_file, csv_writer,
+                  mark_undefined, params_from_args, scale_from_args, write_all)
+from .simulate import TABLE5_METRICS
+
+
+# -- argument checks ---------------------------------------------------------------
+def _whole(text: str, option: str, minimum: int) -> int:
+    """``text`` as a whole number >= ``minimum``, or a UsageError naming ``option``."""
+    try:
+        value = int(text.strip())
+    except (ValueError, AttributeError):
+        raise UsageError(f"option '{option}' must be a whole number >= {minimum} "
+                         f"(got '{text}')") from None
+    if value < minimum:
+        raise UsageError(f"option '{option}' must be a whole number >= {minimum} "
+                         f"(got '{text}')")
+    return value
+
+
+def _check_scheduler(address: str | None, timeout_s: float = 3.0) -> None:
+    """A ``tcp://`` or ``tls://`` scheduler address must be well formed and
+    accept a connection now; other protocols are left to dask."""
+    if not address:
+        return
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if not host or port is None:
+        raise UsageError(f"option '--scheduler' must be an address like "
+                         f"tcp://HOST:PORT (got '{address}')")
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise UsageError(f"option '--scheduler': cannot reach '{address}' "
+                         f"({exc.strerror or exc})") from None
+
+
+def _scale(args) -> dict:
+    scale = scale_from_args(args)
+    _check_scheduler(args.scheduler)
+    return scale
+
+
+def _check_out_dir(path: Path) -> None:
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"option '--out' must be a folder (a file '{path}' is in the way)")
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: NaN and inf become None, recursively."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+# -- commands ------------------------------------------------------------------------
+def cmd_worst_case(args) -> int:
+    out = Path(args.out)
+    check_out_file(out)
+    scale = _scale(args)
+    params = params_from_args(args)
+    found = robustness.worst_cases(params, args.scheme, robustness.OBJECTIVES, **scale)
+    first = next(iter(found.values()))
+    doc = {
+        "scheme": args.scheme,
+        "gains": tuning.scheme(args.scheme, params).as_dict(),
+        "box": robustness.PAPER_BOX.as_dict(),
+        "method": first.method,
+        "nominal": first.nominal,
+        "combined": first.combined,
+        "objectives": {obj: wc.as_dict() for obj, wc in found.items()},
+    }
+    text = json.dumps(_clean(doc), indent=2) + "\n"
+    write_all({out: lambda path: path.write_text(text, encoding="utf-8")})
+    print(json.dumps(_clean({obj: {"factors": wc.factors, "status": wc.metrics["status"],
+                                   "value": wc.value,
+                                   "combined": wc.combined["metrics"][obj]}
+                             for obj, wc in found.items()})))
+    return 0
+
+
+MC_COLUMNS = ("sample", "scheme", *robustness.PAPER_BOX.names, "status",
+              *robustness.METRIC_COLUMNS)
+
+
+def cmd_montecarlo(args) -> int:
+    out = Path(args.out)
+    check_out_file(out)
+    samples = _whole(args.samples, "--samples", 1)
+    seed = _whole(args.seed, "--seed", 0)
+    scale = _scale(args)
+    params = params_from_args(args)
+    t0 = time.perf_counter()
+    mc = robustness.montecarlo(params, samples, seed, **scale)
+    wall = time.perf_counter() - t0
+    frame = mark_undefined(mc.frame, robustness.METRIC_COLUMNS, mc.frame["status"])
+    write_all({out: csv_writer(frame[list(MC_COLUMNS)], index=False)})
+    summary = dict(mc.summary)
+    summary["wall_time_s"] = round(wall, 3)
+    print(json.dumps(_clean(summary)))
+    return 0
+
+
+def cmd_fe_inductance(args) -> int:
+    out = Path(args.out)
+    _check_out_dir(out)
+    params = params_from_args(args)
+    study = robustness.fe_inductance_study(params)
+    files = {}
+    for variant in robustness.FE_VARIANTS:
+        t5 = study.table5.loc[variant]
+        t5_csv = mark_undefined(t5, TABLE5_METRICS, t5["status"])[["status", *TABLE5_METRICS]]
+        t6 = study.table6.loc[variant]
+        t6_csv = t6.copy()
+        for who in ("manual", "matched"):
+            cols = [f"{who}_drop_rpm", f"{who}_recovery_s"]
+            t6_csv[cols] = mark_undefined(t6, cols, t6[f"{who}_status"])[cols]
+        files[out / f"table5_{variant}.csv"] = csv_writer(t5_csv)
+        files[out / f"table6_{variant}.csv"] = csv_writer(t6_csv)
+        files[out / f"table4_{variant}.csv"] = csv_writer(study.gains.loc[variant])
+    write_all(files)
+    findings = robustness.fe_findings(study)
+    print(json.dumps({"wrote": sorted(p.name for p in files), "out": str(out),
+                      "Ld_H": study.Ld, "Lq_H": study.Lq,
+                      "all_findings_hold": all(findings.values()),
+                      "findings": findings}))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the three commands to ``python -m spmsm``."""
+    p = subparsers.add_parser(
+        "worst-case", help="worst plant in the paper's perturbation box, for one scheme (JSON)")
+    p.add_argument("--scheme", required=True, choices=tuning.SCHEMES)
+    add_params_args(p)
+    add_scale_args(p)
+    p.add_argument("--out", required=True, metavar="worst.json")
+    p.set_defaults(func=cmd_worst_case)
+
+    p = subparsers.add_parser(
+        "montecarlo", help="random plants from the perturbation box under every scheme (CSV)")
+    p.add_argument("--samples", required=True, metavar="N", help="plants per scheme (>= 1)")
+    p.add_argument("--seed", required=True, metavar="S", help="seed of the draw (>= 0)")
+    add_params_args(p)
+    add_scale_args(p)
+    p.add_argument("--out", required=True, metavar="mc.csv")
+    p.set_defaults(func=cmd_montecarlo)
+
+    p = subparsers.add_parser(
+        "fe-inductance", help="Tables 5 and 6 with the Maxwell inductances (CSV per variant)")
+    add_params_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_fe_inductance)
