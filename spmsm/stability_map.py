@@ -193,9 +193,15 @@ def margin_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,
 def gain_margins(params: Parameters, gains: tuning.Gains, n_grid: int = N_GRID) -> dict[str, float]:
     """The margin columns of :func:`margin_map` for one arbitrary gain set
     (any ratio Ki/Kp): phase margins deg, gain margins dB, crossovers rad/s,
-    ``linear_stable``.  About 5 ms."""
-    row = margin_map(params, (1.0,), (1.0,), base=gains, n_grid=n_grid).iloc[0]
-    return {c: (bool(row[c]) if c == "linear_stable" else float(row[c])) for c in MARGIN_COLUMNS}
+    ``linear_stable``.  A few ms (two loop builds and two responses)."""
+    fr_i = frequency_response(loops.current_open_loop(params, gains), n_grid)
+    fr_w = frequency_response(loops.speed_open_loop(params, gains), n_grid)
+    mi, mw = margins_from_response(fr_i, (1.0,)), margins_from_response(fr_w, (1.0,))
+    stable = bool(closed_loop_stable(fr_i, (1.0,))[0] and closed_loop_stable(fr_w, (1.0,))[0])
+    return {"pm_current_deg": float(mi["pm_deg"][0]), "gm_current_dB": float(mi["gm_dB"][0]),
+            "wc_current_rad_s": float(mi["wc_rad_s"][0]),
+            "pm_speed_deg": float(mw["pm_deg"][0]), "gm_speed_dB": float(mw["gm_dB"][0]),
+            "wc_speed_rad_s": float(mw["wc_rad_s"][0]), "linear_stable": stable}
 
 
 def simulated_grid(params: Parameters, speed_scales: Sequence[float],

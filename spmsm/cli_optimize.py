@@ -1,0 +1,164 @@
+"""Sub-commands ``map`` and ``optimize`` (registered by :mod:`spmsm.cli`).
+
+``python -m spmsm map [--speed-scales A:B:N] [--current-scales A:B:N]
+[--pareto front.csv] --out map.csv``
+    The sweep of the gain scales on a large grid (default 50 x 40 = 2,000
+    points over speed 0.2-4, current 0.4-3) with the simulated metrics and the
+    discrete phase and gain margins of both loops
+    (:func:`spmsm.stability_map.stability_map`).  ``--pareto`` also writes the
+    non-dominated settled points in (load drop, overshoot, peak current).
+
+``python -m spmsm optimize [--objective F|itae] --out best.json``
+    The constrained continuous optimum (:func:`spmsm.optimize.optimize`) with
+    the paper grid's best for comparison, as JSON.
+
+Bad input: one line naming the option on stderr, exit status 2, no file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import optimize as opt
+from .cli import (UsageError, _scales, add_params_args, add_scale_args, check_out_file,
+                  csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
+from .simulate import STATUS_OK
+from .stability_map import EXTRA_METRICS, MARGIN_COLUMNS, stability_map, summary
+from .studies import SWEEP_COLUMNS
+
+DEFAULT_SPEED_SCALES = "0.2:4:50"
+DEFAULT_CURRENT_SCALES = "0.4:3:40"
+
+MAP_COLUMNS = (*SWEEP_COLUMNS, "stable", "status", *EXTRA_METRICS, *MARGIN_COLUMNS)
+"""Columns of map.csv: those of sweep.csv, ``stable`` and ``status``, the
+extra metrics and the margins."""
+
+_UNDEFINED = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F",
+              *EXTRA_METRICS, "pm_current_deg", "wc_current_rad_s", "pm_speed_deg",
+              "wc_speed_rad_s")
+
+
+def _positive_int(text: str, option: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise UsageError(f"option '{option}' must be a whole number (got '{text}')") from None
+    if n < 1:
+        raise UsageError(f"option '{option}' must be at least 1 (got '{text}')")
+    return n
+
+
+def _non_negative_int(text: str, option: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise UsageError(f"option '{option}' must be a whole number (got '{text}')") from None
+    if n < 0:
+        raise UsageError(f"option '{option}' must not be negative (got '{text}')")
+    return n
+
+
+def _out_path(text: str, option: str = "--out") -> Path:
+    path = Path(text)
+    if path.exists() and path.is_dir():
+        raise UsageError(f"option '{option}' must be a file name ('{path}' is a folder)")
+    return path
+
+
+def cmd_map(args) -> int:
+    out = Path(args.out)
+    check_out_file(out)
+    pareto_out = _out_path(args.pareto, "--pareto") if args.pareto else None
+    speed = _scales(args.speed_scales, "--speed-scales")
+    current = _scales(args.current_scales, "--current-scales")
+    scale = scale_from_args(args)
+    params = params_from_args(args)
+    t0 = time.perf_counter()
+    df = stability_map(params, speed, current, **scale)
+    seconds = time.perf_counter() - t0
+    table = mark_undefined(df, _UNDEFINED, df["status"])[list(MAP_COLUMNS)]
+    files = {out: csv_writer(table, index=False)}
+    info = summary(df)
+    if pareto_out is not None:
+        ok = df[df["status"] == STATUS_OK]
+        front = opt.pareto_front(ok, opt.PARETO_COLUMNS)
+        front_table = mark_undefined(front, _UNDEFINED, front["status"])[list(MAP_COLUMNS)]
+        files[pareto_out] = csv_writer(front_table, index=False)
+        info["pareto_points"] = int(len(front))
+    write_all(files)
+    info["seconds"] = round(seconds, 2)
+    print(json.dumps(info))
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    out = Path(args.out)
+    check_out_file(out)
+    try:
+        opt.check_objective(args.objective)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    maxiter = _positive_int(args.maxiter, "--maxiter")
+    popsize = _positive_int(args.popsize, "--popsize")
+    polish = _non_negative_int(args.polish_evals, "--polish-evals")
+    seed = _non_negative_int(args.seed, "--seed")
+    scale = scale_from_args(args)
+    params = params_from_args(args)
+    result = opt.optimize(params, args.objective, seed=seed, popsize=popsize, maxiter=maxiter,
+                          polish_evals=polish, **scale)
+    rep = opt.report(result, params)
+    pool = [result.evaluations[result.evaluations["feasible"]]]
+    cm = result.coarse_map
+    feasible = np.array([opt.violation(r, params.motor.iq_max) == 0.0 for _, r in cm.iterrows()],
+                        dtype=bool)
+    pool.append(cm[feasible])
+    front = opt.pareto_front(pd.concat(pool, ignore_index=True), opt.PARETO_COLUMNS)
+    rep["pareto_front_size"] = int(len(front))
+    text = json.dumps(rep, indent=2)
+    write_all({out: lambda path: path.write_text(text + "\n", encoding="utf-8")})
+    best, grid = rep["optimum"], rep["grid_best"]
+    col = rep["objective_column"]
+    print(json.dumps({"objective": rep["objective"], "optimum": best["metrics"][col],
+                      "grid_best": grid["metrics"][col],
+                      "improvement_over_grid_pct": rep["improvement_over_grid_pct"],
+                      "seconds": rep["seconds"]}))
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``map`` and ``optimize`` to the parser of :mod:`spmsm.cli`."""
+    p = subparsers.add_parser("map", help="stability and performance map: sweep metrics "
+                                          "with the phase margins of both loops")
+    add_params_args(p)
+    p.add_argument("--speed-scales", default=DEFAULT_SPEED_SCALES, metavar="START:STOP:N",
+                   help=f"speed-loop gain scales (default {DEFAULT_SPEED_SCALES})")
+    p.add_argument("--current-scales", default=DEFAULT_CURRENT_SCALES, metavar="START:STOP:N",
+                   help=f"current-loop gain scales (default {DEFAULT_CURRENT_SCALES})")
+    p.add_argument("--pareto", default=None, metavar="front.csv",
+                   help="also write the non-dominated settled points in "
+                        "(load_drop_rpm, overshoot_pct, iq_peak_A)")
+    p.add_argument("--out", required=True, metavar="map.csv")
+    add_scale_args(p)
+    p.set_defaults(func=cmd_map)
+
+    p = subparsers.add_parser("optimize", help="constrained continuous optimum of the gains "
+                                               "against the paper grid's best, as JSON")
+    add_params_args(p)
+    p.add_argument("--objective", default="F", metavar="F|itae",
+                   help="F (Eq. 14, default) or itae (ITAE of the speed error under the load)")
+    p.add_argument("--maxiter", default="30", metavar="N",
+                   help="differential-evolution generations (30)")
+    p.add_argument("--popsize", default="10", metavar="N",
+                   help="population per decision variable (10, i.e. 40 per generation)")
+    p.add_argument("--polish-evals", default="250", metavar="N",
+                   help="Nelder-Mead evaluations after the evolution (250; 0 for none)")
+    p.add_argument("--seed", default="1", metavar="N", help="random seed (1)")
+    p.add_argument("--out", required=True, metavar="best.json")
+    add_scale_args(p)
+    p.set_defaults(func=cmd_optimize)
