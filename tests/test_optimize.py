@@ -1,0 +1,237 @@
+"""Stability map, constrained optimum and Pareto front (issue 4, items 1-2)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from spmsm import loops, optimize as opt, stability_map as sm, studies, tuning
+from spmsm.parameters import PAPER
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# a grid across the speed-loop stability boundary (a ~ 3.2-4 at these b)
+SPEED = np.round(np.linspace(0.2, 4.0, 12), 12)
+CURRENT = (0.4, 1.0, 2.0, 3.0)
+
+
+def spmsm(*args):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "spmsm", *args], capture_output=True,
+                          text=True, cwd=ROOT, env=env, timeout=300)
+
+
+@functools.lru_cache(maxsize=None)
+def small_map() -> pd.DataFrame:
+    return sm.stability_map(PAPER, SPEED, CURRENT)
+
+
+@functools.lru_cache(maxsize=None)
+def small_optimum(objective: str) -> opt.Result:
+    return opt.optimize(PAPER, objective, popsize=5, maxiter=6, polish_evals=60, coarse=(8, 6))
+
+
+# -- fast margins --------------------------------------------------------------
+@pytest.mark.parametrize("a,b", [(0.3, 0.5), (1.0, 1.0), (1.4, 1.2), (2.6, 2.2), (3.3, 2.0)])
+def test_fast_margins_agree_with_loops(a, b):
+    mm = sm.margin_map(PAPER, (a,), (b,)).iloc[0]
+    g = tuning.matched(PAPER).scaled(a, b)
+    wi, pmi, _, gmi = loops.stability_margins(loops.current_open_loop(PAPER, g))
+    ww, pmw, _, gmw = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    assert mm["pm_current_deg"] == pytest.approx(pmi, abs=0.5)
+    assert mm["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
+    assert mm["gm_current_dB"] == pytest.approx(gmi, abs=0.05)
+    assert mm["gm_speed_dB"] == pytest.approx(gmw, abs=0.05)
+    assert mm["wc_current_rad_s"] == pytest.approx(wi, rel=1e-3)
+    assert mm["wc_speed_rad_s"] == pytest.approx(ww, rel=1e-3)
+
+
+def test_fast_margins_of_unscaled_ratios_agree():
+    """The optimiser's margins for gains off the scaled family (other Ki/Kp)."""
+    g = tuning.Gains(Kpi=55.0, Kii=76000.0, Kpw=1.26, Kiw=590.0)
+    m = sm.gain_margins(PAPER, g)
+    _, pmi, _, _ = loops.stability_margins(loops.current_open_loop(PAPER, g))
+    _, pmw, _, _ = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    assert m["pm_current_deg"] == pytest.approx(pmi, abs=0.5)
+    assert m["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
+
+
+def test_margin_scaling_of_the_current_loop():
+    """L_b = b L_1: the gain margin falls by exactly 20 log10 b."""
+    mm = sm.margin_map(PAPER, (1.0,), (1.0, 2.0))
+    assert mm["gm_current_dB"][0] - mm["gm_current_dB"][1] == pytest.approx(
+        20 * math.log10(2.0), abs=1e-9)
+
+
+# -- the map -------------------------------------------------------------------
+def test_map_carries_the_sweep_unchanged():
+    df = small_map()
+    sw = studies.sweep(PAPER, SPEED, CURRENT)
+    pd.testing.assert_frame_equal(df[sw.columns], sw)
+    for col in ("pm_current_deg", "pm_speed_deg", "gm_speed_dB", "linear_stable"):
+        assert col in df
+
+
+def test_map_covers_both_sides_of_the_boundary():
+    df = small_map()
+    assert df["stable"].any() and (~df["stable"]).any()
+
+
+def test_map_margins_consistent_with_simulation():
+    """What holds on the 2,000-point map too: the discrete speed loop loses
+    stability with its crossover reaching Nyquist, so the phase margin goes to
+    0 and then is undefined (|L| >= 1 up to Nyquist) with a negative gain
+    margin -- it never goes negative.  Every run that diverges has a speed
+    phase margin below 1 deg or none; every point with both margins >= 1 deg
+    and linearly stable settles; every gain margin below -0.1 dB diverges."""
+    df = small_map()
+    pm = df[["pm_current_deg", "pm_speed_deg"]]
+    assert not (pm < 0).any().any()
+    unstable = df[df["status"] == "unstable"]
+    assert len(unstable) > 0
+    assert ((unstable["pm_speed_deg"] < 1.0) | unstable["pm_speed_deg"].isna()).all()
+    good = df[df["linear_stable"] & (pm >= 1.0).all(axis=1)]
+    assert len(good) > 0 and (good["status"] == "ok").all()
+    assert (df.loc[df["gm_speed_dB"] < -0.1, "status"] == "unstable").all()
+    assert ((df["gm_speed_dB"] < 0) == df["pm_speed_deg"].isna()).all()
+    assert (df["pm_current_deg"] > 40).all()       # the current loop stays robust here
+
+
+# -- the optimum -----------------------------------------------------------------
+@pytest.mark.parametrize("objective", ["F", "itae"])
+def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
+    res = small_optimum(objective)
+    col = opt.OBJECTIVES[objective]
+    sw = sm.simulated_grid(PAPER, studies.reference.SWEEP_SPEED_SCALES,
+                           studies.reference.SWEEP_CURRENT_SCALES)
+    grid_value = sw.loc[sw["status"] == "ok", col].min()
+    assert res.grid_best[col] == pytest.approx(grid_value, rel=1e-12)
+    best = res.best
+    assert best[col] < grid_value
+    assert best["status"] == "ok"
+    assert best["pm_current_deg"] >= opt.MIN_PM_DEG
+    assert best["pm_speed_deg"] >= opt.MIN_PM_DEG
+    assert best["iq_peak_A"] <= PAPER.motor.iq_max
+    assert best["linear_stable"]
+    # the reported margins are those of loops.stability_margins
+    g = tuning.Gains(best["Kpi"], best["Kii"], best["Kpw"], best["Kiw"])
+    _, pmw, _, _ = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    assert best["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
+    # and its metrics are those of a fresh simulation of its gains
+    from spmsm.simulate import simulate
+    assert simulate(PAPER, g).metrics[col] == pytest.approx(best[col], rel=1e-12)
+    # never worse than the coarse start
+    assert best[col] <= res.start[col]
+
+
+def test_optimum_is_deterministic():
+    a = small_optimum("F").best
+    b = opt.optimize(PAPER, "F", popsize=5, maxiter=6, polish_evals=60, coarse=(8, 6)).best
+    assert (a[["Kpi", "Kii", "Kpw", "Kiw", "F"]] == b[["Kpi", "Kii", "Kpw", "Kiw", "F"]]).all()
+
+
+def test_violation_rules():
+    row = {"status": "ok", "pm_current_deg": 40.0, "pm_speed_deg": 30.0, "iq_peak_A": 20.0,
+           "linear_stable": True}
+    assert opt.violation(row, 20.0) == 0.0
+    assert opt.violation({**row, "pm_speed_deg": 15.0}, 20.0) == pytest.approx(0.5)
+    assert opt.violation({**row, "iq_peak_A": 22.0}, 20.0) == pytest.approx(0.1)
+    assert opt.violation({**row, "pm_speed_deg": math.nan}, 20.0) > 1.0
+    assert opt.violation({**row, "status": "not_settled"}, 20.0) == math.inf
+    with pytest.raises(ValueError, match="--objective"):
+        opt.check_objective("ise")
+
+
+# -- Pareto ----------------------------------------------------------------------
+def _check_front(df: pd.DataFrame, front: pd.DataFrame, cols) -> None:
+    v = df[cols].to_numpy(float)
+    f = front[cols].to_numpy(float)
+    for i in range(len(f)):                               # non-dominated
+        assert not any(opt.dominates(v[j], f[i]) for j in range(len(v)))
+    members = set(front.index)
+    for idx, row in df.iterrows():                        # the rest dominated by a member
+        if idx in members:
+            continue
+        p = row[cols].to_numpy(float)
+        assert any(opt.dominates(q, p) for q in f), idx
+
+
+def test_pareto_front_synthetic():
+    rng = np.random.default_rng(3)
+    df = pd.DataFrame(rng.integers(0, 6, size=(300, 3)).astype(float), columns=list("xyz"))
+    front = opt.pareto_front(df, list("xyz"))
+    assert 0 < len(front) < len(df)
+    _check_front(df, front, list("xyz"))
+    # an exact duplicate of a member is kept, not dropped
+    dup = pd.concat([df, df.loc[[front.index[0]]]], ignore_index=True)
+    assert len(opt.pareto_front(dup, list("xyz"))) == len(front) + 1
+
+
+def test_pareto_front_of_the_map():
+    ok = small_map()[small_map()["status"] == "ok"]
+    cols = list(opt.PARETO_COLUMNS)
+    front = opt.pareto_front(ok, cols)
+    assert 0 < len(front) < len(ok)
+    _check_front(ok, front, cols)
+
+
+# -- command line ------------------------------------------------------------------
+def test_cli_map(tmp_path):
+    out, front = tmp_path / "map.csv", tmp_path / "front.csv"
+    r = spmsm("map", "--speed-scales", "0.5:4:8", "--current-scales", "0.5:3:3",
+              "--out", str(out), "--pareto", str(front), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    df = pd.read_csv(out)
+    assert len(df) == info["points"] == 24
+    for col in ("stable", "pm_current_deg", "pm_speed_deg", "F", "speed_scale", "status"):
+        assert col in df.columns
+    assert list(df.columns[:11]) == list(studies.SWEEP_COLUMNS)
+    assert info["stable_share"] == pytest.approx(df["stable"].mean())
+    assert 0 < info["stable_share"] < 1
+    assert len(pd.read_csv(front)) == info["pareto_points"] > 0
+    assert not (df == "").any().any() and not df.drop(columns=["gm_current_dB",
+                                                              "gm_speed_dB"]).isna().any().any()
+
+
+def test_cli_optimize(tmp_path):
+    out = tmp_path / "best.json"
+    r = spmsm("optimize", "--objective", "itae", "--maxiter", "2", "--popsize", "3",
+              "--polish-evals", "10", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rep = json.loads(out.read_text())
+    assert rep["objective"] == "itae"
+    best, grid = rep["optimum"], rep["grid_best"]
+    assert set(best["gains"]) == {"Kpi", "Kii", "Kpw", "Kiw"}
+    assert {"speed_scale", "current_scale", "current_ratio", "speed_ratio"} <= set(best["scales"])
+    assert best["margins"]["pm_speed_deg"] >= 30 and best["margins"]["pm_current_deg"] >= 30
+    assert best["metrics"]["itae_load"] < grid["metrics"]["itae_load"]
+    assert grid["scales"] == {"speed_scale": pytest.approx(grid["gains"]["Kpw"] / 0.75),
+                              "current_scale": pytest.approx(grid["gains"]["Kpi"] / 41.0)}
+    assert rep["pareto_front_size"] >= 1
+
+
+@pytest.mark.parametrize("args,option", [
+    (["optimize", "--objective", "ise"], "--objective"),
+    (["optimize", "--workers", "0"], "--workers"),
+    (["optimize", "--maxiter", "x"], "--maxiter"),
+    (["map", "--speed-scales", "1:2"], "--speed-scales"),
+    (["map", "--current-scales", "-1:3:4"], "--current-scales"),
+    (["map", "--workers", "0"], "--workers"),
+])
+def test_cli_bad_input(tmp_path, args, option):
+    out = tmp_path / ("x.json" if args[0] == "optimize" else "x.csv")
+    r = spmsm(*args, "--out", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and option in lines[0]
+    assert not out.exists() and list(tmp_path.iterdir()) == []
