@@ -17,7 +17,6 @@ Bad input: one line naming the option on stderr, exit status 2, no file.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path

@@ -52,10 +52,10 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import differential_evolution, minimize
 
-from . import reference, studies, tuning
+from . import reference, tuning
 from .parameters import PAPER, Parameters
 from .simulate import STATUS_OK, simulate_batch
-from .stability_map import EXTRA_METRICS, MARGIN_COLUMNS, gain_margins, stability_map
+from .stability_map import MARGIN_COLUMNS, gain_margins, stability_map
 
 OBJECTIVES = {"F": "F", "itae": "itae_load"}
 """Objective name -> metric column."""
@@ -95,7 +95,7 @@ def gains_of(x: Sequence[float], base: tuning.Gains) -> tuning.Gains:
 def violation(row: pd.Series | dict, iq_max: float, min_pm_deg: float = MIN_PM_DEG) -> float:
     """Sum of the relative constraint violations of one evaluated point (0 when
     feasible): phase margins below ``min_pm_deg`` (per 30 deg; an undefined
-    margin counts as 180 deg short), ``iq_peak_A`` above ``iq_max`` (per
+    margin counts as -180 deg), ``iq_peak_A`` above ``iq_max`` (per
     iq_max) and 1 if a loop is linearly unstable.  Infinite if the run did
     not settle."""
     if row["status"] != STATUS_OK:
@@ -103,7 +103,8 @@ def violation(row: pd.Series | dict, iq_max: float, min_pm_deg: float = MIN_PM_D
     v = 0.0
     for col in ("pm_current_deg", "pm_speed_deg"):
         pm = row[col]
-        v += (180.0 + min_pm_deg) / 30.0 if not np.isfinite(pm) else max(0.0, min_pm_deg - pm) / 30.0
+        pm = pm if np.isfinite(pm) else -180.0
+        v += max(0.0, min_pm_deg - pm) / 30.0
     v += max(0.0, row["iq_peak_A"] - iq_max) / iq_max
     if not row["linear_stable"]:
         v += 1.0
@@ -148,7 +149,9 @@ class Evaluator:
                 if not math.isfinite(v):
                     score = FAILED
                 else:
-                    score = rec[column] / self.reference_value + (PENALTY * (1.0 + v) if v > 0 else 0.0)
+                    score = rec[column] / self.reference_value
+                    if v > 0:
+                        score += PENALTY * (1.0 + v)
                 rec["score"] = score
                 self._cache[k] = score
                 self.history.append(rec)
