@@ -36,6 +36,10 @@ the helpers of this module (``add_params_args``, ``params_from_args``,
 ``check_out_file``, ``mark_undefined``, ``UsageError``)."""
 
 
+SWEEP_MARGINS = ("pm_current_deg", "pm_speed_deg", "gm_current_dB", "gm_speed_dB")
+"""Discrete-time margins of both loops that ``sweep`` adds to each point."""
+
+
 class UsageError(Exception):
     """Bad command-line input: reported in one line, exit status 2."""
 
@@ -152,7 +156,7 @@ def csv_writer(df: pd.DataFrame, **kw) -> Callable[[Path], None]:
     return lambda path: df.to_csv(path, float_format="%.10g", **kw)
 
 
-def _check_out_dir(path: Path) -> None:
+def check_out_dir(path: Path) -> None:
     if path.exists() and not path.is_dir():
         raise UsageError(f"option '--out' must be a folder (a file '{path}' is in the way)")
 
@@ -177,7 +181,7 @@ def _metrics_json(metrics: dict) -> str:
 # -- commands -------------------------------------------------------------------
 def cmd_tables(args) -> int:
     out = Path(args.out)
-    _check_out_dir(out)
+    check_out_dir(out)
     params = params_from_args(args)
     t4 = studies.table4(params)
     t5 = studies.table5(params)
@@ -195,9 +199,14 @@ def cmd_tables(args) -> int:
     return 0
 
 
-def _sweep_csv(sw: pd.DataFrame) -> pd.DataFrame:
+def _sweep_csv(sw: pd.DataFrame, extra: Sequence[str] = ()) -> pd.DataFrame:
     metric_cols = ["overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F"]
-    return mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable"]]
+    out = mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable",
+                                                         *extra]]
+    for col in extra:              # a margin is undefined where its crossing does not exist
+        if out[col].isna().any():
+            out[col] = [f"{v:.10g}" if v == v else "no_crossing" for v in out[col]]
+    return out
 
 
 def cmd_sweep(args) -> int:
@@ -209,7 +218,10 @@ def cmd_sweep(args) -> int:
     current = _scales(args.current_scales, "--current-scales") if args.current_scales else \
         reference.SWEEP_CURRENT_SCALES
     sw = studies.sweep(params, speed, current, **scale_from_args(args))
-    write_all({out: csv_writer(_sweep_csv(sw), index=False)})
+    from .stability_map import margin_map
+    margins = margin_map(params, speed, current)      # discrete-time loop margins
+    sw = pd.concat([sw, margins[list(SWEEP_MARGINS)]], axis=1)
+    write_all({out: csv_writer(_sweep_csv(sw, SWEEP_MARGINS), index=False)})
     ok = sw[sw["status"] == "ok"]
     summary = {"points": len(sw), "stable": int(sw["stable"].sum()),
                "settled": len(ok)}
@@ -240,7 +252,13 @@ def cmd_bench(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+CORE_COMMANDS = ("tables", "simulate", "sweep", "bench", "book")
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``command`` one of :data:`CORE_COMMANDS`, the modules
+    of :data:`EXTRA_COMMANDS` (which load python-control and scipy) are not
+    imported, so that those commands start quickly."""
     parser = _Parser(prog="python -m spmsm",
                      description="Reproduce and extend the SPMSM parameter-matched PI study.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -275,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=20, help="timed single runs (20)")
     p.set_defaults(func=cmd_bench)
 
-    for name in EXTRA_COMMANDS:
+    for name in EXTRA_COMMANDS if command not in CORE_COMMANDS else ():
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -296,7 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(next((a for a in argv if not a.startswith("-")), None))
     try:
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)

@@ -20,8 +20,8 @@ from urllib.parse import urlsplit
 import pandas as pd
 
 from . import robustness, tuning
-from .cli import (UsageError, add_params_args, add_scale_args, check_out_file, csv_writer,
-                  mark_undefined, params_from_args, scale_from_args, write_all)
+from .cli import (UsageError, add_params_args, add_scale_args, check_out_dir, check_out_file,
+                  csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
 from .simulate import TABLE5_METRICS
 
 
@@ -66,11 +66,6 @@ def _scale(args) -> dict:
     scale = scale_from_args(args)
     _check_scheduler(args.scheduler)
     return scale
-
-
-def _check_out_dir(path: Path) -> None:
-    if path.exists() and not path.is_dir():
-        raise UsageError(f"option '--out' must be a folder (a file '{path}' is in the way)")
 
 
 def _clean(value: Any) -> Any:
@@ -134,7 +129,7 @@ def cmd_montecarlo(args) -> int:
 
 def cmd_fe_inductance(args) -> int:
     out = Path(args.out)
-    _check_out_dir(out)
+    check_out_dir(out)
     params = params_from_args(args)
     study = robustness.fe_inductance_study(params)
     files = {}

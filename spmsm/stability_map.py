@@ -207,20 +207,10 @@ def gain_margins(params: Parameters, gains: tuning.Gains, n_grid: int = N_GRID) 
 def simulated_grid(params: Parameters, speed_scales: Sequence[float],
                    current_scales: Sequence[float], base: tuning.Gains | None = None,
                    **scale) -> pd.DataFrame:
-    """The rows of :func:`spmsm.studies.sweep` (same columns, same order,
-    same numbers) plus the metrics :data:`EXTRA_METRICS`, from one batch.
-
-    ``studies.sweep`` keeps only the Eq. 14 metrics; the map also needs the
-    peak current and the ITAE, so the batch is assembled here the same way.
-    """
-    base = tuning.matched(params) if base is None else base
-    grid = [(float(a), float(b)) for a in speed_scales for b in current_scales]
-    gains = [base.scaled(a, b) for a, b in grid]
-    df = simulate_batch(params, gains, **scale)
-    out = pd.DataFrame(grid, columns=["speed_scale", "current_scale"])
-    out = pd.concat([out, pd.DataFrame([g.as_dict() for g in gains]), df], axis=1)
-    out["stable"] = df["status"] != "unstable"
-    return out[[*studies.SWEEP_COLUMNS, "stable", "status", *EXTRA_METRICS]]
+    """The rows of :func:`spmsm.studies.sweep` (which carry every metric,
+    :data:`EXTRA_METRICS` among them)."""
+    return studies.sweep(params, [float(a) for a in speed_scales],
+                         [float(b) for b in current_scales], base, **scale)
 
 
 def stability_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,),

@@ -121,8 +121,8 @@ def sweep(params: Parameters = PAPER,
           base: tuning.Gains | None = None, **scale) -> pd.DataFrame:
     """The local sweep of Section 3.2: the matched gains (or ``base``) with the
     speed-loop pair scaled by each ``speed_scales`` and the current-loop pair
-    by each ``current_scales``; F of Eq. 14 for each point, plus ``stable``
-    and ``status``.  ``scale``: workers/scheduler options (see
+    by each ``current_scales``; F of Eq. 14 for each point, ``stable`` and
+    ``status``, then every other metric of the run (peak current, ITAE, ...).  ``scale``: workers/scheduler options (see
     :mod:`spmsm.scaleout`), which never change a result."""
     base = tuning.matched(params) if base is None else base
     grid = [(a, b) for a in speed_scales for b in current_scales]
@@ -131,7 +131,8 @@ def sweep(params: Parameters = PAPER,
     out = pd.DataFrame(grid, columns=["speed_scale", "current_scale"])
     out = pd.concat([out, pd.DataFrame([g.as_dict() for g in gains]), df], axis=1)
     out["stable"] = df["status"] != "unstable"
-    return out[[*SWEEP_COLUMNS, "stable", "status"]]
+    others = [c for c in df.columns if c not in SWEEP_COLUMNS and c != "status"]
+    return out[[*SWEEP_COLUMNS, "stable", "status", *others]]
 
 
 def sweep_best(df: pd.DataFrame) -> pd.Series:
