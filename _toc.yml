@@ -9,5 +9,6 @@ chapters:
   - file: book/04_nominal
   - file: book/05_perturbation
   - file: book/06_sweep
+  - file: book/07_beyond
   - file: book/audit
   - file: book/references
