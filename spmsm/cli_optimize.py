@@ -43,23 +43,15 @@ _UNDEFINED = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A",
               "wc_speed_rad_s")
 
 
-def _positive_int(text: str, option: str) -> int:
+def _whole_number(text: str, option: str, minimum: int) -> int:
+    """``text`` as an int >= ``minimum``, or a one-line UsageError naming ``option``."""
     try:
         n = int(text)
     except ValueError:
         raise UsageError(f"option '{option}' must be a whole number (got '{text}')") from None
-    if n < 1:
-        raise UsageError(f"option '{option}' must be at least 1 (got '{text}')")
-    return n
-
-
-def _non_negative_int(text: str, option: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise UsageError(f"option '{option}' must be a whole number (got '{text}')") from None
-    if n < 0:
-        raise UsageError(f"option '{option}' must not be negative (got '{text}')")
+    if n < minimum:
+        rule = "must not be negative" if minimum == 0 else f"must be at least {minimum}"
+        raise UsageError(f"option '{option}' {rule} (got '{text}')")
     return n
 
 
@@ -103,10 +95,10 @@ def cmd_optimize(args) -> int:
         opt.check_objective(args.objective)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    maxiter = _positive_int(args.maxiter, "--maxiter")
-    popsize = _positive_int(args.popsize, "--popsize")
-    polish = _non_negative_int(args.polish_evals, "--polish-evals")
-    seed = _non_negative_int(args.seed, "--seed")
+    maxiter = _whole_number(args.maxiter, "--maxiter", 1)
+    popsize = _whole_number(args.popsize, "--popsize", 1)
+    polish = _whole_number(args.polish_evals, "--polish-evals", 0)
+    seed = _whole_number(args.seed, "--seed", 0)
     scale = scale_from_args(args)
     params = params_from_args(args)
     result = opt.optimize(params, args.objective, seed=seed, popsize=popsize, maxiter=maxiter,

@@ -54,7 +54,7 @@ from scipy.optimize import differential_evolution, minimize
 
 from . import reference, tuning
 from .parameters import PAPER, Parameters
-from .simulate import STATUS_OK, simulate_batch
+from .simulate import REPORTED_METRICS, STATUS_OK, simulate_batch
 from .stability_map import MARGIN_COLUMNS, gain_margins, stability_map
 
 OBJECTIVES = {"F": "F", "itae": "itae_load"}
@@ -71,8 +71,7 @@ PENALTY = 1.0e3
 FAILED = 1.0e6
 """Objective of a run that does not settle."""
 
-METRIC_COLUMNS = ("start_time_s", "overshoot_pct", "load_drop_rpm", "recovery_time_s",
-                  "iq_error_A", "iq_peak_A", "u_peak_V", "itae_load", "F")
+METRIC_COLUMNS = REPORTED_METRICS
 
 PARETO_COLUMNS = ("load_drop_rpm", "overshoot_pct", "iq_peak_A")
 

@@ -36,14 +36,11 @@ import pandas as pd
 from . import reference, studies, tuning
 from .parameters import ParameterError, Parameters
 from .scaleout import run_rows_chunked
-from .simulate import (STATUS_NOT_SETTLED, STATUS_OK, STATUS_UNSTABLE, TABLE5_METRICS,
-                       Perturbation, check_perturbation, scenario_rows)
+from .simulate import (REPORTED_METRICS, STATUS_NOT_SETTLED, STATUS_OK, STATUS_UNSTABLE,
+                       TABLE5_METRICS, Perturbation, check_perturbation, scenario_rows)
 
-METRIC_COLUMNS = ("start_time_s", "overshoot_pct", "load_drop_rpm", "recovery_time_s",
-                  "iq_error_A", "iq_peak_A", "u_peak_V", "itae_load", "F")
-"""The metrics reported per scenario: Table 5's five (s, %, r/min, s, A), the
-peak |i_q| (A), the peak voltage magnitude (V), the ITAE of the speed error
-over the load window and F of Eq. 14."""
+METRIC_COLUMNS = REPORTED_METRICS
+"""The metrics reported per scenario (:data:`spmsm.simulate.REPORTED_METRICS`)."""
 
 OBJECTIVES = ("load_drop_rpm", "recovery_time_s")
 """What :func:`worst_case` maximises: load drop, r/min, and recovery time, s

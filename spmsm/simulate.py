@@ -33,6 +33,10 @@ PERTURB_ALIASES = {"Ldq": ("Ld", "Lq")}
 
 TABLE5_METRICS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
                   "recovery_time_s", "iq_error_A")
+REPORTED_METRICS = (*TABLE5_METRICS, "iq_peak_A", "u_peak_V", "itae_load", "F")
+"""The metrics the studies beyond the paper report per scenario: Table 5's
+five (s, %, r/min, s, A), the peak |i_q| (A), the peak |u| (V), the ITAE of
+the speed error over the load window (r/min s^2) and F of Eq. 14."""
 STATUS_OK, STATUS_UNSTABLE, STATUS_NOT_SETTLED = "ok", "unstable", "not_settled"
 
 Perturbation = Mapping[str, float]
