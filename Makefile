@@ -29,9 +29,9 @@ test: $(STAMP)
 # and build $(BOOK_OUT)/_build/html; book/ is left as it is.
 book: $(STAMP)
 ifeq ($(strip $(PARAMS)),)
-	$(PY) -m spmsm.book --golden
+	$(PY) -m spmsm book --golden
 else
-	$(PY) -m spmsm.book -f $(PARAMS) --out $(BOOK_OUT)
+	$(PY) -m spmsm book -f $(PARAMS) --out $(BOOK_OUT)
 endif
 
 bench: $(STAMP)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import functools
 
-from spmsm import studies
-from spmsm.parameters import PAPER
+from spmsm.studies import tables as studies
+from spmsm.model.parameters import PAPER
 
 
 @functools.lru_cache(maxsize=None)

@@ -5,9 +5,9 @@ import numba
 import numpy as np
 import pandas as pd
 
-from spmsm import tuning
-from spmsm.parameters import PAPER
-from spmsm.simulate import simulate, simulate_batch
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
+from spmsm.sim.run import simulate, simulate_batch
 
 
 def _scenarios():

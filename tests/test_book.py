@@ -43,7 +43,7 @@ SANITIZE = ROOT / "tests" / "nbval_sanitize.cfg"
 INJECTED = "injected-parameters"
 
 sys.path.insert(0, str(ROOT))
-from spmsm import book as spbook  # noqa: E402
+from spmsm.report import book as spbook  # noqa: E402
 
 
 # -- helpers -----------------------------------------------------------------

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from spmsm import tuning
-from spmsm.controller import anti_windup, pi_step
-from spmsm.parameters import PAPER
-from spmsm.simulate import simulate
+from spmsm.control import tuning
+from spmsm.control.pi import anti_windup, pi_step
+from spmsm.model.parameters import PAPER
+from spmsm.sim.run import simulate
 
 Kp, Ki, T = 2.0, 100.0, 1e-3
 

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from spmsm import studies, tuning
-from spmsm.parameters import PAPER, from_flat
-from spmsm.simulate import TABLE5_METRICS, simulate
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER, from_flat
+from spmsm.sim.run import TABLE5_METRICS, simulate
 
 
 @pytest.mark.parametrize("params", [PAPER, from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3})],

@@ -2,8 +2,11 @@
 
 import pytest
 
-from spmsm import reference, studies, tuning
-from spmsm.parameters import PAPER
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
 
 from helpers import paper_sweep, table5, table6
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from spmsm import loops
-from spmsm.controller import INTEGRATOR_CODES, pi_step
-from spmsm.parameters import PAPER
-from spmsm.rated import torque_constant
-from spmsm.tuning import MANUAL, matched, scheme
+from spmsm.control import loops
+from spmsm.control.pi import INTEGRATOR_CODES, pi_step
+from spmsm.model.parameters import PAPER
+from spmsm.model.rated import torque_constant
+from spmsm.control.tuning import MANUAL, matched, scheme
 
 M = PAPER.motor
 TSI, TSW = PAPER.timing.Tsi, PAPER.timing.Tsw
@@ -168,7 +168,7 @@ def test_locked_rotor_step_matches_analytic():
 
 
 def test_open_loop_steady_state_is_held():
-    from spmsm.plant import steady_state
+    from spmsm.model.plant import steady_state
     w = 100.0
     ss = steady_state(M, w, 0.0, 5.0)
     df = loops.open_loop_run(M, ss.u_d, ss.u_q, ss.T_L, t_end=0.01, h=1e-5,

@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from spmsm import metrics, tuning
-from spmsm.parameters import PAPER
-from spmsm.simulate import simulate
+from spmsm.sim import metrics
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
+from spmsm.sim.run import simulate
 
 
 def test_sustained_band_entry_interpolates_the_last_crossing():

@@ -14,8 +14,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from spmsm import loops, optimize as opt, stability_map as sm, studies, tuning
-from spmsm.parameters import PAPER
+from spmsm.paper import inputs
+from spmsm.control import loops
+from spmsm.studies import optimize as opt
+from spmsm.studies import stability_map as sm
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -111,8 +116,8 @@ def test_map_margins_consistent_with_simulation():
 def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
     res = small_optimum(objective)
     col = opt.OBJECTIVES[objective]
-    sw = sm.simulated_grid(PAPER, studies.reference.SWEEP_SPEED_SCALES,
-                           studies.reference.SWEEP_CURRENT_SCALES)
+    sw = sm.simulated_grid(PAPER, inputs.SWEEP_SPEED_SCALES,
+                           inputs.SWEEP_CURRENT_SCALES)
     grid_value = sw.loc[sw["status"] == "ok", col].min()
     assert res.grid_best[col] == pytest.approx(grid_value, rel=1e-12)
     best = res.best
@@ -127,7 +132,7 @@ def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
     _, pmw, _, _ = loops.stability_margins(loops.speed_open_loop(PAPER, g))
     assert best["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
     # and its metrics are those of a fresh simulation of its gains
-    from spmsm.simulate import simulate
+    from spmsm.sim.run import simulate
     assert simulate(PAPER, g).metrics[col] == pytest.approx(best[col], rel=1e-12)
     # never worse than the coarse start
     assert best[col] <= res.start[col]

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from spmsm import parameters as P
+from spmsm.model import parameters as P
 
 
 def test_defaults_are_the_papers():

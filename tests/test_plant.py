@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from spmsm import plant, tuning
-from spmsm.loops import open_loop_run
-from spmsm.parameters import PAPER, from_flat
-from spmsm.simulate import simulate
+from spmsm.model import plant
+from spmsm.control import tuning
+from spmsm.control.loops import open_loop_run
+from spmsm.model.parameters import PAPER, from_flat
+from spmsm.sim.run import simulate
 
 
 def _run(state, u_q, motor, h, n, locked=False):

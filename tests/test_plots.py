@@ -12,9 +12,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from spmsm import plots, reference, studies, tuning  # noqa: E402
-from spmsm.parameters import PAPER  # noqa: E402
-from spmsm.simulate import simulate  # noqa: E402
+from spmsm.paper import inputs
+from spmsm.report import figures as plots
+from spmsm.paper import printed as reference
+from spmsm.studies import tables as studies
+from spmsm.control import tuning  # noqa: E402
+from spmsm.model.parameters import PAPER  # noqa: E402
+from spmsm.sim.run import simulate  # noqa: E402
 
 UNIT = re.compile(r"\([^()]*\S[^()]*\)\s*$")  # label ends with "(unit)"
 

@@ -14,9 +14,14 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from spmsm import optimize, plots_beyond, reference, robustness, studies  # noqa: E402
-from spmsm.parameters import PAPER  # noqa: E402
-from spmsm.stability_map import stability_map  # noqa: E402
+from spmsm.paper import inputs
+from spmsm.studies import optimize
+from spmsm.report import figures_beyond as plots_beyond
+from spmsm.paper import printed as reference
+from spmsm.studies import robustness
+from spmsm.studies import tables as studies  # noqa: E402
+from spmsm.model.parameters import PAPER  # noqa: E402
+from spmsm.studies.stability_map import stability_map  # noqa: E402
 
 UNIT = re.compile(r"\([^()]*\S[^()]*\)\s*$")  # label ends with "(unit)"
 
@@ -77,7 +82,7 @@ def test_map_heatmaps_labels_boundary_and_paper_grid(small_map):
 
 def test_paper_grid_rectangle_spans_the_papers_scales():
     r = plots_beyond.paper_grid_rectangle()
-    assert r.get_x() == pytest.approx(min(reference.SWEEP_SPEED_SCALES)) == pytest.approx(0.6)
+    assert r.get_x() == pytest.approx(min(inputs.SWEEP_SPEED_SCALES)) == pytest.approx(0.6)
     assert r.get_x() + r.get_width() == pytest.approx(1.4)
     assert r.get_y() == pytest.approx(0.8)
     assert r.get_y() + r.get_height() == pytest.approx(1.2)

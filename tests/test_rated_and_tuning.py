@@ -2,8 +2,10 @@ import math
 
 import pytest
 
-from spmsm import rated, reference, tuning
-from spmsm.parameters import PAPER, Timing, from_flat
+from spmsm.model import rated
+from spmsm.paper import printed as reference
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER, Timing, from_flat
 
 
 def test_rated_torque_eq1():

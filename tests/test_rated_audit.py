@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from spmsm import rated_audit as ra
-from spmsm.parameters import PAPER
-from spmsm.reference import RATED_POINT
+from spmsm.studies import rated_audit as ra
+from spmsm.model.parameters import PAPER
+from spmsm.paper.printed import RATED_POINT
 
 
 def test_torque_constant_and_rated_current():

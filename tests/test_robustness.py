@@ -14,10 +14,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from spmsm import robustness, studies, tuning
-from spmsm.parameters import PAPER
-from spmsm.robustness import PAPER_BOX, Box
-from spmsm.simulate import TABLE5_METRICS, simulate_batch
+from spmsm.studies import robustness
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
+from spmsm.studies.robustness import PAPER_BOX, Box
+from spmsm.sim.run import TABLE5_METRICS, simulate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -156,7 +158,7 @@ def test_montecarlo_summary_percentiles_ordered_and_shares(two_seeds):
 
 
 def test_montecarlo_rejects_bad_counts():
-    from spmsm.parameters import ParameterError
+    from spmsm.model.parameters import ParameterError
     for bad in (0, -3, 2.5, True):
         with pytest.raises(ParameterError, match="samples"):
             robustness.montecarlo(PAPER, bad, 1)
@@ -307,7 +309,7 @@ SUBPROCESS_BAD = (0, 1, 3, 6, 9, 10, 14)
 
 @pytest.mark.parametrize("args,option", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
 def test_cli_bad_input(tmp_path, capsys, args, option):
-    from spmsm.cli import main
+    from spmsm.cli.common import main
     out = tmp_path / "out.file"
     assert main([*args, "--out", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()

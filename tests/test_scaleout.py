@@ -5,10 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from spmsm import tuning
-from spmsm.parameters import PAPER
-from spmsm.scaleout import Progress, check_workers, run_rows_chunked
-from spmsm.simulate import run_rows, scenario_rows
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
+from spmsm.sim.scaleout import Progress, check_workers, run_rows_chunked
+from spmsm.sim.run import run_rows, scenario_rows
 
 
 def _rows(n=40):

@@ -21,15 +21,18 @@ from typing import Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from . import reference, studies, tuning
-from .parameters import ParameterError, Parameters, load, parse_assignment
-from .simulate import STATUS_OK, TABLE5_METRICS, check_perturbation, simulate
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import ParameterError, Parameters, load, parse_assignment
+from spmsm.sim.run import STATUS_OK, TABLE5_METRICS, check_perturbation, simulate
 
 TRACE_COLUMNS = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A",
                  "Te_Nm", "ud_V", "uq_V")
 
 
-EXTRA_COMMANDS = ("spmsm.cli_robustness", "spmsm.cli_optimize")
+EXTRA_COMMANDS = ("spmsm.cli.robustness", "spmsm.cli.optimize")
 """Modules adding sub-commands; each has ``register(subparsers)`` and may use
 the helpers of this module (``add_params_args``, ``params_from_args``,
 ``add_scale_args``, ``scale_from_args``, ``write_all``, ``csv_writer``,
@@ -72,8 +75,8 @@ def add_scale_args(p: argparse.ArgumentParser) -> None:
 
 
 def scale_from_args(args) -> dict:
-    """The options of :func:`spmsm.scaleout.run_rows_chunked` given on the line."""
-    from .scaleout import check_workers
+    """The options of :func:`spmsm.sim.scaleout.run_rows_chunked` given on the line."""
+    from spmsm.sim.scaleout import check_workers
     if args.workers is not None and args.scheduler:
         raise UsageError("options '--workers' and '--scheduler' exclude each other")
     try:
@@ -214,11 +217,11 @@ def cmd_sweep(args) -> int:
     check_out_file(out)
     params = params_from_args(args)
     speed = _scales(args.speed_scales, "--speed-scales") if args.speed_scales else \
-        reference.SWEEP_SPEED_SCALES
+        inputs.SWEEP_SPEED_SCALES
     current = _scales(args.current_scales, "--current-scales") if args.current_scales else \
-        reference.SWEEP_CURRENT_SCALES
+        inputs.SWEEP_CURRENT_SCALES
     sw = studies.sweep(params, speed, current, **scale_from_args(args))
-    from .stability_map import margin_map
+    from spmsm.studies.stability_map import margin_map
     margins = margin_map(params, speed, current)      # discrete-time loop margins
     sw = pd.concat([sw, margins[list(SWEEP_MARGINS)]], axis=1)
     write_all({out: csv_writer(_sweep_csv(sw, SWEEP_MARGINS), index=False)})
@@ -247,7 +250,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_benchmark
+    from spmsm.sim.bench import run_benchmark
     print(json.dumps(run_benchmark(n_batch=args.batch, repeats=args.repeats)))
     return 0
 
@@ -303,7 +306,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         module.register(sub)
 
     try:
-        from . import book
+        from spmsm.report import book
     except ImportError:
         book = None
     if book is not None:

@@ -24,8 +24,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from .parameters import PAPER, Parameters
-from .rated import torque_constant
+from spmsm.model.parameters import PAPER, Parameters
+from spmsm.model.rated import torque_constant
 
 # -- names, colours, units ------------------------------------------------------
 SCHEME_LABELS = {
@@ -150,7 +150,7 @@ def audit_table(reproduced: Mapping[str, pd.DataFrame],
     """One long table of every printed number: table, row, quantity, paper,
     reproduced, deviation (%) and whether |deviation| exceeds ``threshold_pct``.
 
-    ``compare`` is :func:`spmsm.studies.compare`; ``reproduced`` and ``paper``
+    ``compare`` is :func:`spmsm.studies.tables.compare`; ``reproduced`` and ``paper``
     map a table name ("Table 4", ...) to its frames.  Values are unrounded.
     """
     frames = []
@@ -169,7 +169,7 @@ def reading_changes(readings: pd.DataFrame,
                                               "iq_error_A")) -> pd.DataFrame:
     """Change of each metric in % relative to the default reading.
 
-    ``readings`` is :func:`spmsm.studies.readings` (index detail, value,
+    ``readings`` is :func:`spmsm.studies.tables.readings` (index detail, value,
     scheme, the default as detail ``default``).  Returns one row per
     (detail, value, scheme) other than the default, with the ``status`` of
     the run and the unrounded % changes (NaN where a run did not settle).
@@ -236,7 +236,7 @@ def speed_figure(runs: Mapping[str, object],
                  window: tuple[float, float] | None = None) -> Figure:
     """Figure 7: speed of each scheme, whole run (left) and load step (right).
 
-    ``runs`` maps a scheme name to its :class:`~spmsm.simulate.Run`.  The
+    ``runs`` maps a scheme name to its :class:`~spmsm.sim.run.Run`.  The
     +-band around n_ref is shaded; ``paper_drop`` (scheme -> r/min), if
     given, is drawn on the zoom as dashed lines at n_ref - drop.
     """
@@ -340,7 +340,7 @@ def perturbation_bars(table6: pd.DataFrame, paper: pd.DataFrame | None = None) -
 def combined_scatter(cases: pd.DataFrame, paper_row: pd.Series | None = None,
                      chosen: str | None = None) -> Figure:
     """Drop against recovery time of every combination of
-    :func:`spmsm.studies.combined_cases`, manual (left) and matched (right);
+    :func:`spmsm.studies.tables.combined_cases`, manual (left) and matched (right);
     the paper's combined row as a star and the ``chosen`` case ringed."""
     fig = plt.figure(figsize=(11, 4.4), layout="constrained")
     axes = fig.subplots(1, 2)

@@ -46,7 +46,7 @@ from typing import Any, Iterator, Sequence
 import yaml
 
 #: The repository root: the folder holding ``_config.yml`` and ``spmsm/``.
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Folder of the parameterised source notebooks, relative to the root.
 SOURCE_DIR = "notebooks"
@@ -157,13 +157,13 @@ def _run(args: argparse.Namespace) -> None:
 def read_parameters(path: str | Path) -> dict[str, Any]:
     """Check the parameter file and return the values to inject.
 
-    The file is validated with :func:`spmsm.parameters.load`, so a wrong
+    The file is validated with :func:`spmsm.model.parameters.load`, so a wrong
     name or value raises a one-line :class:`BookError` (status 2).  The
     names are those of the file (read with ``yaml.safe_load``); each value is
     the checked, converted one (``8e-3`` is a string to YAML's 1.1 rules, a
     float to the package), so the notebooks receive numbers.
     """
-    from spmsm import parameters as spar
+    from spmsm.model import parameters as spar
 
     try:
         checked = spar.load(path).flat()

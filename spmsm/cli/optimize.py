@@ -5,11 +5,11 @@
     The sweep of the gain scales on a large grid (default 50 x 40 = 2,000
     points over speed 0.2-4, current 0.4-3) with the simulated metrics and the
     discrete phase and gain margins of both loops
-    (:func:`spmsm.stability_map.stability_map`).  ``--pareto`` also writes the
+    (:func:`spmsm.studies.stability_map.stability_map`).  ``--pareto`` also writes the
     non-dominated settled points in (load drop, overshoot, peak current).
 
 ``python -m spmsm optimize [--objective F|itae] --out best.json``
-    The constrained continuous optimum (:func:`spmsm.optimize.optimize`) with
+    The constrained continuous optimum (:func:`spmsm.studies.optimize.optimize`) with
     the paper grid's best for comparison, as JSON.
 
 Bad input: one line naming the option on stderr, exit status 2, no file.
@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import optimize as opt
-from .cli import (UsageError, _scales, add_params_args, add_scale_args, check_out_file,
+from spmsm.studies import optimize as opt
+from spmsm.cli.common import (UsageError, _scales, add_params_args, add_scale_args, check_out_file,
                   csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
-from .simulate import STATUS_OK
-from .stability_map import EXTRA_METRICS, MARGIN_COLUMNS, stability_map, summary
-from .studies import SWEEP_COLUMNS
+from spmsm.sim.run import STATUS_OK
+from spmsm.studies.stability_map import EXTRA_METRICS, MARGIN_COLUMNS, stability_map, summary
+from spmsm.studies.tables import SWEEP_COLUMNS
 
 DEFAULT_SPEED_SCALES = "0.2:4:50"
 DEFAULT_CURRENT_SCALES = "0.4:3:40"

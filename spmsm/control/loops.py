@@ -29,7 +29,7 @@ output; the closed-loop bandwidth is the lowest frequency at which the gain
 from reference to measured output has fallen 3 dB below its DC value.
 
 The last section simulates the plant alone (no controller) with RK4 on
-:func:`spmsm.plant.derivatives`, for the open-loop checks of the dq model.
+:func:`spmsm.model.plant.derivatives`, for the open-loop checks of the dq model.
 """
 
 from __future__ import annotations
@@ -43,11 +43,11 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
-from .parameters import Motor, Parameters
-from .plant import derivatives, steady_state, torque
-from .rated import torque_constant
-from .reference import TABLE4
-from .tuning import SCHEMES, Gains, scheme
+from spmsm.model.parameters import Motor, Parameters
+from spmsm.model.plant import derivatives, steady_state, torque
+from spmsm.model.rated import torque_constant
+from spmsm.paper.printed import TABLE4
+from spmsm.control.tuning import SCHEMES, Gains, scheme
 
 # ---------------------------------------------------------------------------
 # building blocks
@@ -370,7 +370,7 @@ def margins_table(params: Parameters, schemes: Iterable[str] = SCHEMES,
     """One row per (scheme, loop) with the fields of :class:`LoopMargins`.
 
     ``gains`` maps names to gain sets; by default the Table 4 schemes of
-    ``params`` (:func:`spmsm.tuning.scheme`).
+    ``params`` (:func:`spmsm.control.tuning.scheme`).
     """
     if gains is None:
         gains = {name: scheme(name, params) for name in schemes}
@@ -385,7 +385,7 @@ def reading_table(params: Parameters, gains: Gains,
                   readings: Sequence[dict]) -> pd.DataFrame:
     """Margins of one gain set under several readings of the discrete PI.
 
-    ``readings``: dicts of :class:`spmsm.parameters.Reading` fields to change,
+    ``readings``: dicts of :class:`spmsm.model.parameters.Reading` fields to change,
     e.g. ``{"current_delay": 1}``.  One row per (reading, loop).
     """
     rows = []
@@ -535,7 +535,7 @@ def for_display(df: pd.DataFrame, columns: Sequence[str] | None = None) -> pd.Da
 
 
 def steady_state_table(motor: Motor, points: dict[str, tuple[float, float, float]]) -> pd.DataFrame:
-    """Steady states of Eq. 5-8 (``spmsm.plant.steady_state``).
+    """Steady states of Eq. 5-8 (``spmsm.model.plant.steady_state``).
 
     ``points`` maps a label to ``(n_rpm, i_d A, i_q A)``.  Columns: the point,
     u_d, u_q, |u_dq| (V), its share of the SVPWM limit Vdc/sqrt(3) (%), the

@@ -125,7 +125,7 @@ class Reading:
     """How the discrete controller is implemented (the paper does not say).
 
     The defaults are the reading that reproduces the paper's Tables 5 and 6
-    best among those tried (see ``spmsm.studies.readings``); the others stay
+    best among those tried (see ``spmsm.studies.tables.readings``); the others stay
     selectable.
 
     Attributes

@@ -1,4 +1,5 @@
-"""The paper's printed values (Tables 4, 5, 6), for comparison only.
+"""The paper's printed results (Tables 2, 4, 5, 6 and the sweep's choice),
+for comparison only.
 
 Nothing in the package computes a result from these numbers: they are what
 the reproduced values are shown beside, with their deviation.
@@ -33,11 +34,6 @@ TABLE6 = pd.DataFrame(
     columns=["case", "manual_drop_rpm", "matched_drop_rpm",
              "manual_recovery_s", "matched_recovery_s"]).set_index("case")
 
-SWEEP_SPEED_SCALES = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4)
-SWEEP_CURRENT_SCALES = (0.8, 0.9, 1.0, 1.1, 1.2)
-"""The paper's grid: "speed-loop gains by 0.6-1.4 and current-loop gains by
-0.8-1.2" (Section 3.2) with the 45 points of Figure 11, steps of 0.1."""
-
 SWEEP_BEST = {"speed_scale": 1.4, "current_scale": 1.2}
 
 RATED_POINT = {
@@ -46,6 +42,3 @@ RATED_POINT = {
     "copper_loss_W": 213.6, "iron_loss_W": 10.4,
 }
 """Table 2 (RMxprt rated point)."""
-
-MAXWELL_INDUCTANCE = {"Ld": 13.0e-3, "Lq": 14.1e-3}
-"""Table 3: the approximate Maxwell check values of the inductances, H."""

@@ -49,7 +49,7 @@ class SteadyState:
 
 def steady_state(motor, w_m: float, i_d: float, i_q: float) -> SteadyState:
     """Voltages and load that hold ``(i_d, i_q, w_m)`` constant (Eq. 5-8 with
-    all derivatives zero).  ``motor``: :class:`spmsm.parameters.Motor`."""
+    all derivatives zero).  ``motor``: :class:`spmsm.model.parameters.Motor`."""
     w_e = motor.p * w_m
     u_d = motor.Rs * i_d - w_e * motor.Lq * i_q
     u_q = motor.Rs * i_q + w_e * (motor.Ld * i_d + motor.psi_f)

@@ -28,8 +28,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from . import plots, reference
-from .optimize import PARETO_COLUMNS, pareto_front
+from spmsm.paper import inputs
+from spmsm.report import figures as plots
+from spmsm.paper import printed as reference
+from spmsm.studies.optimize import PARETO_COLUMNS, pareto_front
 
 # -- names and units ------------------------------------------------------------
 LABELS = {
@@ -52,7 +54,7 @@ LABELS = {
     "current_scale": "Current-loop scale (x matched)",
 }
 """Display headers (with unit) of the columns this chapter adds to
-:data:`spmsm.plots.QUANTITY_LABELS`."""
+:data:`spmsm.report.figures.QUANTITY_LABELS`."""
 
 MAP_PANELS = (
     ("F", "score F (Eq. 14, dimensionless)", "F (Eq. 14)"),
@@ -74,7 +76,7 @@ PAPER_GRID_LABEL = "paper's 9×5 grid"
 
 def label(name: str) -> str:
     """Display header of a column name: this module's, else
-    :func:`spmsm.plots.label`'s (the name itself if unknown)."""
+    :func:`spmsm.report.figures.label`'s (the name itself if unknown)."""
     return LABELS.get(name, plots.label(name))
 
 
@@ -118,8 +120,8 @@ def cell_edges(values: np.ndarray, log: bool = False) -> np.ndarray:
     return np.exp(e) if log else e
 
 
-def paper_grid_rectangle(speed_scales: Sequence[float] = reference.SWEEP_SPEED_SCALES,
-                         current_scales: Sequence[float] = reference.SWEEP_CURRENT_SCALES,
+def paper_grid_rectangle(speed_scales: Sequence[float] = inputs.SWEEP_SPEED_SCALES,
+                         current_scales: Sequence[float] = inputs.SWEEP_CURRENT_SCALES,
                          **style) -> Rectangle:
     """The paper's sweep grid as a rectangle from its least to its greatest
     scales (0.6-1.4 x 0.8-1.2), labelled :data:`PAPER_GRID_LABEL`."""
@@ -141,9 +143,9 @@ def _levels_in(grid: np.ndarray, levels: Sequence[float]) -> list[float]:
 
 def map_heatmaps(df: pd.DataFrame, pm_levels: Sequence[float] = (30.0, 45.0),
                  paper_grid: tuple[Sequence[float], Sequence[float]] | None = (
-                     reference.SWEEP_SPEED_SCALES, reference.SWEEP_CURRENT_SCALES),
+                     inputs.SWEEP_SPEED_SCALES, inputs.SWEEP_CURRENT_SCALES),
                  log_axes: bool = False) -> Figure:
-    """F, load drop and overshoot over a :func:`spmsm.stability_map.stability_map`.
+    """F, load drop and overshoot over a :func:`spmsm.studies.stability_map.stability_map`.
 
     One panel per quantity of :data:`MAP_PANELS`, speed-loop scale on x and
     current-loop scale on y (both logarithmic); points that did not settle
@@ -231,11 +233,11 @@ def pareto_figure(points: pd.DataFrame, optima: Mapping[str, Mapping] | None = N
                   front: pd.DataFrame | None = None,
                   paper_label: str = "paper's choice (Table 4 optimised)") -> Figure:
     """Load drop against overshoot of ``points`` (rows with the columns of
-    :data:`spmsm.optimize.PARETO_COLUMNS`, e.g. the map's points that meet
+    :data:`spmsm.studies.optimize.PARETO_COLUMNS`, e.g. the map's points that meet
     the constraints), coloured by the peak q-axis current.
 
     The non-dominated points in (load drop, overshoot, peak current) --
-    ``front``, or :func:`spmsm.optimize.pareto_front` of ``points`` -- are
+    ``front``, or :func:`spmsm.studies.optimize.pareto_front` of ``points`` -- are
     drawn with a black edge; each of ``optima`` (label -> row) is a large
     marker with that label, ``paper_point`` (a row) a red ring.  The axes
     cover the front and the marked points; points outside are clipped.
@@ -288,7 +290,7 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
                           paper: pd.DataFrame | None = reference.TABLE5,
                           schemes: Sequence[str] | None = None, bins: int = 40) -> Figure:
     """Histograms of load drop (top row) and recovery time (bottom row) of a
-    Monte Carlo frame (:attr:`spmsm.robustness.MonteCarlo.frame`), one
+    Monte Carlo frame (:attr:`spmsm.studies.robustness.MonteCarlo.frame`), one
     column per scheme; runs where a metric is undefined are left out (the
     panel title says how many remain).  ``nominal`` and ``paper`` (index
     scheme, the metric columns) are drawn as vertical lines: solid black the

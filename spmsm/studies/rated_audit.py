@@ -21,11 +21,12 @@ from typing import Mapping
 
 import pandas as pd
 
-from .parameters import Parameters
-from .plant import steady_state
-from .rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,
+from spmsm.model.parameters import Parameters
+from spmsm.model.plant import steady_state
+from spmsm.model.rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,
                     rated_torque_exact, synchronous_speed, torque_constant)
-from .reference import MAXWELL_INDUCTANCE, RATED_POINT
+from spmsm.paper.inputs import MAXWELL_INDUCTANCE
+from spmsm.paper.printed import RATED_POINT
 
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
 
@@ -122,7 +123,7 @@ def implied(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
             U_N_line_rms: float = 380.0) -> Implied:
     """Back-calculate the dq parameters Table 2 implies.
 
-    ``ref``: Table 2 (:data:`spmsm.reference.RATED_POINT`); ``U_N_line_rms``:
+    ``ref``: Table 2 (:data:`spmsm.paper.printed.RATED_POINT`); ``U_N_line_rms``:
     the rated line-to-line RMS voltage, V (380 V, Section 2.1).
     """
     m = params.motor
@@ -255,8 +256,8 @@ def controller_implications(params: Parameters,
     Kii = Kpi R_s/L = 0.5 R_s/Tsi), and the crossover and phase margin of
     the current loop when the gains tuned for Table 1 drive that motor.
     """
-    from . import loops
-    from .tuning import current_loop_gains, matched
+    from spmsm.control import loops
+    from spmsm.control.tuning import current_loop_gains, matched
     nominal = matched(params)
     variants = [
         ("Table 1 (control model)", {}),

@@ -52,10 +52,12 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import differential_evolution, minimize
 
-from . import reference, tuning
-from .parameters import PAPER, Parameters
-from .simulate import REPORTED_METRICS, STATUS_OK, simulate_batch
-from .stability_map import MARGIN_COLUMNS, gain_margins, stability_map
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER, Parameters
+from spmsm.sim.run import REPORTED_METRICS, STATUS_OK, simulate_batch
+from spmsm.studies.stability_map import MARGIN_COLUMNS, gain_margins, stability_map
 
 OBJECTIVES = {"F": "F", "itae": "itae_load"}
 """Objective name -> metric column."""
@@ -162,11 +164,11 @@ class Evaluator:
 
 
 def grid_best(params: Parameters, objective: str = "F",
-              speed_scales: Sequence[float] = reference.SWEEP_SPEED_SCALES,
-              current_scales: Sequence[float] = reference.SWEEP_CURRENT_SCALES,
+              speed_scales: Sequence[float] = inputs.SWEEP_SPEED_SCALES,
+              current_scales: Sequence[float] = inputs.SWEEP_CURRENT_SCALES,
               **scale) -> pd.Series:
     """Best point of a grid (by default the paper's 9 x 5 grid of
-    :func:`spmsm.studies.sweep`) under ``objective`` among settled runs, as
+    :func:`spmsm.studies.tables.sweep`) under ``objective`` among settled runs, as
     the paper ranks it (no margin constraint), with its margins and
     ``feasible`` (whether it meets the constraints of :func:`optimize`)."""
     column = check_objective(objective)

@@ -5,7 +5,7 @@ Why it is cheap
 ---------------
 Both gains of a PI scaled by the same factor scale its transfer function by
 that factor: C(z) = Kp + Ki T/(z - 1) (or the other integrator forms of
-:func:`spmsm.loops.pi_controller`) is linear in (Kp, Ki).  Hence, with the
+:func:`spmsm.control.loops.pi_controller`) is linear in (Kp, Ki).  Hence, with the
 base gains (the matched ones by default) written C_1:
 
 * current loop: L_b(z) = b C_1,i(z) z^-d G(z) = b L_1(z) -- the loop gain at
@@ -15,14 +15,14 @@ base gains (the matched ones by default) written C_1:
   b only, and the controller is a C_1,w(z), so L_ab(z) = a C_1,w(z) P_b(z).
 
 Per current scale the frequency responses of L_1 and of C_1,w P_b are
-evaluated once (:func:`spmsm.loops.response`) on a dense logarithmic grid up
+evaluated once (:func:`spmsm.control.loops.response`) on a dense logarithmic grid up
 to the Nyquist frequency pi/T; the margins for every scale factor then follow
 from arrays:
 
 * gain crossover of k H(w): where |H| falls through 1/k (log-magnitude and
   unwrapped phase interpolated linearly in log w between grid points); the
   phase margin is 180 deg + arg H there, wrapped to (-180, 180], the least
-  over all such crossings (as :func:`spmsm.loops.stability_margins`);
+  over all such crossings (as :func:`spmsm.control.loops.stability_margins`);
 * phase crossovers (H real and negative, including Nyquist itself) do not
   move with k > 0, so the gain margin is GM_1 - 20 log10 k dB.
 
@@ -44,9 +44,11 @@ import control as ct
 import numpy as np
 import pandas as pd
 
-from . import loops, studies, tuning
-from .parameters import PAPER, Parameters
-from .simulate import simulate_batch
+from spmsm.control import loops
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER, Parameters
+from spmsm.sim.run import simulate_batch
 
 N_GRID = 6000
 """Points of the logarithmic frequency grid, from 1e-6 Nyquist to Nyquist."""
@@ -95,7 +97,7 @@ def margins_from_response(fr: FrequencyResponse, k: Sequence[float] | np.ndarray
     the points where |k H| falls through 1; NaN if it never does),
     ``wc_rad_s`` (that crossover), ``gm_dB`` (least gain margin over the
     phase crossovers, +inf if none) and ``wp_rad_s``.  Same definitions as
-    :func:`spmsm.loops.stability_margins`, with the root search replaced by
+    :func:`spmsm.control.loops.stability_margins`, with the root search replaced by
     linear interpolation on the grid.
     """
     k = np.atleast_1d(np.asarray(k, dtype=float))
@@ -159,7 +161,7 @@ def margin_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,
                current_scales: Sequence[float] = (1.0,), base: tuning.Gains | None = None,
                n_grid: int = N_GRID) -> pd.DataFrame:
     """Margins of both loops on the grid ``speed_scales x current_scales``
-    (same order as :func:`spmsm.studies.sweep`: speed scale outer).
+    (same order as :func:`spmsm.studies.tables.sweep`: speed scale outer).
 
     Columns: ``speed_scale``, ``current_scale`` and :data:`MARGIN_COLUMNS`:
     phase margins (deg), gain margins (dB) and gain-crossover frequencies
@@ -207,7 +209,7 @@ def gain_margins(params: Parameters, gains: tuning.Gains, n_grid: int = N_GRID) 
 def simulated_grid(params: Parameters, speed_scales: Sequence[float],
                    current_scales: Sequence[float], base: tuning.Gains | None = None,
                    **scale) -> pd.DataFrame:
-    """The rows of :func:`spmsm.studies.sweep` (which carry every metric,
+    """The rows of :func:`spmsm.studies.tables.sweep` (which carry every metric,
     :data:`EXTRA_METRICS` among them)."""
     return studies.sweep(params, [float(a) for a in speed_scales],
                          [float(b) for b in current_scales], base, **scale)
@@ -216,7 +218,7 @@ def simulated_grid(params: Parameters, speed_scales: Sequence[float],
 def stability_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,),
                   current_scales: Sequence[float] = (1.0,), base: tuning.Gains | None = None,
                   n_grid: int = N_GRID, **scale) -> pd.DataFrame:
-    """The sweep of :func:`spmsm.studies.sweep` on the grid, with the extra
+    """The sweep of :func:`spmsm.studies.tables.sweep` on the grid, with the extra
     metrics :data:`EXTRA_METRICS` and the margins :data:`MARGIN_COLUMNS`.
 
     ``stable`` is the simulation's (not ``unstable``); ``linear_stable`` and

@@ -1,7 +1,7 @@
 """Many scenarios in chunks: all local cores, or an existing Dask cluster.
 
 Sweeps, Monte Carlo and worst-case searches hand their kernel rows (see
-:func:`spmsm.simulate.scenario_row`) to :func:`run_rows_chunked`.  The rows
+:func:`spmsm.sim.run.scenario_row`) to :func:`run_rows_chunked`.  The rows
 are cut into fixed chunks; each chunk is one call of the compiled kernel,
 which runs its scenarios in parallel threads.  Locally, ``workers`` sets the
 number of those threads (default: all cores).  With ``scheduler`` (the
@@ -22,8 +22,8 @@ import numba
 import numpy as np
 import pandas as pd
 
-from .parameters import Parameters
-from .simulate import run_rows
+from spmsm.model.parameters import Parameters
+from spmsm.sim.run import run_rows
 
 DEFAULT_CHUNK = 256
 

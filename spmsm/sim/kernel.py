@@ -21,9 +21,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .controller import anti_windup, pi_step
-from .metrics import band_entry_update, level_crossing_update
-from .plant import derivatives, torque
+from spmsm.control.pi import anti_windup, pi_step
+from spmsm.sim.metrics import band_entry_update, level_crossing_update
+from spmsm.model.plant import derivatives, torque
 
 # -- scenario row: one float64 row per scenario --------------------------
 ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values

@@ -1,7 +1,7 @@
 """Run the closed loop: one scenario with its time series, or a batch.
 
 A *scenario* is a gain set and a plant perturbation under one set of
-:class:`~spmsm.parameters.Parameters`.  The controller always uses the
+:class:`~spmsm.model.parameters.Parameters`.  The controller always uses the
 nominal motor values of ``params`` for its decoupling; a perturbation
 multiplies the plant's values only, so it is a true mismatch.  A change of the
 motor itself (``--set`` on the command line) goes into ``params`` and so into
@@ -20,11 +20,11 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from . import kernel
-from .controller import ANTI_WINDUP_CODES, INTEGRATOR_CODES
-from .metrics import cost_F
-from .parameters import PAPER, ParameterError, Parameters
-from .tuning import Gains
+from spmsm.sim import kernel
+from spmsm.control.pi import ANTI_WINDUP_CODES, INTEGRATOR_CODES
+from spmsm.sim.metrics import cost_F
+from spmsm.model.parameters import PAPER, ParameterError, Parameters
+from spmsm.control.tuning import Gains
 
 PLANT_NAMES = ("Rs", "Ld", "Lq", "psi_f", "J", "B")
 """Motor values a perturbation may scale."""
@@ -76,7 +76,7 @@ def check_gains(gains: Gains) -> Gains:
 
 def scenario_row(params: Parameters, gains: Gains,
                  perturb: Perturbation | None = None) -> np.ndarray:
-    """The kernel's input row (see :data:`spmsm.kernel.ROW`)."""
+    """The kernel's input row (see :data:`spmsm.sim.kernel.ROW`)."""
     m = params.motor
     f = check_perturbation(perturb)
     plant = [getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES]
@@ -115,7 +115,7 @@ def _metrics_frame(raw: np.ndarray) -> pd.DataFrame:
 class Run:
     """One simulated scenario.
 
-    ``trace``: one row per plant step (columns :data:`spmsm.kernel.TRACE`:
+    ``trace``: one row per plant step (columns :data:`spmsm.sim.kernel.TRACE`:
     t_s, n_rpm, n_ref_rpm, id_A, iq_A, iq_ref_A, Te_Nm, ud_V, uq_V and also
     omega_m in rad/s and the load T_L_Nm); the voltages of a row are those
     applied from that instant to the next.  ``metrics``: the indicators
@@ -151,7 +151,7 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
 
     ``gains`` defaults to the matched scheme of ``params``.
     """
-    from .tuning import matched
+    from spmsm.control.tuning import matched
     gains = matched(params) if gains is None else gains
     row = scenario_row(params, gains, perturb)[None, :]
     frame, trace = run_rows(params, row, n_record=1)
@@ -178,13 +178,13 @@ def simulate_batch(params: Parameters, gains: Sequence[Gains],
     """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
 
     Returns one row of metrics per scenario, in order.  ``scale``: the
-    options of :func:`spmsm.scaleout.run_rows_chunked` (``workers``,
+    options of :func:`spmsm.sim.scaleout.run_rows_chunked` (``workers``,
     ``scheduler``, ``progress``, ``chunk_size``); they never change a result.
     """
     rows = scenario_rows(params, gains, perturbs)
     if not scale:
         return run_rows(params, rows)[0]
-    from .scaleout import run_rows_chunked
+    from spmsm.sim.scaleout import run_rows_chunked
     return run_rows_chunked(params, rows, **scale)
 
 

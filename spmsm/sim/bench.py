@@ -17,9 +17,11 @@ import time
 
 import numpy as np
 
-from . import reference, tuning
-from .parameters import PAPER
-from .simulate import scenario_row, run_rows, simulate
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER
+from spmsm.sim.run import scenario_row, run_rows, simulate
 
 
 def run_benchmark(n_batch: int = 1000, repeats: int = 20) -> dict:
@@ -39,7 +41,7 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20) -> dict:
         metrics_only.append(time.perf_counter() - t0)
 
     rng = np.random.default_rng(0)
-    grid = [(a, b) for a in reference.SWEEP_SPEED_SCALES for b in reference.SWEEP_CURRENT_SCALES]
+    grid = [(a, b) for a in inputs.SWEEP_SPEED_SCALES for b in inputs.SWEEP_CURRENT_SCALES]
     rows = []
     for i in range(n_batch):
         a, b = grid[i % len(grid)]

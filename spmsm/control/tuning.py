@@ -33,8 +33,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from .parameters import Parameters
-from .rated import torque_constant
+from spmsm.model.parameters import Parameters
+from spmsm.model.rated import torque_constant
+from spmsm.paper.inputs import MANUAL_GAINS
 
 CURRENT_FACTOR = 0.5      # k_i in Kpi = k_i L_s / Tsi (Eq. 13)
 SPEED_FACTOR = 0.6        # k_w in omega_c = k_w / Tsw
@@ -89,7 +90,7 @@ def speed_loop_gains(params: Parameters, factor: float = SPEED_FACTOR,
     return Kpw, Kiw
 
 
-MANUAL = Gains(Kpi=20.0, Kii=6000.0, Kpw=0.35, Kiw=60.0)
+MANUAL = Gains(**MANUAL_GAINS)
 """Table 4's manual baseline: empirical gains, the paper's input."""
 
 OPTIMIZED_SPEED_SCALE = 1.4

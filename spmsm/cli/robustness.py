@@ -1,6 +1,6 @@
 """Sub-commands ``worst-case``, ``montecarlo`` and ``fe-inductance``.
 
-Registered by :func:`spmsm.cli.build_parser` through :func:`register`.  As
+Registered by :func:`spmsm.cli.common.build_parser` through :func:`register`.  As
 for every command: bad input gives one line on stderr naming the option,
 exit status 2, and no output file; all arguments are checked before anything
 is computed; files are written all at once at the end (``cli.write_all``).
@@ -19,10 +19,11 @@ from urllib.parse import urlsplit
 
 import pandas as pd
 
-from . import robustness, tuning
-from .cli import (UsageError, add_params_args, add_scale_args, check_out_dir, check_out_file,
+from spmsm.studies import robustness
+from spmsm.control import tuning
+from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, check_out_dir, check_out_file,
                   csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
-from .simulate import TABLE5_METRICS
+from spmsm.sim.run import TABLE5_METRICS
 
 
 # -- argument checks ---------------------------------------------------------------

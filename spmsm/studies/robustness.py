@@ -17,7 +17,7 @@ the questions that sentence leaves open:
 
 Perturbations are factors on the plant only (see :mod:`spmsm.simulate`); the
 controller keeps the nominal values of ``params`` for its decoupling.  Every
-batch goes through :func:`spmsm.scaleout.run_rows_chunked`, so ``workers``,
+batch goes through :func:`spmsm.sim.scaleout.run_rows_chunked`, so ``workers``,
 ``scheduler``, ``progress`` and ``chunk_size`` (the ``**scale`` options) never
 change a number.
 """
@@ -33,14 +33,17 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from . import reference, studies, tuning
-from .parameters import ParameterError, Parameters
-from .scaleout import run_rows_chunked
-from .simulate import (REPORTED_METRICS, STATUS_NOT_SETTLED, STATUS_OK, STATUS_UNSTABLE,
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.studies import tables as studies
+from spmsm.control import tuning
+from spmsm.model.parameters import ParameterError, Parameters
+from spmsm.sim.scaleout import run_rows_chunked
+from spmsm.sim.run import (REPORTED_METRICS, STATUS_NOT_SETTLED, STATUS_OK, STATUS_UNSTABLE,
                        TABLE5_METRICS, Perturbation, check_perturbation, scenario_rows)
 
 METRIC_COLUMNS = REPORTED_METRICS
-"""The metrics reported per scenario (:data:`spmsm.simulate.REPORTED_METRICS`)."""
+"""The metrics reported per scenario (:data:`spmsm.sim.run.REPORTED_METRICS`)."""
 
 OBJECTIVES = ("load_drop_rpm", "recovery_time_s")
 """What :func:`worst_case` maximises: load drop, r/min, and recovery time, s
@@ -101,10 +104,10 @@ class Box:
         return {n: [float(lo), float(hi)] for n, (lo, hi) in self.ranges.items()}
 
 
-PAPER_BOX = Box({"Rs": (0.8, 1.2), "Ldq": (0.8, 1.2), "psi_f": (0.9, 1.0), "J": (1.0, 1.5)})
+PAPER_BOX = Box(dict(inputs.PERTURBATION_RANGES))
 """The span of Table 6's single perturbations: R_s +-20 %, L_d and L_q
 together +-20 %, psi_f -10 %, J +50 % (the combined case
-:data:`spmsm.studies.COMBINED` is one of its corners)."""
+:data:`spmsm.studies.tables.COMBINED` is one of its corners)."""
 
 
 # -- running many plants -------------------------------------------------------
@@ -283,7 +286,7 @@ def worst_case(params: Parameters, scheme_name: str, objective: str,
     inf, ``metrics['status']`` says which) and no refinement is done.
 
     ``scale``: ``workers``, ``scheduler``, ``progress``, ``chunk_size`` of
-    :func:`spmsm.scaleout.run_rows_chunked`; also ``points``, ``starts``,
+    :func:`spmsm.sim.scaleout.run_rows_chunked`; also ``points``, ``starts``,
     ``rounds`` of the search.
     """
     return worst_cases(params, scheme_name, (objective,), box, **scale)[objective]
@@ -429,8 +432,8 @@ def _compose(a: Perturbation, b: Perturbation) -> dict[str, float]:
     return {k: fa.get(k, 1.0) * fb.get(k, 1.0) for k in sorted(set(fa) | set(fb))}
 
 
-def fe_inductance_study(params: Parameters, Ld: float = reference.MAXWELL_INDUCTANCE["Ld"],
-                        Lq: float = reference.MAXWELL_INDUCTANCE["Lq"]) -> FEStudy:
+def fe_inductance_study(params: Parameters, Ld: float = inputs.MAXWELL_INDUCTANCE["Ld"],
+                        Lq: float = inputs.MAXWELL_INDUCTANCE["Lq"]) -> FEStudy:
     """Tables 5 and 6 with the Maxwell inductances of Table 3 (H).
 
     (a) ``fe_plant``: the plant's L_d, L_q multiplied by ``Ld / params.Ld``

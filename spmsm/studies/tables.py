@@ -1,7 +1,7 @@
 """The paper's studies: Table 4, Table 5, Table 6, the local gain sweep, and
 the sensitivity of every result to the unstated implementation details.
 
-Every function takes :class:`~spmsm.parameters.Parameters` (the paper's by
+Every function takes :class:`~spmsm.model.parameters.Parameters` (the paper's by
 default) and returns a :class:`pandas.DataFrame` whose columns carry their
 units.  Runs that diverge or do not settle keep their row: ``status`` says
 which, and the undefined metrics are NaN.
@@ -16,33 +16,14 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from . import reference, tuning
-from .parameters import PAPER, Parameters
-from .simulate import TABLE5_METRICS, Perturbation, product, simulate_batch
+from spmsm.paper import inputs
+from spmsm.paper import printed as reference
+from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES
+from spmsm.control import tuning
+from spmsm.model.parameters import PAPER, Parameters
+from spmsm.sim.run import TABLE5_METRICS, Perturbation, product, simulate_batch
 
 # -- Table 6 ----------------------------------------------------------------
-COMBINED: dict[str, float] = {"Rs": 1.2, "Ldq": 0.8, "psi_f": 0.9, "J": 1.5}
-"""The combined perturbation.  The paper does not say which combination it
-used.  We take a hot, heavily loaded machine: winding resistance +20 %
-(copper at about +50 K), magnet flux -10 % (magnets at about +80 K),
-inductances -20 % (saturation under load) and inertia +50 % (coupled load).
-Of the 36 corner combinations of the paper's single perturbations this one
-is also the closest to the paper's printed combined row; see
-:func:`combined_cases` for all of them."""
-
-PERTURBATION_CASES: dict[str, dict[str, float]] = {
-    "nominal": {},
-    "Rs+20%": {"Rs": 1.2},
-    "Rs-20%": {"Rs": 0.8},
-    "Ldq+20%": {"Ldq": 1.2},
-    "Ldq-20%": {"Ldq": 0.8},
-    "psi_f-10%": {"psi_f": 0.9},
-    "J+50%": {"J": 1.5},
-    "combined": COMBINED,
-}
-"""Table 6's cases as factors on the plant's values (the controller keeps the
-nominal ones)."""
-
 TABLE6_COLUMNS = ("manual_drop_rpm", "matched_drop_rpm",
                   "manual_recovery_s", "matched_recovery_s")
 
@@ -116,8 +97,8 @@ SWEEP_COLUMNS = ("speed_scale", "current_scale", "Kpi", "Kii", "Kpw", "Kiw",
 
 
 def sweep(params: Parameters = PAPER,
-          speed_scales: Sequence[float] = reference.SWEEP_SPEED_SCALES,
-          current_scales: Sequence[float] = reference.SWEEP_CURRENT_SCALES,
+          speed_scales: Sequence[float] = inputs.SWEEP_SPEED_SCALES,
+          current_scales: Sequence[float] = inputs.SWEEP_CURRENT_SCALES,
           base: tuning.Gains | None = None, **scale) -> pd.DataFrame:
     """The local sweep of Section 3.2: the matched gains (or ``base``) with the
     speed-loop pair scaled by each ``speed_scales`` and the current-loop pair

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .parameters import Motor
+from spmsm.model.parameters import Motor
 
 
 def rated_torque(motor: Motor) -> float:

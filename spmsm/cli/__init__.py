@@ -1,0 +1,4 @@
+"""The command line, ``python -m spmsm COMMAND``."""
+from spmsm.cli.common import main
+
+__all__ = ["main"]
