@@ -74,6 +74,19 @@ sphinx:
       - sphinx_design
       - sphinx_book_theme
       - sphinx-mathjax-offline
+      - sphinx.ext.autodoc
+      - sphinx.ext.napoleon
+    # The "Python API" page is generated from the docstrings of the installed
+    # package; signatures without type hints keep it readable, and references
+    # to objects the page does not document render as plain text.
+    autodoc_typehints: none
+    autodoc_member_order: bysource
+    napoleon_numpy_docstring: true
+    napoleon_google_docstring: false
+    nitpick_ignore_regex:
+      - ["py:.*", "(pd|pandas|np|numpy|typing|collections|matplotlib)\\..*"]
+      - ["py:.*", "spmsm\\..*"]
+      - ["py:.*", "(Mapping|Sequence|Iterable|Any|Path|float|int|str|bool|dict|tuple|list|optional)"]
     html_context:
       # the theme's default "" is reported as an error in the browser's
       # console ("invalid theme mode") on a reader's first visit; the

@@ -11,4 +11,5 @@ chapters:
   - file: book/06_sweep
   - file: book/07_beyond
   - file: book/audit
+  - file: book/api
   - file: book/references

@@ -4,15 +4,18 @@ order or thread count."""
 import numba
 import numpy as np
 import pandas as pd
+import pytest
 
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER
-from spmsm.sim.run import simulate, simulate_batch
+from spmsm.sim.batch import simulate_batch
+from spmsm.sim.run import simulate
 
 
 def _scenarios():
     g = tuning.matched(PAPER)
-    gains = [tuning.MANUAL, g, g.scaled(1.4, 1.2), g.scaled(30, 1), g.scaled(1, 40), g.scaled(1e4, 1e3)]
+    gains = [tuning.manual(PAPER), g, g.scaled(1.4, 1.2), g.scaled(30, 1), g.scaled(1, 40),
+             g.scaled(1e4, 1e3)]
     perturbs = [None, {"Rs": 1.2}, {"Ldq": 0.8, "J": 1.5}, None, {"psi_f": 0.9}, None]
     return gains, perturbs
 
@@ -46,12 +49,19 @@ def test_batch_order_and_threads_do_not_change_results():
 def test_unstable_gains_are_reported_not_hidden():
     gains, perturbs = _scenarios()
     df = simulate_batch(PAPER, gains, perturbs)
-    assert list(df.status[:3]) == ["ok", "ok", "ok"]
+    # manual never reaches a limit; matched (Rs + 20 %) and the optimized point
+    # (L - 20 %, J + 50 %) touch the voltage limit at the load step
+    assert list(df.status[:3]) == ["ok", "limited", "limited"]
+    assert list(df.limit[:3]) == ["", "voltage", "voltage"]
     assert (df.status[3:] == "unstable").all()
     assert df.loc[3:, "load_drop_rpm"].isna().all()
-    # limit cycles run to the end; a run that really diverges stops early
-    assert not simulate(PAPER, gains[3]).stable
+    # they are limit cycles held by the limits: bounded, run to the end, oscillating
+    assert (df.oscillating[3:] == 1.0).all() and (df.diverged[3:] == 0.0).all()
+    run = simulate(PAPER, gains[3])
+    assert not run.stable and run.trace.t_s.iloc[-1] == pytest.approx(PAPER.scenario.t_end)
+    # without the voltage limit the same current gains diverge, and the run stops early
     no_limit = PAPER.updated({"Vdc": 1e7})
     run = simulate(no_limit, gains[4])
-    assert not run.stable and run.trace.t_s.iloc[-1] < 0.01
+    assert not run.stable and run.metrics["diverged"] == 1.0
+    assert run.trace.t_s.iloc[-1] < 0.01
     assert np.isfinite(run.trace.to_numpy()).all()

@@ -109,6 +109,19 @@ def test_source_notebook_is_clean(path: Path) -> None:
               if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1, f"{path.name}: {len(tagged)} cells tagged 'parameters' (need 1)"
     assert nb.cells[tagged[0]].cell_type == "code", f"{path.name}: the parameters cell is not code"
+    assert nb.cells[tagged[0]].source == spbook.parameters_cell_source(), (
+        f"{path.name}: the parameters cell is not the one generated from the parameter "
+        "definitions; run `python -m spmsm book --sync-parameters`")
+
+
+def test_the_generated_parameters_cell_defines_every_name_with_the_papers_value() -> None:
+    """Executing the generated cell gives exactly the parameter names, and
+    the parameters they make are the paper's."""
+    from spmsm.model.parameters import NAMES, PAPER, from_namespace
+    namespace: dict[str, Any] = {}
+    exec(spbook.parameters_cell_source(), {}, namespace)
+    assert sorted(namespace) == sorted(NAMES)
+    assert from_namespace(namespace) == PAPER
 
 
 def test_toc_lists_every_notebook() -> None:

@@ -52,7 +52,9 @@ def test_simulate_writes_the_trace_and_prints_metrics(tmp_path):
     r = spmsm("simulate", "--scheme", "matched", "--out", str(out))
     assert r.returncode == 0, r.stderr
     metrics = json.loads(r.stdout.strip().splitlines()[-1])
-    assert metrics["status"] == "ok" and metrics["stable"] is True
+    # the matched scheme touches the voltage limit for one current sample at the load step
+    assert metrics["status"] == "limited" and metrics["limit"] == "voltage"
+    assert metrics["stable"] is True and metrics["shortfall_rpm"] == 0.0
     assert set(["start_time_s", "overshoot_pct", "load_drop_rpm", "recovery_time_s",
                 "iq_error_A"]) <= set(metrics)
     tr = pd.read_csv(out)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from spmsm.control import tuning
-from spmsm.control.pi import anti_windup, pi_step
+from spmsm.studies import schemes
+from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.parameters import PAPER
 from spmsm.sim.run import simulate
 
@@ -49,6 +50,19 @@ def test_back_calculation_makes_the_output_the_realised_one():
     assert anti_windup(e, 8.0, integ_next, u_unl, 10.0, True, 2) == integ_next
 
 
+def test_voltage_limiter_shrinks_the_vector_or_keeps_u_d_first():
+    # inside the limit: untouched, not limited
+    assert limit_voltage(30.0, 40.0, 60.0, 0) == (30.0, 40.0, False)
+    # vector: |u| = 100 -> 60 along the same direction
+    ud, uq, lim = limit_voltage(60.0, 80.0, 60.0, 0)
+    assert lim and (ud, uq) == pytest.approx((36.0, 48.0))
+    # d priority: u_d kept (it fits), u_q gets what is left
+    ud, uq, lim = limit_voltage(36.0, -80.0, 60.0, 1)
+    assert lim and (ud, uq) == pytest.approx((36.0, -48.0))
+    # d priority with u_d alone too large: u_d clipped, nothing left for u_q
+    assert limit_voltage(-90.0, 10.0, 60.0, 1) == (-60.0, 0.0, True)
+
+
 def _limited_run(aw):
     # 10.5 A is just above the 10.1 A the load and friction need: the speed
     # loop sits in its current limit for tens of milliseconds after the step
@@ -74,11 +88,11 @@ def test_current_limit_holds_and_anti_windup_prevents_the_windup_overshoot():
 
 def test_voltage_limit_holds():
     p = PAPER
-    run = simulate(p, tuning.optimized(p))
+    run = simulate(p, schemes.optimized(p))
     u = np.hypot(run.trace.ud_V, run.trace.uq_V)
     assert u.max() == pytest.approx(p.motor.Vdc / np.sqrt(3), rel=1e-9)   # reached, not exceeded
     p2 = PAPER.updated({"voltage_limit": "d_priority"})
-    u2 = np.hypot(*[simulate(p2, tuning.optimized(p2)).trace[c] for c in ("ud_V", "uq_V")])
+    u2 = np.hypot(*[simulate(p2, schemes.optimized(p2)).trace[c] for c in ("ud_V", "uq_V")])
     assert u2.max() <= p.motor.Vdc / np.sqrt(3) * (1 + 1e-12)
 
 

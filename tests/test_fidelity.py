@@ -6,6 +6,7 @@ from spmsm.paper import inputs
 from spmsm.paper import printed as reference
 from spmsm.studies import tables as studies
 from spmsm.control import tuning
+from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
 
 from helpers import paper_sweep, table5, table6
@@ -13,7 +14,7 @@ from helpers import paper_sweep, table5, table6
 TOL = 0.03
 
 
-@pytest.mark.parametrize("scheme", tuning.SCHEMES)
+@pytest.mark.parametrize("scheme", schemes.SCHEMES)
 @pytest.mark.parametrize("col", ["overshoot_pct", "load_drop_rpm", "recovery_time_s"])
 def test_table5_within_3_percent(scheme, col):
     ours, theirs = table5().loc[scheme, col], reference.TABLE5.loc[scheme, col]
@@ -61,6 +62,6 @@ def test_start_time_evidence_the_book_reports():
 def test_iq_error_evidence_the_book_reports():
     """No reading of Eq. 15 we tried gives the paper's i_q errors."""
     r = studies.iq_error_readings(PAPER)
-    for scheme in tuning.SCHEMES:
+    for scheme in schemes.SCHEMES:
         for col in ("whole_run", "load_window", "steady_before_load"):
             assert abs(r.loc[scheme, col] / r.loc[scheme, "paper"] - 1) > TOL

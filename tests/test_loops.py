@@ -10,10 +10,14 @@ import pytest
 from scipy.optimize import brentq
 
 from spmsm.control import loops
+from spmsm.control import margins
+from spmsm.studies import loop_tables
+from spmsm.studies import dq_checks
 from spmsm.control.pi import INTEGRATOR_CODES, pi_step
 from spmsm.model.parameters import PAPER
 from spmsm.model.rated import torque_constant
-from spmsm.control.tuning import MANUAL, matched, scheme
+from spmsm.control.tuning import manual, matched
+from spmsm.studies.schemes import scheme
 
 M = PAPER.motor
 TSI, TSW = PAPER.timing.Tsi, PAPER.timing.Tsw
@@ -136,9 +140,9 @@ def test_speed_delay_erodes_phase_margin():
 
 
 def test_margins_agree_with_python_control_where_it_is_reliable():
-    L = loops.speed_open_loop(PAPER, MANUAL)     # a phase crossover below Nyquist
+    L = loops.speed_open_loop(PAPER, manual(PAPER))     # a phase crossover below Nyquist
     gm, pm, wpc, wgc = ct.margin(L)
-    w_gc, pm2, w_pc, gm_dB = loops.stability_margins(L)
+    w_gc, pm2, w_pc, gm_dB = margins.stability_margins(L)
     assert w_gc == pytest.approx(wgc, rel=1e-4)
     assert pm2 == pytest.approx(pm, abs=0.01)
     assert w_pc == pytest.approx(wpc, rel=1e-4)
@@ -153,7 +157,7 @@ def test_unstable_gains_are_reported_unstable():
 
 
 def test_margins_table_shape():
-    t = loops.margins_table(PAPER)
+    t = loop_tables.margins_table(PAPER)
     assert list(t.index.get_level_values(0).unique()) == ["manual", "matched", "optimized"]
     assert set(t.index.get_level_values(1)) == {"current", "speed"}
     cur = t.xs("current", level="loop")["crossover_rad_s"]
@@ -161,8 +165,8 @@ def test_margins_table_shape():
 
 
 def test_locked_rotor_step_matches_analytic():
-    df = loops.open_loop_run(M, 0.0, 10.0, t_end=0.02, locked_rotor=True)
-    exact = loops.locked_rotor_step_analytic(M, 10.0, df["t_s"].to_numpy())
+    df = dq_checks.open_loop_run(M, 0.0, 10.0, t_end=0.02, locked_rotor=True)
+    exact = dq_checks.locked_rotor_step_analytic(M, 10.0, df["t_s"].to_numpy())
     assert np.max(np.abs(df["iq_A"].to_numpy() - exact)) < 1e-8
     assert df["iq_A"].iloc[-1] == pytest.approx(10.0 / M.Rs * (1 - math.exp(-0.02 * M.Rs / M.Lq)))
 
@@ -171,17 +175,17 @@ def test_open_loop_steady_state_is_held():
     from spmsm.model.plant import steady_state
     w = 100.0
     ss = steady_state(M, w, 0.0, 5.0)
-    df = loops.open_loop_run(M, ss.u_d, ss.u_q, ss.T_L, t_end=0.01, h=1e-5,
+    df = dq_checks.open_loop_run(M, ss.u_d, ss.u_q, ss.T_L, t_end=0.01, h=1e-5,
                              state0=(0.0, 5.0, w))
     assert np.max(np.abs(df["iq_A"] - 5.0)) < 1e-9
     assert np.max(np.abs(df["omega_m"] - w)) < 1e-9
 
 
 def test_time_constants_and_back_emf():
-    tc = loops.time_constants(M)
+    tc = dq_checks.time_constants(M)
     assert tc.loc["electrical, q axis", "tau_s"] == pytest.approx(8.2e-3 / 2.85)
     assert tc.loc["mechanical", "tau_s"] == pytest.approx(1.5)
-    emf = loops.back_emf(M, np.array([1500.0]))
+    emf = dq_checks.back_emf(M, np.array([1500.0]))
     assert emf["E_phase_peak_V"].iloc[0] == pytest.approx(2 * 50 * math.pi * 0.32 * 2 / 2)
     assert emf["E_line_rms_V"].iloc[0] == pytest.approx(123.12, abs=0.01)
-    assert loops.emf_limit_speed_rpm(M) == pytest.approx(4652.0, abs=1.0)
+    assert dq_checks.emf_limit_speed_rpm(M) == pytest.approx(4652.0, abs=1.0)

@@ -7,8 +7,9 @@ import pytest
 
 from spmsm.sim import metrics
 from spmsm.control import tuning
+from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
-from spmsm.sim.run import simulate
+from spmsm.sim.run import previous_rule_status, simulate
 
 
 def test_sustained_band_entry_interpolates_the_last_crossing():
@@ -63,9 +64,9 @@ def test_cost_F_eq14():
     assert metrics.cost_F(1.0, 100.0, 0.01, 0.5) == pytest.approx(1 + 1 + 1 + 1)
 
 
-@pytest.mark.parametrize("scheme", tuning.SCHEMES)
+@pytest.mark.parametrize("scheme", schemes.SCHEMES)
 def test_kernel_metrics_equal_the_array_metrics_on_the_trace(scheme):
-    run = simulate(PAPER, tuning.scheme(scheme, PAPER))
+    run = simulate(PAPER, schemes.scheme(scheme, PAPER))
     tr, m, s = run.trace, run.metrics, PAPER.scenario
     t, n = tr.t_s.to_numpy(), tr.n_rpm.to_numpy()
     assert m["overshoot_pct"] == pytest.approx(metrics.overshoot_pct(t, n, s.n_ref, s.t_load_on), rel=1e-12)
@@ -79,3 +80,42 @@ def test_kernel_metrics_equal_the_array_metrics_on_the_trace(scheme):
         metrics.iq_error_rms(t, tr.iq_A.to_numpy(), tr.iq_ref_A.to_numpy()), rel=1e-9)
     assert m["F"] == pytest.approx(metrics.cost_F(m["overshoot_pct"], m["load_drop_rpm"],
                                                   m["recovery_time_s"], m["iq_error_A"]))
+
+
+def _limit_counts(run, params):
+    """Voltage- and current-limited samples counted on the trace (no delays:
+    the trace's voltage and i_q* are the limited commands themselves)."""
+    tr, m = run.trace, params.motor
+    n_i = params.steps_per_current_sample
+    n_w = n_i * params.current_samples_per_speed_sample
+    k = np.arange(len(tr) - 1)                                 # samples at t_end hold for no time
+    u = np.hypot(tr.ud_V.to_numpy(), tr.uq_V.to_numpy())[:-1]
+    at_u = (k % n_i == 0) & (u >= m.Vdc / math.sqrt(3) * (1 - 1e-12))
+    at_i = (k % n_w == 0) & (np.abs(tr.iq_ref_A.to_numpy()[:-1]) >= m.iq_max)
+    return int(at_u.sum()), int(at_i.sum())
+
+
+@pytest.mark.parametrize("values", [{}, {"iq_max": 10.5}, {"n_ref": 4400, "T_load": 2.0}],
+                         ids=["paper", "iq_max_10.5A", "4400rpm"])
+def test_limit_times_count_the_limited_samples_of_the_trace(values):
+    p = PAPER.updated(values)
+    run = simulate(p, tuning.matched(p))
+    n_u, n_i = _limit_counts(run, p)
+    assert n_u > 0                                 # the voltage limit acts in all three
+    assert run.metrics["v_limit_time_s"] == pytest.approx(n_u * p.timing.Tsi, rel=1e-12)
+    assert run.metrics["i_limit_time_s"] == pytest.approx(n_i * p.timing.Tsw, rel=1e-12, abs=0)
+    assert (n_i > 0) == ("iq_max" in values)
+    assert run.metrics["limit"] == ("voltage+current" if n_i else "voltage")
+
+
+def test_previous_rule_flags_equal_the_trace():
+    p = PAPER.updated({"n_ref": 4640, "T_load": 2.0})
+    run = simulate(p, tuning.matched(p))
+    tr, s = run.trace, p.scenario
+    k0 = p.n_steps - (p.n_steps - round(s.t_load_off / p.timing.h)) // 4
+    final = tr.iloc[k0:]
+    out = ((final.n_rpm < s.n_ref * (1 - s.band)) | (final.n_rpm > s.n_ref * (1 + s.band))).any()
+    at_u = (np.hypot(final.ud_V, final.uq_V) >= p.motor.Vdc / math.sqrt(3) * (1 - 1e-12)).any()
+    assert run.metrics["out_of_band_in_final_quarter"] == float(out) == 0.0
+    assert run.metrics["limit_in_final_quarter"] == float(at_u) == 1.0
+    assert previous_rule_status(run.metrics) == "unstable"     # what the old rule said

@@ -16,6 +16,7 @@ import pytest
 
 from spmsm.paper import inputs
 from spmsm.control import loops
+from spmsm.control import margins
 from spmsm.studies import optimize as opt
 from spmsm.studies import stability_map as sm
 from spmsm.studies import tables as studies
@@ -50,8 +51,8 @@ def small_optimum(objective: str) -> opt.Result:
 def test_fast_margins_agree_with_loops(a, b):
     mm = sm.margin_map(PAPER, (a,), (b,)).iloc[0]
     g = tuning.matched(PAPER).scaled(a, b)
-    wi, pmi, _, gmi = loops.stability_margins(loops.current_open_loop(PAPER, g))
-    ww, pmw, _, gmw = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    wi, pmi, _, gmi = margins.stability_margins(loops.current_open_loop(PAPER, g))
+    ww, pmw, _, gmw = margins.stability_margins(loops.speed_open_loop(PAPER, g))
     assert mm["pm_current_deg"] == pytest.approx(pmi, abs=0.5)
     assert mm["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
     assert mm["gm_current_dB"] == pytest.approx(gmi, abs=0.05)
@@ -64,8 +65,8 @@ def test_fast_margins_of_unscaled_ratios_agree():
     """The optimiser's margins for gains off the scaled family (other Ki/Kp)."""
     g = tuning.Gains(Kpi=55.0, Kii=76000.0, Kpw=1.26, Kiw=590.0)
     m = sm.gain_margins(PAPER, g)
-    _, pmi, _, _ = loops.stability_margins(loops.current_open_loop(PAPER, g))
-    _, pmw, _, _ = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    _, pmi, _, _ = margins.stability_margins(loops.current_open_loop(PAPER, g))
+    _, pmw, _, _ = margins.stability_margins(loops.speed_open_loop(PAPER, g))
     assert m["pm_current_deg"] == pytest.approx(pmi, abs=0.5)
     assert m["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
 
@@ -105,7 +106,7 @@ def test_map_margins_consistent_with_simulation():
     assert len(unstable) > 0
     assert ((unstable["pm_speed_deg"] < 1.0) | unstable["pm_speed_deg"].isna()).all()
     good = df[df["linear_stable"] & (pm >= 1.0).all(axis=1)]
-    assert len(good) > 0 and (good["status"] == "ok").all()
+    assert len(good) > 0 and good["status"].isin(["ok", "limited"]).all()
     assert (df.loc[df["gm_speed_dB"] < -0.1, "status"] == "unstable").all()
     assert ((df["gm_speed_dB"] < 0) == df["pm_speed_deg"].isna()).all()
     assert (df["pm_current_deg"] > 40).all()       # the current loop stays robust here
@@ -118,18 +119,18 @@ def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
     col = opt.OBJECTIVES[objective]
     sw = sm.simulated_grid(PAPER, inputs.SWEEP_SPEED_SCALES,
                            inputs.SWEEP_CURRENT_SCALES)
-    grid_value = sw.loc[sw["status"] == "ok", col].min()
+    grid_value = sw.loc[sw["status"].isin(["ok", "limited"]), col].min()
     assert res.grid_best[col] == pytest.approx(grid_value, rel=1e-12)
     best = res.best
     assert best[col] < grid_value
-    assert best["status"] == "ok"
+    assert best["status"] in ("ok", "limited")
     assert best["pm_current_deg"] >= opt.MIN_PM_DEG
     assert best["pm_speed_deg"] >= opt.MIN_PM_DEG
     assert best["iq_peak_A"] <= PAPER.motor.iq_max
     assert best["linear_stable"]
-    # the reported margins are those of loops.stability_margins
+    # the reported margins are those of margins.stability_margins
     g = tuning.Gains(best["Kpi"], best["Kii"], best["Kpw"], best["Kiw"])
-    _, pmw, _, _ = loops.stability_margins(loops.speed_open_loop(PAPER, g))
+    _, pmw, _, _ = margins.stability_margins(loops.speed_open_loop(PAPER, g))
     assert best["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
     # and its metrics are those of a fresh simulation of its gains
     from spmsm.sim.run import simulate
@@ -182,7 +183,7 @@ def test_pareto_front_synthetic():
 
 
 def test_pareto_front_of_the_map():
-    ok = small_map()[small_map()["status"] == "ok"]
+    ok = small_map()[small_map()["status"].isin(["ok", "limited"])]
     cols = list(opt.PARETO_COLUMNS)
     front = opt.pareto_front(ok, cols)
     assert 0 < len(front) < len(ok)

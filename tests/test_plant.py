@@ -1,13 +1,20 @@
-"""The dq plant against analytic results."""
+"""The dq plant against analytic results.
+
+The integrator tests call :func:`spmsm.model.plant.rk4_step` (through
+:func:`~spmsm.model.plant.rk4_run` and ``open_loop_run``), the one RK4 the
+closed-loop kernel uses too; the last of them checks that the kernel's trace
+is advanced by exactly that step.
+"""
 
 import math
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 from spmsm.model import plant
 from spmsm.control import tuning
-from spmsm.control.loops import open_loop_run
+from spmsm.studies.dq_checks import open_loop_run
 from spmsm.model.parameters import PAPER, from_flat
 from spmsm.sim.run import simulate
 
@@ -69,3 +76,61 @@ def test_closed_loop_steady_states_match_the_voltage_equations():
 def test_time_constants():
     assert plant.electrical_time_constant(PAPER.motor) == pytest.approx((8.2e-3 / 2.85,) * 2)
     assert plant.mechanical_time_constant(PAPER.motor) == pytest.approx(1.5)
+
+
+def _args(motor, J=None):
+    m = motor
+    return (m.Rs, m.Ld, m.Lq, m.psi_f, m.J if J is None else J, m.B, float(m.p))
+
+
+def test_rk4_step_leaves_a_steady_state_where_it_is():
+    m = from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3}).motor
+    w, i_d, i_q = 150.0, -2.0, 8.0
+    ss = plant.steady_state(m, w, i_d, i_q)
+    x = plant.rk4_step(i_d, i_q, w, 0.3, ss.u_d, ss.u_q, ss.T_L, *_args(m), 20e-6)
+    assert x[:3] == pytest.approx((i_d, i_q, w), rel=1e-13, abs=1e-13)
+    assert x[3] == pytest.approx(0.3 + w * 20e-6, rel=1e-13)      # theta advances by omega h
+
+
+def test_rk4_locked_at_a_speed_matches_the_matrix_exponential():
+    """Rotor held at 150 rad/s (J = inf): Eq. 5-6 are linear with the cross
+    terms w_e L i, x' = A x + b, solved exactly by expm; 5 ms in 250 steps."""
+    m = from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3}).motor
+    w, u_d, u_q, h, n = 150.0, -40.0, 120.0, 20e-6, 250
+    w_e = m.p * w
+    A = np.array([[-m.Rs / m.Ld, w_e * m.Lq / m.Ld], [-w_e * m.Ld / m.Lq, -m.Rs / m.Lq]])
+    b = np.array([u_d / m.Ld, (u_q - w_e * m.psi_f) / m.Lq])
+    x0 = np.array([1.0, -2.0])
+    E = expm(A * n * h)
+    exact = E @ x0 + np.linalg.solve(A, (E - np.eye(2)) @ b)
+    x = plant.rk4_run(x0[0], x0[1], w, u_d, u_q, 0.0, *_args(m, J=math.inf), h, n)
+    assert x[-1, 2] == w                                                # locked exactly
+    assert x[-1, :2] == pytest.approx(exact, rel=1e-9)
+    assert np.abs(x[-1, :2] - x0).max() > 1.0                           # it did move
+
+
+def test_rk4_global_error_falls_as_h_to_the_fourth():
+    """A free rotor started from rest under 100 V on the q axis (the coupled,
+    nonlinear Eq. 5-8), 4 ms: halving the step divides the error by 2^4."""
+    m = PAPER.motor
+    t_end = 4e-3
+    ref = plant.rk4_run(0.0, 0.0, 0.0, 0.0, 100.0, 0.0, *_args(m), t_end / 6400, 6400)[-1]
+    err = []
+    for n in (50, 100, 200):
+        x = plant.rk4_run(0.0, 0.0, 0.0, 0.0, 100.0, 0.0, *_args(m), t_end / n, n)[-1]
+        err.append(np.abs((x - ref) / ref).max())
+    assert err[0] > 1e-9                                   # large enough to measure
+    for coarse, fine in zip(err, err[1:]):
+        assert 13.0 < coarse / fine < 19.0                 # 16 for a fourth-order method
+
+
+def test_the_kernel_advances_its_plant_by_rk4_step():
+    run = simulate(PAPER, tuning.matched(PAPER))
+    tr, m = run.trace, PAPER.motor
+    h = PAPER.timing.h
+    for k in (0, 5000, 10007, 10013, 20000, 29998):           # start-up, load, EMF and limit
+        r = tr.iloc[k]
+        x = plant.rk4_step(r.id_A, r.iq_A, r.omega_m, 0.0, r.ud_V, r.uq_V, r.T_L_Nm,
+                           *_args(m), h)
+        nxt = tr.iloc[k + 1]
+        assert x[:3] == pytest.approx((nxt.id_A, nxt.iq_A, nxt.omega_m), rel=1e-14, abs=1e-14)

@@ -17,6 +17,7 @@ from spmsm.report import figures as plots
 from spmsm.paper import printed as reference
 from spmsm.studies import tables as studies
 from spmsm.control import tuning  # noqa: E402
+from spmsm.studies import schemes  # noqa: E402
 from spmsm.model.parameters import PAPER  # noqa: E402
 from spmsm.sim.run import simulate  # noqa: E402
 
@@ -25,7 +26,7 @@ UNIT = re.compile(r"\([^()]*\S[^()]*\)\s*$")  # label ends with "(unit)"
 
 @pytest.fixture(scope="module")
 def runs():
-    return {n: simulate(PAPER, tuning.scheme(n, PAPER)) for n in tuning.SCHEMES}
+    return {n: simulate(PAPER, schemes.scheme(n, PAPER)) for n in schemes.SCHEMES}
 
 
 @pytest.fixture(autouse=True)
@@ -86,7 +87,7 @@ def test_heatmap_marks_the_sweep_minimum():
     marks = [l for l in ax.get_lines() if l.get_label() == "lowest F (reproduced)"]
     assert len(marks) == 1
     x, y = marks[0].get_xdata()[0], marks[0].get_ydata()[0]
-    ok = sw[sw["status"] == "ok"]
+    ok = sw[sw["status"].isin(["ok", "limited"])]
     at = ok[np.isclose(ok["speed_scale"], x) & np.isclose(ok["current_scale"], y)]
     assert len(at) == 1 and at["F"].iloc[0] == ok["F"].min()
     assert "scale" in ax.get_xlabel() and "scale" in ax.get_ylabel()

@@ -5,6 +5,7 @@ import pytest
 from spmsm.model import rated
 from spmsm.paper import printed as reference
 from spmsm.control import tuning
+from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER, Timing, from_flat
 
 
@@ -26,8 +27,8 @@ def test_torque_constant_and_rated_current_eq11():
 
 
 def test_table4_from_the_formulas():
-    for name in tuning.SCHEMES:
-        g = tuning.scheme(name, PAPER)
+    for name in schemes.SCHEMES:
+        g = schemes.scheme(name, PAPER)
         for col, value in reference.TABLE4.loc[name].items():
             assert getattr(g, col) == pytest.approx(value, rel=1e-12), (name, col)
 
@@ -61,16 +62,44 @@ def test_speed_rule_scales_with_inertia_and_sampling():
     assert slower[0] == pytest.approx(base[0] / 2) and slower[1] == pytest.approx(base[1] / 4)
 
 
-def test_optimized_is_matched_times_sweep_scales():
-    m, o = tuning.matched(PAPER), tuning.optimized(PAPER)
+def test_optimized_is_the_papers_grid_point_for_the_papers_motor():
+    m, o = tuning.matched(PAPER), schemes.optimized(PAPER)
     assert o.Kpi == pytest.approx(1.2 * m.Kpi) and o.Kii == pytest.approx(1.2 * m.Kii)
     assert o.Kpw == pytest.approx(1.4 * m.Kpw) and o.Kiw == pytest.approx(1.4 * m.Kiw)
+
+
+def test_optimized_is_the_least_F_of_the_motors_own_sweep():
+    from spmsm.paper import inputs
+    from spmsm.studies import tables
+    other = from_flat({"Lq": 4.1e-3, "Ld": 4.1e-3, "J": 0.0024, "psi_f": 0.25})
+    sw = tables.sweep(other, inputs.SWEEP_SPEED_SCALES, inputs.SWEEP_CURRENT_SCALES)
+    valid = sw[sw["status"].isin(["ok", "limited"])]
+    a, b, F = schemes.optimized_point(other)
+    assert F == pytest.approx(valid["F"].min(), rel=1e-12)
+    assert (valid["F"] >= F).all()
+    o, m = schemes.optimized(other), tuning.matched(other)
+    assert o.Kpw == pytest.approx(a * m.Kpw) and o.Kpi == pytest.approx(b * m.Kpi)
 
 
 def test_matched_follows_a_different_motor():
     other = from_flat({"Lq": 4.1e-3, "Ld": 4.1e-3, "J": 0.0024})
     g = tuning.matched(other)
     assert g.Kpi == pytest.approx(20.5) and g.Kpw == pytest.approx(1.5)
-    assert tuning.MANUAL == tuning.scheme("manual", other)
     with pytest.raises(ValueError):
-        tuning.scheme("best", PAPER)
+        schemes.scheme("best", PAPER)
+
+
+def test_manual_is_the_papers_ratio_to_matched_unless_set():
+    paper_manual = tuning.manual(PAPER)
+    for name, value in reference.TABLE4.loc["manual"].items():
+        assert getattr(paper_manual, name) == pytest.approx(value, rel=1e-12)
+    other = from_flat({"Lq": 4.1e-3, "Ld": 4.1e-3, "J": 0.0024})
+    g, m = tuning.manual(other), tuning.matched(other)
+    assert g.Kpi == pytest.approx(20.0 / 41.0 * m.Kpi, rel=1e-12)      # 10 V/A, not 20
+    assert g.Kii == pytest.approx(6000.0 / 14250.0 * m.Kii, rel=1e-12)
+    assert g.Kpw == pytest.approx(0.35 / 0.75 * m.Kpw, rel=1e-12)
+    assert g.Kiw == pytest.approx(60.0 / 150.0 * m.Kiw, rel=1e-12)
+    given = tuning.manual(other.updated({"manual_Kpi": 12.5, "manual_Kiw": 40}))
+    assert (given.Kpi, given.Kiw) == (12.5, 40.0)
+    assert given.Kii == pytest.approx(g.Kii) and given.Kpw == pytest.approx(g.Kpw)
+    assert "manual_Kpi" in schemes.origins(other.updated({"manual_Kpi": 12.5}))["manual"]

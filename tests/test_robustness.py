@@ -14,12 +14,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from spmsm.cli.common import to_json
 from spmsm.studies import robustness
 from spmsm.studies import tables as studies
 from spmsm.control import tuning
+from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
 from spmsm.studies.robustness import PAPER_BOX, Box
-from spmsm.sim.run import TABLE5_METRICS, simulate_batch
+from spmsm.sim.batch import simulate_batch
+from spmsm.sim.run import TABLE5_METRICS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,7 +41,7 @@ def corner_badness(scheme: str, objective: str) -> np.ndarray:
     """The 16 corners of the paper's box simulated on their own."""
     corners = PAPER_BOX.corners()
     assert corners.shape == (16, 4)
-    gains = tuning.scheme(scheme, PAPER)
+    gains = schemes.scheme(scheme, PAPER)
     df = simulate_batch(PAPER, [gains] * len(corners),
                         [PAPER_BOX.perturbation(c) for c in corners])
     return robustness.badness(df, objective)
@@ -83,8 +86,8 @@ def test_worst_case_reports_an_unstable_plant_without_crashing():
     assert math.isinf(wc.value) and wc.factors == {"Ldq": 0.2}
     assert wc.grid_unstable >= 1
     d = wc.as_dict()
-    assert d["value"] is None and d["status"] == "unstable"
-    json.dumps(d, allow_nan=False)           # JSON-safe
+    assert math.isinf(d["value"]) and d["status"] == "unstable"
+    assert json.loads(to_json(d))["value"] is None      # the command line writes null
 
 
 def test_worst_case_rejects_unknown_names():
@@ -109,7 +112,7 @@ def test_montecarlo_same_seed_same_frame_whatever_workers_and_chunks():
 def test_montecarlo_plants_are_shared_and_inside_the_box():
     mc = robustness.montecarlo(PAPER, 40, 5, progress=False)
     f = mc.frame
-    assert len(f) == 3 * 40 and list(f["scheme"].unique()) == list(tuning.SCHEMES)
+    assert len(f) == 3 * 40 and list(f["scheme"].unique()) == list(schemes.SCHEMES)
     per_scheme = [g[list(PAPER_BOX.names)].to_numpy() for _, g in f.groupby("scheme")]
     for other in per_scheme[1:]:
         assert np.array_equal(per_scheme[0], other)
@@ -247,7 +250,7 @@ def test_cli_montecarlo_csv_and_summary(tmp_path):
     assert len(df) == 36
     summary = json.loads(r1.stdout.strip().splitlines()[-1])
     assert summary["samples"] == 12 and summary["seed"] == 4 and summary["runs"] == 36
-    assert set(summary["schemes"]) == set(tuning.SCHEMES)
+    assert set(summary["schemes"]) == set(schemes.SCHEMES)
     q = summary["schemes"]["matched"]["load_drop_rpm"]
     assert q["p5"] <= q["median"] <= q["p95"]
     api = robustness.montecarlo(PAPER, 12, 4, progress=False).frame
@@ -273,7 +276,7 @@ def test_cli_fe_inductance_writes_tables(tmp_path):
     assert r.returncode == 0, r.stderr
     for v in robustness.FE_VARIANTS:
         t5 = pd.read_csv(tmp_path / "fe" / f"table5_{v}.csv", index_col=0)
-        assert list(t5.index) == list(tuning.SCHEMES)
+        assert list(t5.index) == list(schemes.SCHEMES)
         assert list(t5.columns) == ["status", *TABLE5_METRICS]
         t6 = pd.read_csv(tmp_path / "fe" / f"table6_{v}.csv", index_col=0)
         assert list(t6.index) == list(studies.PERTURBATION_CASES)
@@ -309,7 +312,7 @@ SUBPROCESS_BAD = (0, 1, 3, 6, 9, 10, 14)
 
 @pytest.mark.parametrize("args,option", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
 def test_cli_bad_input(tmp_path, capsys, args, option):
-    from spmsm.cli.common import main
+    from spmsm.cli import main
     out = tmp_path / "out.file"
     assert main([*args, "--out", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()

@@ -17,17 +17,16 @@ Bad input: one line naming the option on stderr, exit status 2, no file.
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from spmsm.studies import optimize as opt
-from spmsm.cli.common import (UsageError, _scales, add_params_args, add_scale_args, check_out_file,
-                  csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
-from spmsm.sim.run import STATUS_OK
+from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
+                              json_writer, mark_undefined, output_path, params_from_args,
+                              scale_from_args, scales, to_json, whole_number, write_all)
+from spmsm.sim import status
 from spmsm.studies.stability_map import EXTRA_METRICS, MARGIN_COLUMNS, stability_map, summary
 from spmsm.studies.tables import SWEEP_COLUMNS
 
@@ -43,31 +42,11 @@ _UNDEFINED = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A",
               "wc_speed_rad_s")
 
 
-def _whole_number(text: str, option: str, minimum: int) -> int:
-    """``text`` as an int >= ``minimum``, or a one-line UsageError naming ``option``."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise UsageError(f"option '{option}' must be a whole number (got '{text}')") from None
-    if n < minimum:
-        rule = "must not be negative" if minimum == 0 else f"must be at least {minimum}"
-        raise UsageError(f"option '{option}' {rule} (got '{text}')")
-    return n
-
-
-def _out_path(text: str, option: str = "--out") -> Path:
-    path = Path(text)
-    if path.exists() and path.is_dir():
-        raise UsageError(f"option '{option}' must be a file name ('{path}' is a folder)")
-    return path
-
-
 def cmd_map(args) -> int:
-    out = Path(args.out)
-    check_out_file(out)
-    pareto_out = _out_path(args.pareto, "--pareto") if args.pareto else None
-    speed = _scales(args.speed_scales, "--speed-scales")
-    current = _scales(args.current_scales, "--current-scales")
+    out = output_path(args.out)
+    pareto_out = output_path(args.pareto, "--pareto") if args.pareto else None
+    speed = scales(args.speed_scales, "--speed-scales")
+    current = scales(args.current_scales, "--current-scales")
     scale = scale_from_args(args)
     params = params_from_args(args)
     t0 = time.perf_counter()
@@ -77,28 +56,27 @@ def cmd_map(args) -> int:
     files = {out: csv_writer(table, index=False)}
     info = summary(df)
     if pareto_out is not None:
-        ok = df[df["status"] == STATUS_OK]
+        ok = df[status.is_valid(df["status"])]
         front = opt.pareto_front(ok, opt.PARETO_COLUMNS)
         front_table = mark_undefined(front, _UNDEFINED, front["status"])[list(MAP_COLUMNS)]
         files[pareto_out] = csv_writer(front_table, index=False)
         info["pareto_points"] = int(len(front))
     write_all(files)
     info["seconds"] = round(seconds, 2)
-    print(json.dumps(info))
+    print(to_json(info))
     return 0
 
 
 def cmd_optimize(args) -> int:
-    out = Path(args.out)
-    check_out_file(out)
+    out = output_path(args.out)
     try:
         opt.check_objective(args.objective)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    maxiter = _whole_number(args.maxiter, "--maxiter", 1)
-    popsize = _whole_number(args.popsize, "--popsize", 1)
-    polish = _whole_number(args.polish_evals, "--polish-evals", 0)
-    seed = _whole_number(args.seed, "--seed", 0)
+    maxiter = whole_number(args.maxiter, "--maxiter", 1)
+    popsize = whole_number(args.popsize, "--popsize", 1)
+    polish = whole_number(args.polish_evals, "--polish-evals", 0)
+    seed = whole_number(args.seed, "--seed", 0)
     scale = scale_from_args(args)
     params = params_from_args(args)
     result = opt.optimize(params, args.objective, seed=seed, popsize=popsize, maxiter=maxiter,
@@ -111,11 +89,10 @@ def cmd_optimize(args) -> int:
     pool.append(cm[feasible])
     front = opt.pareto_front(pd.concat(pool, ignore_index=True), opt.PARETO_COLUMNS)
     rep["pareto_front_size"] = int(len(front))
-    text = json.dumps(rep, indent=2)
-    write_all({out: lambda path: path.write_text(text + "\n", encoding="utf-8")})
+    write_all({out: json_writer(rep)})
     best, grid = rep["optimum"], rep["grid_best"]
     col = rep["objective_column"]
-    print(json.dumps({"objective": rep["objective"], "optimum": best["metrics"][col],
+    print(to_json({"objective": rep["objective"], "optimum": best["metrics"][col],
                       "grid_best": grid["metrics"][col],
                       "improvement_over_grid_pct": rep["improvement_over_grid_pct"],
                       "seconds": rep["seconds"]}))

@@ -1,105 +1,41 @@
 """Sub-commands ``worst-case``, ``montecarlo`` and ``fe-inductance``.
 
-Registered by :func:`spmsm.cli.common.build_parser` through :func:`register`.  As
-for every command: bad input gives one line on stderr naming the option,
+As for every command: bad input gives one line on stderr naming the option,
 exit status 2, and no output file; all arguments are checked before anything
-is computed; files are written all at once at the end (``cli.write_all``).
+is computed; files are written all at once at the end
+(:func:`spmsm.cli.common.write_all`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import socket
 import time
-from pathlib import Path
-from typing import Any
-from urllib.parse import urlsplit
 
-import pandas as pd
-
-from spmsm.studies import robustness
-from spmsm.control import tuning
-from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, check_out_dir, check_out_file,
-                  csv_writer, mark_undefined, params_from_args, scale_from_args, write_all)
+from spmsm.studies import robustness, schemes
+from spmsm.cli.common import (add_params_args, add_scale_args, csv_writer, json_writer,
+                              mark_undefined, output_path, params_from_args, scale_from_args,
+                              to_json, whole_number, write_all)
 from spmsm.sim.run import TABLE5_METRICS
-
-
-# -- argument checks ---------------------------------------------------------------
-def _whole(text: str, option: str, minimum: int) -> int:
-    """``text`` as a whole number >= ``minimum``, or a UsageError naming ``option``."""
-    try:
-        value = int(text.strip())
-    except (ValueError, AttributeError):
-        raise UsageError(f"option '{option}' must be a whole number >= {minimum} "
-                         f"(got '{text}')") from None
-    if value < minimum:
-        raise UsageError(f"option '{option}' must be a whole number >= {minimum} "
-                         f"(got '{text}')")
-    return value
-
-
-def _check_scheduler(address: str | None, timeout_s: float = 3.0) -> None:
-    """A ``tcp://`` or ``tls://`` scheduler address must be well formed and
-    accept a connection now; other protocols are left to dask."""
-    if not address:
-        return
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme not in ("tcp", "tls"):
-        return
-    try:
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        host, port = None, None
-    if not host or port is None:
-        raise UsageError(f"option '--scheduler' must be an address like "
-                         f"tcp://HOST:PORT (got '{address}')")
-    try:
-        with socket.create_connection((host, port), timeout=timeout_s):
-            pass
-    except OSError as exc:
-        raise UsageError(f"option '--scheduler': cannot reach '{address}' "
-                         f"({exc.strerror or exc})") from None
-
-
-def _scale(args) -> dict:
-    scale = scale_from_args(args)
-    _check_scheduler(args.scheduler)
-    return scale
-
-
-def _clean(value: Any) -> Any:
-    """JSON-safe: NaN and inf become None, recursively."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 # -- commands ------------------------------------------------------------------------
 def cmd_worst_case(args) -> int:
-    out = Path(args.out)
-    check_out_file(out)
-    scale = _scale(args)
+    out = output_path(args.out)
+    scale = scale_from_args(args)
     params = params_from_args(args)
     found = robustness.worst_cases(params, args.scheme, robustness.OBJECTIVES, **scale)
     first = next(iter(found.values()))
     doc = {
         "scheme": args.scheme,
-        "gains": tuning.scheme(args.scheme, params).as_dict(),
+        "gains": schemes.scheme(args.scheme, params).as_dict(),
         "box": robustness.PAPER_BOX.as_dict(),
         "method": first.method,
         "nominal": first.nominal,
         "combined": first.combined,
         "objectives": {obj: wc.as_dict() for obj, wc in found.items()},
     }
-    text = json.dumps(_clean(doc), indent=2) + "\n"
-    write_all({out: lambda path: path.write_text(text, encoding="utf-8")})
-    print(json.dumps(_clean({obj: {"factors": wc.factors, "status": wc.metrics["status"],
+    write_all({out: json_writer(doc)})
+    print(to_json(({obj: {"factors": wc.factors, "status": wc.metrics["status"],
                                    "value": wc.value,
                                    "combined": wc.combined["metrics"][obj]}
                              for obj, wc in found.items()})))
@@ -111,11 +47,10 @@ MC_COLUMNS = ("sample", "scheme", *robustness.PAPER_BOX.names, "status",
 
 
 def cmd_montecarlo(args) -> int:
-    out = Path(args.out)
-    check_out_file(out)
-    samples = _whole(args.samples, "--samples", 1)
-    seed = _whole(args.seed, "--seed", 0)
-    scale = _scale(args)
+    out = output_path(args.out)
+    samples = whole_number(args.samples, "--samples", 1)
+    seed = whole_number(args.seed, "--seed", 0)
+    scale = scale_from_args(args)
     params = params_from_args(args)
     t0 = time.perf_counter()
     mc = robustness.montecarlo(params, samples, seed, **scale)
@@ -124,13 +59,12 @@ def cmd_montecarlo(args) -> int:
     write_all({out: csv_writer(frame[list(MC_COLUMNS)], index=False)})
     summary = dict(mc.summary)
     summary["wall_time_s"] = round(wall, 3)
-    print(json.dumps(_clean(summary)))
+    print(to_json(summary))
     return 0
 
 
 def cmd_fe_inductance(args) -> int:
-    out = Path(args.out)
-    check_out_dir(out)
+    out = output_path(args.out, kind="dir")
     params = params_from_args(args)
     study = robustness.fe_inductance_study(params)
     files = {}
@@ -147,7 +81,7 @@ def cmd_fe_inductance(args) -> int:
         files[out / f"table4_{variant}.csv"] = csv_writer(study.gains.loc[variant])
     write_all(files)
     findings = robustness.fe_findings(study)
-    print(json.dumps({"wrote": sorted(p.name for p in files), "out": str(out),
+    print(to_json({"wrote": sorted(p.name for p in files), "out": str(out),
                       "Ld_H": study.Ld, "Lq_H": study.Lq,
                       "all_findings_hold": all(findings.values()),
                       "findings": findings}))
@@ -158,7 +92,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the three commands to ``python -m spmsm``."""
     p = subparsers.add_parser(
         "worst-case", help="worst plant in the paper's perturbation box, for one scheme (JSON)")
-    p.add_argument("--scheme", required=True, choices=tuning.SCHEMES)
+    p.add_argument("--scheme", required=True, choices=schemes.SCHEMES)
     add_params_args(p)
     add_scale_args(p)
     p.add_argument("--out", required=True, metavar="worst.json")

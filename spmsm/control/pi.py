@@ -15,9 +15,14 @@ Integrator forms (``form``), with T the sampling period and e the error:
 
 Anti-windup (``aw``): 0 clamping (conditional integration), 1 back-calculation
 (the integrator tracks the realised, limited output), 2 none.
+
+Voltage limit (:func:`limit_voltage`): the linear-region SVPWM bound
+|u| <= Vdc/sqrt(3), by shrinking the vector or d-axis first.
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
@@ -61,3 +66,27 @@ def anti_windup(e, integ, integ_next, u_unlimited, u_realised, limited, aw):
     if aw == 1:
         return integ_next - excess
     return integ_next
+
+
+VOLTAGE_LIMIT_CODES = {"vector": 0, "d_priority": 1}
+
+
+@njit(cache=True, inline="always")
+def limit_voltage(u_d, u_q, u_max, mode):
+    """The inverter's voltage limit |u| <= u_max (linear-region SVPWM,
+    u_max = Vdc/sqrt(3)), applied to a dq voltage command in V.
+
+    ``mode`` 0 (``vector``) shrinks the vector along its own direction;
+    1 (``d_priority``) keeps u_d (clipped to +-u_max) and gives u_q what is
+    left.  Returns ``(u_d, u_q, limited)``; ``limited`` says whether the
+    command exceeded u_max (the commands come back unchanged if not).
+    """
+    mag = math.sqrt(u_d * u_d + u_q * u_q)
+    if not mag > u_max:
+        return u_d, u_q, False
+    if mode == 0:
+        scale = u_max / mag
+        return u_d * scale, u_q * scale, True
+    ud_lim = min(max(u_d, -u_max), u_max)
+    uq_max = math.sqrt(u_max * u_max - ud_lim * ud_lim)
+    return ud_lim, min(max(u_q, -uq_max), uq_max), True

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from spmsm.model.parameters import Parameters
+from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 from spmsm.paper.inputs import MANUAL_GAINS
 
@@ -90,33 +90,41 @@ def speed_loop_gains(params: Parameters, factor: float = SPEED_FACTOR,
     return Kpw, Kiw
 
 
-MANUAL = Gains(**MANUAL_GAINS)
-"""Table 4's manual baseline: empirical gains, the paper's input."""
+def manual(params: Parameters) -> Gains:
+    """The manual scheme of ``params``.
 
-OPTIMIZED_SPEED_SCALE = 1.4
-OPTIMIZED_CURRENT_SCALE = 1.2
-"""The sweep point the paper selects (Section 5.2); our sweep finds it too."""
+    The paper's manual gains (Table 4: 20 V/A, 6000 V/(A s), 0.35 A s/rad,
+    60 A/rad) are empirical values for *its* motor.  For any motor they are
+    carried over as the paper's manual-to-matched ratios (Kpi 20/41,
+    Kii 6000/14250, Kpw 0.35/0.75, Kiw 60/150) times that motor's own matched
+    gains, so the paper's motor gets exactly the paper's numbers and another
+    motor a baseline detuned the same way.  A gain set with
+    ``manual_Kpi`` ... ``manual_Kiw`` replaces the ratio rule gain by gain.
+    """
+    own = matched(params)
+    ratio = manual_to_matched_ratios()
+    given = params.manual
+    values = {}
+    for name in ("Kpi", "Kii", "Kpw", "Kiw"):
+        explicit = getattr(given, f"manual_{name}")
+        values[name] = float(explicit) if explicit is not None else ratio[name] * getattr(own, name)
+    return Gains(**values)
 
-SCHEMES = ("manual", "matched", "optimized")
+
+def manual_to_matched_ratios() -> dict[str, float]:
+    """The paper's manual gains over the matched gains of the paper's motor
+    (computed with :func:`matched`): Kpi 0.488, Kii 0.421, Kpw 0.467, Kiw 0.4."""
+    own = matched(PAPER)
+    return {name: MANUAL_GAINS[name] / getattr(own, name) for name in MANUAL_GAINS}
+
+
+def manual_is_derived(params: Parameters) -> dict[str, bool]:
+    """Which manual gains of ``params`` come from the ratio rule (True) rather
+    than from ``manual_*`` parameters (False)."""
+    return {name: getattr(params.manual, f"manual_{name}") is None
+            for name in ("Kpi", "Kii", "Kpw", "Kiw")}
 
 
 def matched(params: Parameters) -> Gains:
     """Parameter-matched gains: Eq. 13 and the speed-loop rule."""
     return Gains(*current_loop_gains(params), *speed_loop_gains(params))
-
-
-def optimized(params: Parameters, speed_scale: float = OPTIMIZED_SPEED_SCALE,
-              current_scale: float = OPTIMIZED_CURRENT_SCALE) -> Gains:
-    """Matched gains times the locally optimal sweep scales."""
-    return matched(params).scaled(speed_scale, current_scale)
-
-
-def scheme(name: str, params: Parameters) -> Gains:
-    """The gains of a Table 4 scheme by name (``manual``, ``matched``, ``optimized``)."""
-    if name == "manual":
-        return MANUAL
-    if name == "matched":
-        return matched(params)
-    if name == "optimized":
-        return optimized(params)
-    raise ValueError(f"unknown scheme '{name}' (known: {', '.join(SCHEMES)})")

@@ -6,26 +6,44 @@ the same names are the keys of a parameter YAML file, the ``NAME`` of
 ``parameters`` cell.  Units are SI unless the name says otherwise
 (``n_N`` and ``n_ref`` are in r/min, ``P_N`` in W, ``f_N`` in Hz).
 
-Three groups, one dataclass each:
+Five groups, one frozen dataclass each:
 
 * :class:`Motor` — the machine and its inverter (Table 1 of the paper);
 * :class:`Timing` — the sampling periods of the discrete controller and the
   fixed step of the plant integration (Section 4);
 * :class:`Scenario` — the test: speed ramp, load step, evaluation band;
+* :class:`Reading` — the discrete-implementation details the paper leaves
+  unstated (integrator form, delays, anti-windup, speed measurement), kept
+  selectable so that the book can report how much each one moves each result;
+* :class:`ManualGains` — the "manual" gain set, if given as numbers.
 
-plus :class:`Reading`, the discrete-implementation details the paper leaves
-unstated (integrator form, delays, anti-windup, speed measurement), kept
-selectable so that the book can report how much each one moves each result.
+Rules.  Each group checks and converts its own fields when it is built
+(:func:`_coerce` for each value, then the rules between fields of the group),
+and :class:`Parameters` checks the rules between groups, so every way of
+making parameters — direct construction, :func:`from_flat`,
+:meth:`Parameters.updated`, :func:`load_parameters` — meets the same rules.
+A broken rule raises :class:`ParameterError` with one line naming the
+parameter and the rule.
+
+Following the motor.  ``iq_max``, ``n_ref`` and ``T_load`` default to
+``None``, "follow the motor": :class:`Parameters` replaces each ``None`` by
+the value derived from the motor (see :data:`FOLLOWS_MOTOR`) and records the
+name in :attr:`Parameters.derived`.  A derived value is derived again after
+:meth:`Parameters.updated` changes the motor; a value that was set stays.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+import numbers
+import os
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+
+from spmsm.model.rated import rated_iq, rated_torque
 
 
 class ParameterError(ValueError):
@@ -33,6 +51,15 @@ class ParameterError(ValueError):
 
     The message is one line naming the parameter and the rule.
     """
+
+
+IQ_MAX_OVER_RATED = 2.0
+"""Default ``iq_max`` as a multiple of the rated-torque current T_N/K_t: the
+short-time overload rating (about twice rated current) common for servo
+inverters of this size."""
+
+WHOLE_RATIO_RTOL = 1e-9
+"""Relative tolerance within which Tsi/h and Tsw/Tsi must be whole numbers."""
 
 
 @dataclass(frozen=True)
@@ -52,12 +79,15 @@ class Motor:
     B : viscous friction coefficient, N m s/rad.
     Vdc : DC-link voltage, V.  The linear-region SVPWM limit is Vdc/sqrt(3).
     iq_max : limit of the q-axis current reference, A.  The paper does not
-        give one.  We take 20 A: about twice the current of rated torque
-        (9.95 A, Eq. 11), the short-time overload an industrial servo inverter
-        of this size is commonly rated for.  It is high enough never to act in
-        the paper's scenario (the load transients peak below 14 A), which is
-        consistent with the paper never mentioning current limiting, and low
-        enough to bound the current of an aggressive gain set.
+        give one.  ``None`` (the default) follows the motor:
+        :data:`IQ_MAX_OVER_RATED` (2) times the current of rated torque
+        T_N/K_t (Eq. 1 and 11), 2 x 9.95 = 19.9 A for the paper's motor.
+        Twice the rated current is the short-time overload an industrial
+        servo inverter of this size is commonly rated for.  It is high enough
+        never to act in the paper's scenario (the load transients peak below
+        14 A), consistent with the paper never mentioning current limiting,
+        and low enough to bound the current of an aggressive gain set.
+        Resolved by :class:`Parameters`; a bare ``Motor()`` keeps ``None``.
     """
 
     P_N: float = 1500.0
@@ -71,7 +101,10 @@ class Motor:
     J: float = 0.0012
     B: float = 0.0008
     Vdc: float = 540.0
-    iq_max: float = 20.0
+    iq_max: float | None = None
+
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
 
 
 @dataclass(frozen=True)
@@ -80,14 +113,32 @@ class Timing:
 
     Attributes
     ----------
-    Tsi : current-loop sampling period (100 us).
+    Tsi : current-loop sampling period (100 us); a whole multiple of h.
     Tsw : speed-loop sampling period (1 ms); a whole multiple of Tsi.
-    h : fixed plant integration step (20 us); Tsi is a whole multiple of h.
+    h : fixed plant integration step (20 us).
+
+    "Whole multiple" is to :data:`WHOLE_RATIO_RTOL` relative: nothing rounds
+    a period to make it fit (h = 30 us with Tsi = 100 us is an error).
     """
 
     Tsi: float = 100e-6
     Tsw: float = 1e-3
     h: float = 20e-6
+
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
+        _whole_ratio("Tsi", self.Tsi, "h", self.h)
+        _whole_ratio("Tsw", self.Tsw, "Tsi", self.Tsi)
+
+    @property
+    def steps_per_current_sample(self) -> int:
+        """Tsi / h, a whole number."""
+        return _whole_ratio("Tsi", self.Tsi, "h", self.h)
+
+    @property
+    def current_samples_per_speed_sample(self) -> int:
+        """Tsw / Tsi, a whole number."""
+        return _whole_ratio("Tsw", self.Tsw, "Tsi", self.Tsi)
 
 
 @dataclass(frozen=True)
@@ -96,22 +147,42 @@ class Scenario:
 
     Attributes
     ----------
-    n_ref : final speed reference, r/min.
+    n_ref : final speed reference, r/min, > 0.  ``None`` (the default)
+        follows the motor: its rated speed ``n_N`` (1500 r/min).
     t_ramp : time at which the linear reference ramp from 0 reaches n_ref, s.
-    T_load : load torque step, N m (the rated torque of Eq. 1).
+    T_load : load torque step, N m.  ``None`` (the default) follows the
+        motor: its rated torque by Eq. 1, 9550 P_N[kW]/n_N (9.55 N m, the
+        paper's load step).
     t_load_on, t_load_off : load applied at / removed at, s.
     t_end : end of the simulation, s.
     band : half-width of the speed band for start and recovery times, as a
         fraction of n_ref (0.02 is the paper's +-2 %).
+
+    ``n_ref`` and ``T_load`` are resolved by :class:`Parameters`.
     """
 
-    n_ref: float = 1500.0
+    n_ref: float | None = None
     t_ramp: float = 0.12
-    T_load: float = 9.55
+    T_load: float | None = None
     t_load_on: float = 0.2
     t_load_off: float = 0.4
     t_end: float = 0.6
     band: float = 0.02
+
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
+        if not self.band < 1:
+            raise ParameterError(f"parameter 'band' must be below 1 (got {self.band:g})")
+        if not self.t_ramp < self.t_load_on:
+            raise ParameterError(f"parameter 't_ramp' must end before t_load_on "
+                                 f"(t_ramp={self.t_ramp:g} s, t_load_on={self.t_load_on:g} s)")
+        if not self.t_load_on < self.t_load_off:
+            raise ParameterError(f"parameter 't_load_off' must come after t_load_on "
+                                 f"(t_load_on={self.t_load_on:g} s, "
+                                 f"t_load_off={self.t_load_off:g} s)")
+        if not self.t_load_off < self.t_end:
+            raise ParameterError(f"parameter 't_load_off' must lie inside the simulation "
+                                 f"(t_load_off={self.t_load_off:g} s, t_end={self.t_end:g} s)")
 
 
 PI_INTEGRATORS = ("forward", "backward", "trapezoidal")
@@ -155,7 +226,188 @@ class Reading:
     speed_measurement: str = "sample"
     voltage_limit: str = "vector"
 
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
 
+
+@dataclass(frozen=True)
+class ManualGains:
+    """The "manual" gain set (Table 4), when given as numbers.
+
+    Each ``None`` (the default) means "derived": :mod:`spmsm.control.tuning`
+    takes the paper's manual-to-matched ratio times this motor's matched
+    gain.  A number is used as it is; each must be finite and >= 0.
+
+    Attributes
+    ----------
+    manual_Kpi : current-loop proportional gain, V/A.
+    manual_Kii : current-loop integral gain, V/(A s).
+    manual_Kpw : speed-loop proportional gain, A s/rad.
+    manual_Kiw : speed-loop integral gain, A/rad.
+    """
+
+    manual_Kpi: float | None = None
+    manual_Kii: float | None = None
+    manual_Kpw: float | None = None
+    manual_Kiw: float | None = None
+
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
+
+
+_GROUPS = (Motor, Timing, Scenario, Reading, ManualGains)
+_GROUP_FIELDS = ("motor", "timing", "scenario", "reading", "manual")
+
+FOLLOWS_MOTOR: dict[str, str] = {
+    "iq_max": "2 x rated-torque current T_N/K_t (Eq. 1, 11)",
+    "n_ref": "rated speed n_N",
+    "T_load": "rated torque T_N (Eq. 1)",
+}
+"""Names whose ``None`` is replaced by a value derived from the motor."""
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """All inputs: motor, timing, scenario, implementation reading, manual gains.
+
+    Building one checks the rules between groups, and replaces each
+    ``None`` of :data:`FOLLOWS_MOTOR` by the value derived from the motor.
+
+    Attributes
+    ----------
+    motor, timing, scenario, reading, manual : the groups, resolved: every
+        value of ``motor``, ``timing``, ``scenario`` and ``reading`` is a plain
+        float, int or str; ``manual`` values are floats or ``None`` (derived
+        later, by :mod:`spmsm.control.tuning`).
+    derived : the names whose value was derived from the motor here (not an
+        argument: set from which values were ``None``).  :meth:`updated`
+        derives them again.  ``dataclasses.replace`` on a ``Parameters``
+        passes the resolved groups, so their derived values become set
+        values; use :meth:`updated` to change parameters.
+    """
+
+    motor: Motor = field(default_factory=Motor)
+    timing: Timing = field(default_factory=Timing)
+    scenario: Scenario = field(default_factory=Scenario)
+    reading: Reading = field(default_factory=Reading)
+    manual: ManualGains = field(default_factory=ManualGains)
+    derived: frozenset[str] = field(default=frozenset(), init=False)
+
+    def __post_init__(self) -> None:
+        for name, group in zip(_GROUP_FIELDS, _GROUPS):
+            value = getattr(self, name)
+            if not isinstance(value, group):
+                raise ParameterError(f"parameter group '{name}' must be a {group.__name__} "
+                                     f"(got {type(value).__name__})")
+        motor, scenario = self.motor, self.scenario
+        derived: set[str] = set()
+        if motor.iq_max is None:
+            motor = replace(motor, iq_max=IQ_MAX_OVER_RATED * rated_iq(motor))
+            derived.add("iq_max")
+        follow: dict[str, float] = {}
+        if scenario.n_ref is None:
+            follow["n_ref"] = float(motor.n_N)
+        if scenario.T_load is None:
+            follow["T_load"] = rated_torque(motor)
+        if follow:
+            scenario = replace(scenario, **follow)
+            derived.update(follow)
+        object.__setattr__(self, "motor", motor)
+        object.__setattr__(self, "scenario", scenario)
+        object.__setattr__(self, "derived", frozenset(derived))
+        if not scenario.t_end > 2 * self.timing.Tsw:
+            raise ParameterError(f"parameter 't_end' must exceed two speed samples "
+                                 f"(t_end={scenario.t_end:g} s, Tsw={self.timing.Tsw:g} s)")
+
+    # -- flat views ------------------------------------------------------
+    def flat(self) -> dict[str, Any]:
+        """All parameters as one flat ``{name: value}`` dict, resolved
+        (manual gains not given are ``None``)."""
+        return {f.name: getattr(group, f.name)
+                for group in (self.motor, self.timing, self.scenario, self.reading, self.manual)
+                for f in fields(group)}
+
+    def explicit(self) -> dict[str, Any]:
+        """Only the parameters that were set: each name not in
+        :attr:`derived` whose value differs from its default (the paper's
+        value), for showing what changed from the paper.
+        ``from_flat(p.explicit()) == p``."""
+        return {name: value for name, value in self.flat().items()
+                if name not in self.derived and value != DEFAULTS[name]}
+
+    def updated(self, values: Mapping[str, Any]) -> "Parameters":
+        """A copy with some parameters changed, checked like a file's.
+
+        The values set before stay; the derived ones (:attr:`derived`) are
+        derived again, from the updated motor.  ``None`` for a name of
+        :data:`FOLLOWS_MOTOR` or a manual gain makes it derived again.
+        """
+        return from_flat({**self.explicit(), **values})
+
+    # -- derived integer step counts ------------------------------------
+    @property
+    def steps_per_current_sample(self) -> int:
+        """Tsi / h, a whole number (checked when the timing was built)."""
+        return self.timing.steps_per_current_sample
+
+    @property
+    def current_samples_per_speed_sample(self) -> int:
+        """Tsw / Tsi, a whole number (checked when the timing was built)."""
+        return self.timing.current_samples_per_speed_sample
+
+    @property
+    def n_steps(self) -> int:
+        """Plant steps in the run, round(t_end / h)."""
+        return int(round(self.scenario.t_end / self.timing.h))
+
+
+NAMES: tuple[str, ...] = tuple(f.name for g in _GROUPS for f in fields(g))
+"""Every parameter name, in group order."""
+
+DEFAULTS: dict[str, Any] = {f.name: f.default for g in _GROUPS for f in fields(g)
+                            if f.default is not MISSING}
+"""The raw default of each name (``None``: derived)."""
+
+DESCRIPTIONS: dict[str, tuple[str, str]] = {
+    "P_N": ("W", "rated power"),
+    "n_N": ("r/min", "rated speed"),
+    "f_N": ("Hz", "rated electrical frequency"),
+    "p": ("", "pole pairs"),
+    "Rs": ("ohm", "stator phase resistance"),
+    "Ld": ("H", "d-axis inductance"),
+    "Lq": ("H", "q-axis inductance"),
+    "psi_f": ("Wb", "permanent-magnet flux linkage"),
+    "J": ("kg m^2", "moment of inertia"),
+    "B": ("N m s/rad", "viscous friction"),
+    "Vdc": ("V", "DC-link voltage"),
+    "iq_max": ("A", "q-axis current limit (None: 2 x rated current)"),
+    "Tsi": ("s", "current-loop sampling period"),
+    "Tsw": ("s", "speed-loop sampling period"),
+    "h": ("s", "plant integration step"),
+    "n_ref": ("r/min", "speed reference (None: n_N)"),
+    "t_ramp": ("s", "end of the reference ramp"),
+    "T_load": ("N m", "load step (None: rated torque, Eq. 1)"),
+    "t_load_on": ("s", "load applied at"),
+    "t_load_off": ("s", "load removed at"),
+    "t_end": ("s", "end of the run"),
+    "band": ("", "speed band half-width, fraction of n_ref"),
+    "current_integrator": ("", "current PI: forward, backward, trapezoidal"),
+    "speed_integrator": ("", "speed PI: forward, backward, trapezoidal"),
+    "current_delay": ("samples", "computation delay, current loop (0 or 1)"),
+    "speed_delay": ("samples", "delay of the speed loop's i_q* (0 or 1)"),
+    "anti_windup": ("", "clamp, backcalc or none"),
+    "speed_measurement": ("", "sample, or average over Tsw"),
+    "voltage_limit": ("", "vector, or d_priority"),
+    "manual_Kpi": ("V/A", "manual scheme (None: paper's ratio x matched)"),
+    "manual_Kii": ("V/(A s)", "manual scheme (None: paper's ratio x matched)"),
+    "manual_Kpw": ("A s/rad", "manual scheme (None: paper's ratio x matched)"),
+    "manual_Kiw": ("A/rad", "manual scheme (None: paper's ratio x matched)"),
+}
+"""Unit and one-line meaning of every parameter name (for the notebooks'
+parameter cells and the book's parameter tables)."""
+
+
+# -- the rules --------------------------------------------------------------
 _CHOICES: dict[str, tuple] = {
     "current_integrator": PI_INTEGRATORS,
     "speed_integrator": PI_INTEGRATORS,
@@ -165,162 +417,126 @@ _CHOICES: dict[str, tuple] = {
     "current_delay": (0, 1),
     "speed_delay": (0, 1),
 }
-
-_POSITIVE = ("P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
-             "iq_max", "Tsi", "Tsw", "h", "t_ramp", "t_end", "band")
-_NON_NEGATIVE = ("B", "T_load", "t_load_on", "t_load_off")
-_INTEGERS = ("p",)
-_GROUPS = (Motor, Timing, Scenario, Reading)
-
-
-@dataclass(frozen=True)
-class Parameters:
-    """All inputs: motor, timing, scenario and implementation reading."""
-
-    motor: Motor = field(default_factory=Motor)
-    timing: Timing = field(default_factory=Timing)
-    scenario: Scenario = field(default_factory=Scenario)
-    reading: Reading = field(default_factory=Reading)
-
-    # -- flat view -------------------------------------------------------
-    def flat(self) -> dict[str, Any]:
-        """All parameters as one flat ``{name: value}`` dict."""
-        out: dict[str, Any] = {}
-        for group in (self.motor, self.timing, self.scenario, self.reading):
-            out.update(asdict(group))
-        return out
-
-    def updated(self, values: Mapping[str, Any]) -> "Parameters":
-        """A copy with some parameters changed, checked like a file's."""
-        flat = self.flat()
-        for name, value in values.items():
-            if name not in flat:
-                raise ParameterError(f"unknown parameter '{name}' "
-                                     f"(known: {', '.join(flat)})")
-            flat[name] = _coerce(name, value)
-        return from_flat(flat)
-
-    # -- derived integer step counts ------------------------------------
-    @property
-    def steps_per_current_sample(self) -> int:
-        """Tsi / h, a whole number (checked)."""
-        return _ratio(self.timing.Tsi, self.timing.h)
-
-    @property
-    def current_samples_per_speed_sample(self) -> int:
-        """Tsw / Tsi, a whole number (checked)."""
-        return _ratio(self.timing.Tsw, self.timing.Tsi)
-
-    @property
-    def n_steps(self) -> int:
-        """Plant steps in the run, round(t_end / h)."""
-        return int(round(self.scenario.t_end / self.timing.h))
-
-
-NAMES: tuple[str, ...] = tuple(f.name for g in _GROUPS for f in fields(g))
-
-
-def _ratio(a: float, b: float) -> int:
-    return int(round(a / b))
+_POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
+                       "iq_max", "Tsi", "Tsw", "h", "n_ref", "t_ramp", "t_end", "band"})
+_NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off",
+                           "manual_Kpi", "manual_Kii", "manual_Kpw", "manual_Kiw"})
+_INTEGERS = frozenset({"p"})
+_OPTIONAL = frozenset(FOLLOWS_MOTOR) | {f.name for f in fields(ManualGains)}
 
 
 def _coerce(name: str, value: Any) -> Any:
-    """Turn a raw value (from YAML, the command line or Python) into the
-    parameter's type, or raise a one-line :class:`ParameterError`."""
-    if name in _CHOICES and isinstance(_CHOICES[name][0], str):
-        if not isinstance(value, str) or value not in _CHOICES[name]:
+    """Check one raw value (from YAML, the command line or Python) against the
+    rules of its name and return it as the parameter's type (float, int, str,
+    or ``None`` where allowed); raise a one-line :class:`ParameterError`.
+
+    Strings are parsed with ``float`` only; nothing is evaluated.
+    """
+    if value is None and name in _OPTIONAL:
+        return None
+    choices = _CHOICES.get(name)
+    if choices is not None and isinstance(choices[0], str):
+        if not isinstance(value, str) or value not in choices:
             raise ParameterError(f"parameter '{name}' must be one of "
-                                 f"{', '.join(_CHOICES[name])} (got {value!r})")
+                                 f"{', '.join(choices)} (got {value!r})")
         return value
-    if isinstance(value, bool):
-        raise ParameterError(f"parameter '{name}' must be a number (got {value!r})")
     if isinstance(value, str):
         try:
             value = float(value.strip())
         except ValueError:
             raise ParameterError(f"parameter '{name}' must be a number "
                                  f"(got {value!r})") from None
-    if not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"parameter '{name}' must be a number (got {value!r})")
     value = float(value)
     if not math.isfinite(value):
         raise ParameterError(f"parameter '{name}' must be finite (got {value})")
-    if name in _INTEGERS or name in _CHOICES:
+    if name in _INTEGERS or choices is not None:
         if value != int(value):
-            raise ParameterError(f"parameter '{name}' must be a whole number "
-                                 f"(got {value})")
+            raise ParameterError(f"parameter '{name}' must be a whole number (got {value:g})")
         value = int(value)
+    if choices is not None and value not in choices:
+        raise ParameterError(f"parameter '{name}' must be one of "
+                             f"{', '.join(map(str, choices))} (got {value!r})")
+    if name in _POSITIVE and not value > 0:
+        raise ParameterError(f"parameter '{name}' must be positive (got {value:g})")
+    if name in _NON_NEGATIVE and not value >= 0:
+        raise ParameterError(f"parameter '{name}' must not be negative (got {value:g})")
     return value
 
 
-def validate(params: Parameters) -> Parameters:
-    """Check every rule; return ``params`` or raise :class:`ParameterError`."""
-    flat = params.flat()
-    for name in _POSITIVE:
-        if not flat[name] > 0:
-            raise ParameterError(f"parameter '{name}' must be positive (got {flat[name]})")
-    for name in _NON_NEGATIVE:
-        if not flat[name] >= 0:
-            raise ParameterError(f"parameter '{name}' must not be negative "
-                                 f"(got {flat[name]})")
-    for name, allowed in _CHOICES.items():
-        if flat[name] not in allowed:
-            raise ParameterError(f"parameter '{name}' must be one of "
-                                 f"{', '.join(map(str, allowed))} (got {flat[name]!r})")
-    t = params.timing
-    if not _is_multiple(t.Tsi, t.h):
-        raise ParameterError(f"parameter 'Tsi' must be a whole multiple of h "
-                             f"(Tsi={t.Tsi:g} s, h={t.h:g} s)")
-    if not _is_multiple(t.Tsw, t.Tsi):
-        raise ParameterError(f"parameter 'Tsw' must be a whole multiple of Tsi "
-                             f"(Tsw={t.Tsw:g} s, Tsi={t.Tsi:g} s)")
-    s = params.scenario
-    if not s.t_end > 2 * t.Tsw:
-        raise ParameterError(f"parameter 't_end' must exceed two speed samples "
-                             f"(t_end={s.t_end:g} s, Tsw={t.Tsw:g} s)")
-    if not s.band < 1:
-        raise ParameterError(f"parameter 'band' must be below 1 (got {s.band:g})")
-    if not s.t_ramp < s.t_load_on:
-        raise ParameterError(f"parameter 't_ramp' must end before t_load_on "
-                             f"(t_ramp={s.t_ramp:g} s, t_load_on={s.t_load_on:g} s)")
-    if not s.t_load_on < s.t_load_off:
-        raise ParameterError(f"parameter 't_load_off' must come after t_load_on "
-                             f"(t_load_on={s.t_load_on:g} s, t_load_off={s.t_load_off:g} s)")
-    if not s.t_load_off < s.t_end:
-        raise ParameterError(f"parameter 't_load_off' must lie inside the simulation "
-                             f"(t_load_off={s.t_load_off:g} s, t_end={s.t_end:g} s)")
-    return params
+def _coerce_fields(group: Any) -> None:
+    """Replace each field of a (frozen) group by its checked, converted value."""
+    for f in fields(group):
+        object.__setattr__(group, f.name, _coerce(f.name, getattr(group, f.name)))
 
 
-def _is_multiple(a: float, b: float) -> bool:
+def _whole_ratio(name_a: str, a: float, name_b: str, b: float) -> int:
+    """a / b, which must be a whole number >= 1 to :data:`WHOLE_RATIO_RTOL`
+    relative; never rounds a value that is not."""
     n = round(a / b)
-    return n >= 1 and abs(a - n * b) <= 1e-9 * a
+    if n < 1 or abs(a - n * b) > WHOLE_RATIO_RTOL * a:
+        raise ParameterError(f"parameter '{name_a}' must be a whole multiple of {name_b} "
+                             f"({name_a}/{name_b} = {a / b:.6g} with {name_a}={a:g} s, "
+                             f"{name_b}={b:g} s)")
+    return int(n)
 
 
+# -- building ----------------------------------------------------------------
 def from_flat(values: Mapping[str, Any]) -> Parameters:
-    """Build and validate :class:`Parameters` from a flat mapping; names not
-    given keep the paper's defaults."""
+    """Build :class:`Parameters` from a flat ``{name: value}`` mapping; names
+    not given keep their defaults (the paper's, or derived from the motor)."""
     unknown = [k for k in values if k not in NAMES]
     if unknown:
         raise ParameterError(f"unknown parameter '{unknown[0]}' "
                              f"(known: {', '.join(NAMES)})")
-    coerced = {k: _coerce(k, v) for k, v in values.items()}
-    groups = []
-    for group in _GROUPS:
+    groups = {}
+    for attr, group in zip(_GROUP_FIELDS, _GROUPS):
         names = {f.name for f in fields(group)}
-        groups.append(group(**{k: v for k, v in coerced.items() if k in names}))
-    return validate(Parameters(*groups))
+        groups[attr] = group(**{k: v for k, v in values.items() if k in names})
+    return Parameters(**groups)
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key: Any, first_line: int, line: int) -> None:
+        super().__init__(key)
+        self.key, self.first_line, self.line = key, first_line, line
+
+
+class _ParameterFileLoader(yaml.SafeLoader):
+    """PyYAML's safe loader (plain data only, no tags that build objects),
+    refusing a mapping that gives one key twice."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = self.construct_object(key_node, deep=deep)
+            line = key_node.start_mark.line + 1
+            try:
+                if key in seen:
+                    raise _DuplicateKey(key, seen[key], line)
+                seen[key] = line
+            except TypeError:  # unhashable key: the base class reports it
+                pass
+        return super().construct_mapping(node, deep=deep)
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a parameter file: a flat YAML mapping ``name: value`` (safe loader)."""
+    """Read a parameter file: a flat YAML mapping ``name: value``, each name
+    once (a safe loader: values are data, never code)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"parameter file '{path}': {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_ParameterFileLoader)  # noqa: S506 (safe subclass)
+    except _DuplicateKey as dup:
+        raise ParameterError(f"parameter '{dup.key}' is set twice in parameter file "
+                             f"'{path}' (lines {dup.first_line} and {dup.line}); "
+                             f"each name may appear once") from None
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else "invalid YAML"
         raise ParameterError(f"parameter file '{path}' is not valid YAML: {first}") from None
@@ -332,15 +548,34 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return {str(k): v for k, v in data.items()}
 
 
-def load(path: str | Path | None = None,
-         overrides: Mapping[str, Any] | None = None) -> Parameters:
-    """Paper defaults, then the file at ``path`` (if any), then ``overrides``."""
-    values: dict[str, Any] = {}
-    if path is not None:
-        values.update(load_yaml(path))
-    if overrides:
+def load_parameters(path_or_mapping: str | os.PathLike | Mapping[str, Any] | None = None,
+                    overrides: Mapping[str, Any] | None = None) -> Parameters:
+    """Parameters from the defaults, then ``path_or_mapping``, then ``overrides``.
+
+    ``path_or_mapping``: a path (str or Path) is read as a parameter YAML file
+    (the ``-f`` of the command line); a mapping is taken as flat
+    ``{name: value}``; ``None`` is the paper's.  ``overrides`` (the
+    ``--set`` values) win over both.  The same rules hold for every source.
+    """
+    if path_or_mapping is None:
+        values: dict[str, Any] = {}
+    elif isinstance(path_or_mapping, (str, os.PathLike)):
+        values = load_yaml(path_or_mapping)
+    elif isinstance(path_or_mapping, Mapping):
+        values = dict(path_or_mapping)
+    else:
+        raise ParameterError(f"parameters must come from a file path or a mapping of "
+                             f"names to values (got {type(path_or_mapping).__name__})")
+    if overrides is not None:
+        if not isinstance(overrides, Mapping):
+            raise ParameterError(f"parameter overrides must be a mapping of names to values "
+                                 f"(got {type(overrides).__name__})")
         values.update(overrides)
     return from_flat(values)
+
+
+load = load_parameters
+"""Former name of :func:`load_parameters`."""
 
 
 def parse_assignment(text: str) -> tuple[str, str]:

@@ -6,12 +6,16 @@ reluctance term ``(Ld - Lq) i_d i_q`` of Eq. 7 is kept, so a salient machine
 
 :func:`derivatives` is compiled (numba) because the simulation kernel calls it
 four times per step; it is an ordinary function from Python too.
+:func:`rk4_step` is the one integrator of the project: the closed-loop kernel
+(:mod:`spmsm.sim.kernel`) and the open-loop checks
+(:func:`spmsm.studies.dq_checks.open_loop_run`) both advance the plant with it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from numba import njit
 
 
@@ -29,6 +33,55 @@ def derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p):
     T_e = 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)           # Eq. 7
     dw = (T_e - T_L - B * w) / J                                  # Eq. 8
     return did, diq, dw
+
+
+@njit(cache=True, inline="always")
+def rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h):
+    """Advance Eq. 5-8 by one classical fourth-order Runge-Kutta step of ``h``.
+
+    The voltages ``u_d, u_q`` (V) and the load ``T_L`` (N m) are held
+    constant over the step, as the sampled controller and the load step hold
+    them.  ``theta`` is the mechanical rotor angle (rad); it has no influence
+    on Eq. 5-8 and is integrated with the same stages (d theta/dt = omega_m),
+    so a speed measured from angle differences sees the same step.  Other
+    arguments as :func:`derivatives`; ``h`` in s.
+
+    Returns ``(i_d, i_q, omega_m, theta)`` after the step (A, A, rad/s, rad).
+    The local error is O(h^5), the global error over a fixed time O(h^4).
+    """
+    a1, b1, c1 = derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
+    a2, b2, c2 = derivatives(i_d + 0.5 * h * a1, i_q + 0.5 * h * b1, w + 0.5 * h * c1,
+                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
+    a3, b3, c3 = derivatives(i_d + 0.5 * h * a2, i_q + 0.5 * h * b2, w + 0.5 * h * c2,
+                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
+    a4, b4, c4 = derivatives(i_d + h * a3, i_q + h * b3, w + h * c3,
+                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
+    theta_next = theta + h / 6.0 * (w + 2.0 * (w + 0.5 * h * c1) + 2.0 * (w + 0.5 * h * c2)
+                                    + (w + h * c3))
+    i_d_next = i_d + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    i_q_next = i_q + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    w_next = w + h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    return i_d_next, i_q_next, w_next, theta_next
+
+
+@njit(cache=True)
+def rk4_run(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h, n):
+    """``n`` steps of :func:`rk4_step` under constant voltages and load, from
+    the state ``(i_d, i_q, w)`` (A, A, rad/s).  Returns the states at
+    t = 0, h, ..., n h, shape (n+1, 3): columns i_d, i_q, omega_m.
+    ``J = inf`` locks the rotor (d omega/dt is then exactly 0)."""
+    out = np.empty((n + 1, 3))
+    theta = 0.0
+    out[0, 0] = i_d
+    out[0, 1] = i_q
+    out[0, 2] = w
+    for k in range(n):
+        i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
+                                      Rs, Ld, Lq, psi, J, B, p, h)
+        out[k + 1, 0] = i_d
+        out[k + 1, 1] = i_q
+        out[k + 1, 2] = w
+    return out
 
 
 @njit(cache=True, inline="always")

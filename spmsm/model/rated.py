@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from spmsm.model.parameters import Motor
+if TYPE_CHECKING:  # parameters.py uses these relations to derive its defaults
+    from spmsm.model.parameters import Motor
 
 
 def rated_torque(motor: Motor) -> float:

@@ -1,6 +1,7 @@
 """Execute the book's notebooks with papermill and build the HTML book.
 
-Three ways to run it (``python -m spmsm.book`` or ``python -m spmsm book``):
+Three ways to run it (``python -m spmsm book``), from the book's root (the
+folder of ``_config.yml``) or with ``--root DIR``:
 
 ``--golden``
     Execute every ``notebooks/*.ipynb`` with the paper's parameters into
@@ -45,8 +46,6 @@ from typing import Any, Iterator, Sequence
 
 import yaml
 
-#: The repository root: the folder holding ``_config.yml`` and ``spmsm/``.
-ROOT = Path(__file__).resolve().parents[2]
 
 #: Folder of the parameterised source notebooks, relative to the root.
 SOURCE_DIR = "notebooks"
@@ -102,9 +101,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-html", action="store_true",
         help="execute the notebooks but do not build the HTML")
     parser.add_argument(
-        "--root", metavar="DIR", default=str(ROOT),
-        help="repository root holding notebooks/, book/, _config.yml "
-             "(default: this checkout)")
+        "--sync-parameters", action="store_true",
+        help="rewrite the parameters cell of every source notebook from the "
+             "parameter definitions, then stop")
+    parser.add_argument(
+        "--root", metavar="DIR", default=".",
+        help="the book's root: the folder holding notebooks/, book/ and "
+             "_config.yml (default: the current folder)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,6 +127,10 @@ def _run(args: argparse.Namespace) -> None:
     root = Path(args.root).resolve()
     if not (root / "_config.yml").is_file():
         raise BookError(f"no _config.yml in '{root}': not the book's root", 2)
+    if args.sync_parameters:
+        changed = sync_parameter_cells(root)
+        print(f"parameters cell rewritten in {len(changed)} notebook(s)")
+        return
     if args.html_only and args.no_html:
         raise BookError("--html-only and --no-html exclude each other", 2)
     if args.golden and args.params is not None:
@@ -172,6 +179,52 @@ def read_parameters(path: str | Path) -> dict[str, Any]:
     with open(path, encoding="utf-8") as fh:
         raw = yaml.safe_load(fh) or {}
     return {str(name): checked[str(name)] for name in raw}
+
+
+PARAMETERS_TAG = "parameters"
+"""Tag of the cell papermill injects the parameters after."""
+
+
+def parameters_cell_source() -> str:
+    """The ``parameters`` cell of every notebook, generated from the parameter
+    definitions (:data:`spmsm.model.parameters.DEFAULTS` and
+    :data:`~spmsm.model.parameters.DESCRIPTIONS`): one line per name with the
+    paper's value, its unit and meaning.  ``None`` follows the motor."""
+    from spmsm.model import parameters as spar
+
+    groups = {"motor": "Motor and inverter (Table 1)", "timing": "Timing (Section 4)",
+              "scenario": "Test scenario (Section 4)",
+              "reading": "Reading of the discrete controller (not stated in the paper)",
+              "manual": "Manual scheme gains (Table 4 for the paper's motor)"}
+    lines = ["# The paper's values; None follows the motor. Units and rules: spmsm.Parameters."]
+    for group_field, group in zip(spar._GROUP_FIELDS, spar._GROUPS):
+        lines.append(f"# {groups[group_field]}")
+        for f in spar.fields(group):
+            unit, meaning = spar.DESCRIPTIONS[f.name]
+            default = spar.DEFAULTS[f.name]
+            value = f'"{default}"' if isinstance(default, str) else repr(default)
+            note = f"{unit}, {meaning}" if unit else meaning
+            lines.append(f"{f.name} = {value}".ljust(29) + f"  # {note}")
+    return "\n".join(lines)
+
+
+def sync_parameter_cells(root: Path) -> list[Path]:
+    """Write :func:`parameters_cell_source` into the ``parameters`` cell of
+    each source notebook of ``root``; returns the notebooks changed."""
+    import nbformat
+
+    changed = []
+    text = parameters_cell_source()
+    for path in source_notebooks(root):
+        nb = nbformat.read(path, as_version=4)
+        cells = [c for c in nb.cells if PARAMETERS_TAG in c.get("metadata", {}).get("tags", [])]
+        if len(cells) != 1:
+            raise BookError(f"{path.name} must have exactly one cell tagged '{PARAMETERS_TAG}'")
+        if cells[0].source != text:
+            cells[0].source = text
+            nbformat.write(nb, path)
+            changed.append(path)
+    return changed
 
 
 def source_notebooks(root: Path) -> list[Path]:
@@ -391,17 +444,3 @@ def _show(path: Path, base: Path) -> str:
         return str(path.resolve().relative_to(base))
     except ValueError:
         return str(path)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m spmsm.book``."""
-    parser = argparse.ArgumentParser(
-        prog="python -m spmsm.book",
-        description="Execute the notebooks with papermill and build the "
-                    "HTML book.")
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -26,112 +26,14 @@ from matplotlib.patches import Patch
 
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
+from spmsm.paper.compare import deviation_pct
+from spmsm.report.format import (DECIMALS, DEVIATION_DECIMALS, LABELS, QUANTITY_LABELS,  # noqa: F401
+                                 SCHEME_COLORS, SCHEME_LABELS, flat_columns, label,
+                                 parameter_differences, side_by_side, significant)
+from spmsm.sim import status
 
-# -- names, colours, units ------------------------------------------------------
-SCHEME_LABELS = {
-    "manual": "Manual PI",
-    "matched": "Parameter-matched PI",
-    "optimized": "Matched + local optimisation",
-}
-SCHEME_COLORS = {"manual": "#d62728", "matched": "#1f77b4", "optimized": "#2ca02c"}
-
-QUANTITY_LABELS = {
-    "start_time_s": "Start time (s)",
-    "overshoot_pct": "Overshoot (%)",
-    "load_drop_rpm": "Load drop (r/min)",
-    "recovery_time_s": "Recovery time (s)",
-    "iq_error_A": "i_q error (A)",
-    "manual_drop_rpm": "Manual PI drop (r/min)",
-    "matched_drop_rpm": "Matched PI drop (r/min)",
-    "manual_recovery_s": "Manual PI recovery (s)",
-    "matched_recovery_s": "Matched PI recovery (s)",
-    "Kpi": "Kpi (V/A)",
-    "Kii": "Kii (V/(A s))",
-    "Kpw": "Kpw (A s/rad)",
-    "Kiw": "Kiw (A/rad)",
-    "F": "F (Eq. 14)",
-    "speed_scale": "Speed-loop scale",
-    "current_scale": "Current-loop scale",
-}
-"""Display header (with unit) of each column name used by the package."""
-
-DECIMALS = {
-    "start_time_s": 5, "overshoot_pct": 3, "load_drop_rpm": 2,
-    "recovery_time_s": 5, "iq_error_A": 5,
-    "manual_drop_rpm": 2, "matched_drop_rpm": 2,
-    "manual_recovery_s": 5, "matched_recovery_s": 5,
-    "Kpi": 2, "Kii": 1, "Kpw": 4, "Kiw": 2, "F": 4,
-    "speed_scale": 2, "current_scale": 2,
-}
-"""Decimals shown per quantity: as many as the paper prints (or one more)."""
-
-DEVIATION_DECIMALS = 2
 ZOOM_BEFORE_S = 0.005
 ZOOM_MIN_AFTER_S = 0.030
-
-
-def label(name: str) -> str:
-    """Display header of a column name (the name itself if unknown)."""
-    return QUANTITY_LABELS.get(name, name)
-
-
-def significant(x: float, digits: int = 5) -> float:
-    """``x`` rounded to ``digits`` significant digits (NaN stays NaN)."""
-    if x is None or not np.isfinite(x) or x == 0:
-        return x
-    return float(f"{x:.{digits}g}")
-
-
-# -- tables ----------------------------------------------------------------
-def parameter_differences(params: Parameters, reference: Parameters = PAPER) -> pd.DataFrame:
-    """The parameters whose value differs from ``reference`` (the paper's):
-    one row each, columns ``paper`` and ``used`` (empty if none differ)."""
-    ours, theirs = params.flat(), reference.flat()
-    rows = [(k, theirs[k], ours[k]) for k in ours if ours[k] != theirs[k]]
-    return pd.DataFrame(rows, columns=["parameter", "paper", "used"]).set_index("parameter")
-
-
-# -- comparison tables -----------------------------------------------------------------
-def deviation_pct(reproduced, paper):
-    """(reproduced - paper) / |paper| * 100, elementwise."""
-    return (reproduced - paper) / np.abs(paper) * 100.0
-
-
-def side_by_side(reproduced: pd.DataFrame, paper: pd.DataFrame,
-                 columns: Sequence[str] | None = None, rounded: bool = True
-                 ) -> pd.DataFrame:
-    """Reproduced, paper and deviation (%) of each quantity, side by side.
-
-    Rows: the paper's index.  Columns: a two-level index
-    (quantity header with unit, ``reproduced`` / ``paper`` / ``deviation (%)``).
-    With ``rounded`` the reproduced values get the decimals of
-    :data:`DECIMALS` and the deviation two; the paper's values stay as printed.
-    """
-    columns = list(paper.columns if columns is None else columns)
-    ours = reproduced.reindex(paper.index)
-    parts = {}
-    for col in columns:
-        r = ours[col].astype(float)
-        p = paper[col].astype(float)
-        d = deviation_pct(r, p)
-        if rounded:
-            k = DECIMALS.get(col, 4)
-            r, d = r.round(k), d.round(DEVIATION_DECIMALS) + 0.0  # no "-0.00"
-        parts[(label(col), "reproduced")] = r
-        parts[(label(col), "paper")] = p
-        parts[(label(col), "deviation (%)")] = d
-    out = pd.DataFrame(parts)
-    out.columns = pd.MultiIndex.from_tuples(out.columns)
-    return out
-
-
-def flat_columns(df: pd.DataFrame) -> pd.DataFrame:
-    """A copy whose two-level column headers are joined ("Overshoot (%): paper")
-    — the form written to CSV."""
-    out = df.copy()
-    if isinstance(out.columns, pd.MultiIndex):
-        out.columns = [": ".join(str(c) for c in col) for col in out.columns]
-    return out
 
 
 def save_table(df: pd.DataFrame, name: str, folder: str | Path = "tables") -> str:
@@ -178,7 +80,7 @@ def reading_changes(readings: pd.DataFrame,
     rows = readings.drop(index="default", level="detail")
     schemes = rows.index.get_level_values("scheme")
     ref = base.loc[schemes, list(metrics)].to_numpy()
-    change = (rows[list(metrics)].to_numpy() - ref) / np.abs(ref) * 100.0
+    change = deviation_pct(rows[list(metrics)].to_numpy(), ref)
     out = pd.DataFrame(change, index=rows.index, columns=list(metrics))
     out.insert(0, "status", rows["status"].to_numpy())
     return out
@@ -384,7 +286,7 @@ def sweep_heatmap(sweep: pd.DataFrame, best: pd.Series | None = None,
     current-loop scale on y; ``best`` (a row of the sweep) marked with a
     white cross, ``paper_best`` (speed_scale, current_scale) ringed.
     Points that did not settle are left blank."""
-    settled = sweep.assign(F=sweep["F"].where(sweep["status"] == "ok"))
+    settled = sweep.assign(F=sweep["F"].where(status.is_valid(sweep["status"])))
     grid = sweep_grid(settled)
     xs, ys = grid.columns.to_numpy(float), grid.index.to_numpy(float)
     fig = plt.figure(figsize=(9, 4.6), layout="constrained")
@@ -443,3 +345,28 @@ def reading_heatmap(changes: pd.DataFrame, metrics: Sequence[str] | None = None)
     ax.set_xlabel("Table 5 metric (change in %)")
     ax.set_ylabel("implementation detail = value, scheme")
     return fig
+
+
+# -- loops ------------------------------------------------------------------------
+def plot_bode(frames: dict[str, pd.DataFrame], title: str = "", axes=None):
+    """Magnitude and phase of several responses on two shared axes.
+
+    Returns the two axes.  Frequencies in rad/s on a log scale.
+    """
+    if axes is None:
+        _, axes = plt.subplots(2, 1, sharex=True, figsize=(7.5, 5.5))
+    ax_m, ax_p = axes
+    for name, df in frames.items():
+        ax_m.semilogx(df["omega_rad_s"], df["magnitude_dB"], label=name)
+        ax_p.semilogx(df["omega_rad_s"], df["phase_deg"], label=name)
+    ax_m.axhline(0.0, color="0.6", lw=0.8)
+    ax_m.axhline(-3.0, color="0.6", lw=0.8, ls=":")
+    ax_p.axhline(-180.0, color="0.6", lw=0.8)
+    ax_m.set_ylabel("magnitude (dB)")
+    ax_p.set_ylabel("phase (deg)")
+    ax_p.set_xlabel("angular frequency $\\omega$ (rad/s)")
+    ax_m.set_title(title)
+    ax_m.legend()
+    ax_m.grid(True, which="both", alpha=0.3)
+    ax_p.grid(True, which="both", alpha=0.3)
+    return axes

@@ -17,7 +17,6 @@ anything (same conventions as :mod:`spmsm.plots`).
 
 from __future__ import annotations
 
-import math
 from typing import Mapping, Sequence
 
 import matplotlib.pyplot as plt
@@ -29,32 +28,11 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from spmsm.paper import inputs
+from spmsm.sim import status
 from spmsm.report import figures as plots
+from spmsm.report.format import LABELS, display_frame, label, rounded  # noqa: F401
 from spmsm.paper import printed as reference
 from spmsm.studies.optimize import PARETO_COLUMNS, pareto_front
-
-# -- names and units ------------------------------------------------------------
-LABELS = {
-    "iq_peak_A": "Peak |i_q| (A)",
-    "u_peak_V": "Peak voltage |u| (V)",
-    "itae_load": "ITAE, load window (r/min s^2)",
-    "current_ratio": "Current-loop Ki/Kp ratio (x matched)",
-    "speed_ratio": "Speed-loop Ki/Kp ratio (x matched)",
-    "pm_current_deg": "Phase margin, current loop (deg)",
-    "pm_speed_deg": "Phase margin, speed loop (deg)",
-    "gm_current_dB": "Gain margin, current loop (dB)",
-    "gm_speed_dB": "Gain margin, speed loop (dB)",
-    "wc_current_rad_s": "Crossover, current loop (rad/s)",
-    "wc_speed_rad_s": "Crossover, speed loop (rad/s)",
-    "linear_stable": "Linearly stable",
-    "feasible": "Meets the constraints",
-    "status": "Status",
-    "Rs": "Rs factor", "Ldq": "Ldq factor", "psi_f": "psi_f factor", "J": "J factor",
-    "speed_scale": "Speed-loop scale (x matched)",
-    "current_scale": "Current-loop scale (x matched)",
-}
-"""Display headers (with unit) of the columns this chapter adds to
-:data:`spmsm.report.figures.QUANTITY_LABELS`."""
 
 MAP_PANELS = (
     ("F", "score F (Eq. 14, dimensionless)", "F (Eq. 14)"),
@@ -72,33 +50,6 @@ _OUTLINE = [patheffects.withStroke(linewidth=3.0, foreground="k")]
 SPEED_AXIS = "speed-loop gain scale a (× matched Kpw, Kiw)"
 CURRENT_AXIS = "current-loop gain scale b (× matched Kpi, Kii)"
 PAPER_GRID_LABEL = "paper's 9×5 grid"
-
-
-def label(name: str) -> str:
-    """Display header of a column name: this module's, else
-    :func:`spmsm.report.figures.label`'s (the name itself if unknown)."""
-    return LABELS.get(name, plots.label(name))
-
-
-def rounded(value, digits: int = 5):
-    """A float rounded to ``digits`` significant digits (``-0.0`` as ``0.0``);
-    integers, booleans, strings and non-finite values unchanged: for tables
-    whose rows mix magnitudes."""
-    if isinstance(value, (bool, np.bool_, int, np.integer)) or not isinstance(
-            value, (float, np.floating)):
-        return value
-    v = float(value)
-    if not math.isfinite(v):
-        return v
-    return plots.significant(v, digits) + 0.0
-
-
-def display_frame(df: pd.DataFrame, digits: int = 5) -> pd.DataFrame:
-    """``df`` with every float rounded to ``digits`` significant digits, in
-    columns of dtype object, so that rows of very different magnitude share
-    a column and each value shows as it is."""
-    return pd.DataFrame({c: pd.Series([rounded(v, digits) for v in df[c]], index=df.index,
-                                      dtype=object) for c in df.columns})
 
 
 # -- the map ----------------------------------------------------------------------
@@ -163,7 +114,7 @@ def map_heatmaps(df: pd.DataFrame, pm_levels: Sequence[float] = (30.0, 45.0),
     stable = map_grid(df.assign(stable=df["stable"].astype(float)), "stable").to_numpy()
     pm_w = map_grid(df, "pm_speed_deg").to_numpy(dtype=float)
     pm_i = map_grid(df, "pm_current_deg").to_numpy(dtype=float)
-    settled = df["status"] == "ok"
+    settled = status.is_valid(df["status"])
     styles = ("--", ":", "-.", (0, (5, 1, 1, 1)))
     fig = plt.figure(figsize=(14, 4.9), layout="constrained")
     axes = fig.subplots(1, len(MAP_PANELS), sharey=True)

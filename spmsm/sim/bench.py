@@ -18,7 +18,6 @@ import time
 import numpy as np
 
 from spmsm.paper import inputs
-from spmsm.paper import printed as reference
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER
 from spmsm.sim.run import scenario_row, run_rows, simulate

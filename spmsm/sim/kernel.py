@@ -1,29 +1,142 @@
-"""The compiled simulation kernel: plant, discrete controller and metrics.
+"""The compiled simulation kernel: plant, discrete controller, metrics, status.
 
 One call simulates a batch of scenarios (one row of plant, controller and gain
 values each) over the same time grid.  Each scenario runs in one thread from
 start to end with nothing shared, so a result does not depend on the batch it
 was in or on the number of threads.
 
-This module is the hot path and is deliberately flat; the readable
-equations are in :mod:`spmsm.plant` (Eq. 5-8), :mod:`spmsm.controller` (the
-discrete PI) and :mod:`spmsm.metrics` (Eq. 14-15), which this loop calls.
+The loop of :func:`_run_one` only sequences small compiled pieces, each
+inlined by numba (so the split costs nothing at run time):
+
+* :func:`spmsm.model.plant.rk4_step` — one RK4 step of Eq. 5-8, the
+  project's only integrator;
+* :func:`_speed_loop`, :func:`_current_loop` — the sampled cascade with its
+  limits, built on :mod:`spmsm.control.pi`;
+* :func:`_startup_update`, :func:`_load_update`, :func:`_iq_error_update` —
+  the streaming indicators of Section 4 and Eq. 15 (:mod:`spmsm.sim.metrics`);
+* :func:`_limit_seen` and the swing tracker :func:`_osc_start`,
+  :func:`_osc_sample`, :func:`_osc_close_window`, :func:`_osc_verdict` — the
+  evidence for the status;
+* :func:`_decide_status` — the status of :mod:`spmsm.sim.status`.
 
 numba is used because a fixed-step run of 30 000 plant steps with a
 multi-rate controller cannot be vectorised over time; compiled, one run takes
-about 3 ms and a batch uses every core.
+about 2 ms and a batch uses every core.  (numba's cache keys a compiled
+function on its own file only: after editing ``plant.py``, ``pi.py`` or
+``metrics.py``, touch this file so that the kernel is recompiled.)
+
+Status rules
+------------
+Kernel codes ``CODE_*`` of :mod:`spmsm.sim.status`; the first match wins.
+
+``unstable``
+    the state diverged (|i_d| or |i_q| > 3 iq_max, |omega_m| > 3 omega_ref, or
+    NaN; the run stops there), or it oscillates in a sustained way at the end
+    of the run (*Oscillation test* below).
+``not_reached``
+    at the end of a phase — the start-up window [0, t_load_on), the load
+    window [t_load_on, t_load_off), the unloaded end [t_load_off, t_end] —
+    the speed is below the band while a limit (the voltage limit
+    |u| > Vdc/sqrt(3), or the iq_max clip of the speed PI) acted in the last
+    quarter of that phase: the drive runs out of voltage or current, not of
+    gain.  ``shortfall_rpm`` = n_ref - n at the end of the worst such phase
+    (0 for every other bounded status).
+``not_settled``
+    no limit to blame, but the start or the recovery time is undefined (the
+    speed does not stay in the band until the end of its window), or the
+    speed leaves the band in the last quarter of the unloaded end.
+``limited``
+    settles like ``ok``, but a limit acted at some time of the run
+    (``v_limit_time_s`` or ``i_limit_time_s`` > 0).
+``ok``
+    otherwise.
+
+Oscillation test
+----------------
+Observed: the second half of the unloaded end of the run,
+[t_load_off + (t_end - t_load_off)/2, t_end] (0.5-0.6 s, 100 ms, in the
+paper's scenario), split into :data:`OSC_WINDOWS` = 4 equal windows (25 ms).
+Two signals are followed there, the speed error e = n_ref - n (r/min; n_ref
+is constant there, so its swings are those of n) and the q-axis current i_q
+(A), each with a hysteresis: a *reversal* is counted when the signal has
+come back from its last extreme by more than the floor, and the *swing* is
+the height from the turning point before.  A sign change of e about its own
+mean happens once per half period, as a reversal does, so this counts the
+sign changes of the oscillating part of e without knowing its mean in
+advance, and a swing smaller than the floor never counts.
+
+Floors: ``OSC_FLOOR_OF_BAND`` x band x n_ref for the speed (1e-4 of the
+band: 0.003 r/min for 1500 r/min and +-2 %), ``OSC_IQ_FLOOR_OF_MAX`` x
+iq_max for the current (2.5e-4: 5 mA for 20 A).  A settled run is constant
+in these windows to 1e-10 r/min and 1e-12 A (the model is a noise-free
+average model), so numerical noise never counts; the smallest oscillations
+met, current loops in a limit cycle at the voltage limit (Kpi, Kii x 5 to
+x 40), swing by 0.005-0.008 r/min and 0.028-0.031 A, speed-loop limit cycles
+by 30-470 r/min.
+
+The run oscillates when, for either signal, every window holds at least
+:data:`OSC_MIN_REVERSALS` = 2 reversals (a full period per window: 40 Hz
+and faster here, the speed loop's crossover is 95 Hz, its limit cycles met
+run at 130-500 Hz, the current loop's at kHz), and its swing does not decay:
+
+* speed: the mean swing of the second half (windows 2-3) is at least
+  :data:`OSC_DECAY` = 0.7 times that of the first half (windows 0-1).  A ring
+  that keeps 70 % of its swing over 50 ms decays slower than exp(-7.1 t):
+  sustained over this run.  Means over half the observation smooth the
+  irregular swings of a large speed-loop limit cycle (their mean varies by up
+  to 30 % from one 25 ms window to the next).
+* current: the smallest swing of the last window is at least 0.7 times the
+  smallest of the window before, *and* the voltage limit acts on at least half
+  of the current samples of the last window.  The smallest swing, because the
+  speed loop steps i_q* every Tsw and that step lengthens the swing it falls
+  in; the last two windows, because a decaying speed transient can still
+  lengthen swings in the first half.  The voltage limit, because a current
+  loop whose linear part is unstable grows until the limit holds it (97-100 %
+  of the samples in every case met), while a stable but ringing current loop
+  (Kpi x 3 puts its pole at z = -0.5) rings after each step of i_q* without
+  the limit: that is the speed loop moving it, not an oscillation of its own.
+
+Checked on 270 random scenarios (speed and current gain scales 0.05-50,
+J x 0.5-3) against the same scenarios run to 2 s, where a transient has
+died out and "still reversing in every window, with at least 5 % of the
+swing it had at 0.6 s" is unambiguous: the test agrees on all but two
+slowly decaying speed rings (decay rates near 7 /s, which it calls
+sustained).  The thresholds
+are the constants below; ``osc_speed_pp_rpm`` and ``osc_iq_pp_A`` report the
+measured swings (second-half mean, last-window smallest; 0 when there is no
+reversal, NaN after a divergence).
+
+Bookkeeping
+-----------
+``v_limit_time_s`` is Tsi times the number of current samples whose voltage
+command exceeded the limit (each holds for Tsi); ``i_limit_time_s`` is Tsw
+times the number of speed samples whose unlimited current command exceeded
+iq_max.  The samples at t_end, which hold for no time inside the run, are not
+counted.
+
+The previous rule, kept as evidence so that a study can count what changed:
+a run was unstable when it diverged, when any limit acted in the last quarter
+of the unloaded end (``limit_in_final_quarter``) or when the speed left the
+band there (``out_of_band_in_final_quarter``); else not settled when a start
+or recovery time was undefined (``start_and_recovery_defined`` = 0).
+
+Which metrics are written: the evidence (:data:`EVIDENCE`) always, for an
+unstable run up to its stop; the indicators (:data:`INDICATORS`) for every
+status but ``unstable``, NaN where the indicator itself is undefined (a start
+or recovery time that never came).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-from spmsm.control.pi import anti_windup, pi_step
+from spmsm.control.pi import anti_windup, limit_voltage, pi_step
+from spmsm.model.plant import rk4_step, torque
 from spmsm.sim.metrics import band_entry_update, level_crossing_update
-from spmsm.model.plant import derivatives, torque
+from spmsm.sim.status import (CODE_LIMITED, CODE_NOT_REACHED, CODE_NOT_SETTLED, CODE_OK,
+                              CODE_UNSTABLE)
 
 # -- scenario row: one float64 row per scenario --------------------------
 ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
@@ -38,11 +151,26 @@ OPT = ("current_integrator", "current_delay", "speed_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit")
 
 # -- metrics out: one float64 row per scenario ------------------------------
-METRICS = ("status", "start_time_s", "overshoot_pct", "load_drop_rpm",
-           "recovery_time_s", "iq_error_A", "iq_error_load_A",
-           "iq_error_steady_A", "rise_time_s", "t_first_band_s",
-           "iq_peak_A", "u_peak_V", "itae_load")
-STATUS_OK, STATUS_UNSTABLE = 0.0, 1.0
+INDICATORS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
+              "recovery_time_s", "iq_error_A", "iq_error_load_A",
+              "iq_error_steady_A", "rise_time_s", "t_first_band_s",
+              "iq_peak_A", "u_peak_V", "itae_load", "shortfall_rpm")
+"""Indicators of the run (NaN when the run is unstable)."""
+EVIDENCE = ("v_limit_time_s", "i_limit_time_s", "osc_speed_pp_rpm", "osc_iq_pp_A",
+            "diverged", "oscillating", "limit_in_final_quarter",
+            "out_of_band_in_final_quarter", "start_and_recovery_defined")
+"""What the status was decided on (written for every run; flags are 1.0/0.0)."""
+METRICS = ("status", *INDICATORS, *EVIDENCE)
+
+_I0 = 1                                 # first indicator column
+_E0 = 1 + len(INDICATORS)               # first evidence column
+
+# -- oscillation test (module text) -------------------------------------------
+OSC_WINDOWS = 4
+OSC_MIN_REVERSALS = 2
+OSC_DECAY = 0.7
+OSC_FLOOR_OF_BAND = 1e-4
+OSC_IQ_FLOOR_OF_MAX = 2.5e-4
 
 # -- trace columns -------------------------------------------------------------
 TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
@@ -51,10 +179,247 @@ TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
 RPM_PER_RAD_S = 30.0 / math.pi
 
 
+# ---------------------------------------------------------------------------
+# controller
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max):
+    """One sample of the speed PI (rad/s in, A out) with the iq_max clip.
+
+    Returns ``(iq_cmd A, integrator, error rad/s, clipped)``.
+    """
+    e_w = w_ref - w_meas
+    u_unl, I_next = pi_step(e_w, e_prev, I_w, Kpw, KiT_w, form)
+    iq_cmd = min(max(u_unl, -iq_max), iq_max)                  # current limit
+    clipped = abs(u_unl) > iq_max
+    I_w = anti_windup(e_w, I_w, I_next, u_unl, iq_cmd, clipped, aw)
+    return iq_cmd, I_w, e_w, clipped
+
+
+@njit(cache=True, inline="always")
+def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form, aw,
+                  p, Ld_c, Lq_c, psi_c, u_max, vlim):
+    """One sample of the two current PIs (A in, V out) with dq decoupling
+    (the cross terms of Eq. 5-6 with the controller's nominal values) and the
+    voltage limit, i_d* = 0.
+
+    Returns ``(u_d V, u_q V, I_d, I_q, e_d A, e_q A, limited)``.
+    """
+    w_e = p * w
+    e_d = 0.0 - i_d
+    e_q = iq_ref - i_q
+    vd_unl, Id_next = pi_step(e_d, ed_prev, I_d, Kpi, KiT_i, form)
+    vq_unl, Iq_next = pi_step(e_q, eq_prev, I_q, Kpi, KiT_i, form)
+    dec_d = -w_e * Lq_c * i_q                         # Eq. 5 cross term
+    dec_q = w_e * (Ld_c * i_d + psi_c)                # Eq. 6 cross term + EMF
+    ud_c, uq_c, limited = limit_voltage(vd_unl + dec_d, vq_unl + dec_q, u_max, vlim)
+    I_d = anti_windup(e_d, I_d, Id_next, vd_unl, ud_c - dec_d, limited, aw)
+    I_q = anti_windup(e_q, I_q, Iq_next, vq_unl, uq_c - dec_q, limited, aw)
+    return ud_c, uq_c, I_d, I_q, e_d, e_q, limited
+
+
+# ---------------------------------------------------------------------------
+# metrics (Section 4, Eq. 15) and status evidence
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _startup_update(start_entry, first_band, rise10, rise90, n_max,
+                    t_prev, n_prev, t, n, lo, hi, n_ref):
+    """One sample of the start-up window: start time (sustained band entry),
+    first band entry, 10 % and 90 % crossings (s) and the maximum speed
+    (r/min)."""
+    start_entry = band_entry_update(start_entry, t_prev, n_prev, t, n, lo, hi)
+    first_band = level_crossing_update(first_band, t_prev, n_prev, t, n, lo)
+    rise10 = level_crossing_update(rise10, t_prev, n_prev, t, n, 0.1 * n_ref)
+    rise90 = level_crossing_update(rise90, t_prev, n_prev, t, n, 0.9 * n_ref)
+    if n > n_max:
+        n_max = n
+    return start_entry, first_band, rise10, rise90, n_max
+
+
+@njit(cache=True, inline="always")
+def _load_update(rec_entry, n_min, itae, t_prev, n_prev, t, n, lo, hi, n_ref, t_on, h):
+    """One sample of the load window: sustained band entry (s; pass
+    ``t_prev`` = NaN at the load step), minimum speed (r/min) and the ITAE of
+    the speed error, sum of (t - t_on)|n_ref - n| h (r/min s^2)."""
+    rec_entry = band_entry_update(rec_entry, t_prev, n_prev, t, n, lo, hi)
+    if n < n_min:
+        n_min = n
+    itae += (t - t_on) * abs(n_ref - n) * h
+    return rec_entry, n_min, itae
+
+
+@njit(cache=True, inline="always")
+def _iq_error_update(sq_all, sq_load, sq_steady, err0, err1, h, k, k_on, k_off, k_steady0):
+    """Eq. 15 error as a time integral over one plant step (trapezoid of the
+    squared error between its two ends, A^2 s; the reference is constant
+    within the step, so this converges as h^2), into the whole-run, the load
+    window and the pre-load steady-state sums."""
+    sq_step = 0.5 * h * (err0 * err0 + err1 * err1)
+    sq_all += sq_step
+    if k >= k_on and k < k_off:
+        sq_load += sq_step
+    if k >= k_steady0 and k < k_on:
+        sq_steady += sq_step
+    return sq_all, sq_load, sq_steady
+
+
+@njit(cache=True, inline="always")
+def _limit_seen(k, k_q0, k_on, k_q1, k_off, k_q2, seen0, seen1, seen2):
+    """Record that a limit acted at step ``k``: in the last quarter of the
+    start-up window [k_q0, k_on), of the load window [k_q1, k_off) or of the
+    unloaded end [k_q2, n_steps]."""
+    if k >= k_q0 and k < k_on:
+        seen0 = True
+    elif k >= k_q1 and k < k_off:
+        seen1 = True
+    elif k >= k_q2:
+        seen2 = True
+    return seen0, seen1, seen2
+
+
+@njit(cache=True, inline="always")
+def _osc_start(x):
+    """A fresh swing tracker at the sample ``x`` (module text, *Oscillation
+    test*).  Its state is a tuple of 13 floats:
+
+    0-2   direction (+1 rising, -1 falling, 0 before the first move), last
+          extreme, last turning point;
+    3-5   the open window's reversals, sum and smallest of its swing heights;
+    6     the fewest reversals of a closed window;
+    7-10  sum and number of swings of the first half (windows 0-1) and of
+          the second half (windows 2-3);
+    11-12 smallest swing of the window before the last and of the last.
+    """
+    return (0.0, x, x, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf)
+
+
+@njit(cache=True, inline="always")
+def _osc_sample(st, x, delta):
+    """Follow ``x`` with the hysteresis ``delta``: a reversal is counted when
+    ``x`` has come back by more than ``delta`` from its last extreme, with
+    the swing from the previous turning point to that extreme."""
+    d, ext, turn, n_rev, total, smallest = st[0], st[1], st[2], st[3], st[4], st[5]
+    swing = 0.0
+    if d > 0.0:
+        if x > ext:
+            ext = x
+        elif x < ext - delta:
+            swing = ext - turn
+            d = -1.0
+    elif d < 0.0:
+        if x < ext:
+            ext = x
+        elif x > ext + delta:
+            swing = turn - ext
+            d = 1.0
+    elif x > ext + delta:                      # the first move of delta sets the direction
+        d = 1.0
+        ext = x
+    elif x < ext - delta:
+        d = -1.0
+        ext = x
+    if swing > 0.0:
+        turn = ext
+        ext = x
+        n_rev += 1.0
+        total += swing
+        smallest = min(smallest, swing)
+    return (d, ext, turn, n_rev, total, smallest) + st[6:]
+
+
+@njit(cache=True, inline="always")
+def _osc_close_window(st, j):
+    """End window ``j`` (0 to OSC_WINDOWS-1) and open the next; the tracker
+    itself runs on across the boundary."""
+    n_rev, total, smallest = st[3], st[4], st[5]
+    s1, n1, s2, n2 = st[7], st[8], st[9], st[10]
+    if 2 * j < OSC_WINDOWS:
+        s1 += total
+        n1 += n_rev
+    else:
+        s2 += total
+        n2 += n_rev
+    return (st[0], st[1], st[2], 0.0, 0.0, math.inf, min(st[6], n_rev),
+            s1, n1, s2, n2, st[12], smallest)
+
+
+@njit(cache=True, inline="always")
+def _osc_verdict(st):
+    """After the last window is closed.  Returns ``(repeated, by_halves,
+    mean_swing, by_last, last_smallest)``: every window reversed at least
+    OSC_MIN_REVERSALS times; the mean swing of the second half is at least
+    OSC_DECAY times that of the first (and that mean swing); the smallest
+    swing of the last window is at least OSC_DECAY times the one of the
+    window before (and that smallest swing, 0 without a reversal)."""
+    repeated = st[6] >= OSC_MIN_REVERSALS
+    mean1 = st[7] / st[8] if st[8] > 0.0 else 0.0
+    mean2 = st[9] / st[10] if st[10] > 0.0 else 0.0
+    last = st[12] if st[12] < math.inf else 0.0
+    return (repeated, mean2 >= OSC_DECAY * mean1, mean2,
+            last >= OSC_DECAY * st[11], last)
+
+
+@njit(cache=True, inline="always")
+def _decide_status(diverged, oscillating, short0, short1, short2, unsettled, limited):
+    """The status code (module text).  ``short*``: the shortfall of each
+    phase in r/min, NaN where the phase reached its reference or no limit is
+    to blame.  Returns ``(code, shortfall_rpm)``."""
+    if diverged or oscillating:
+        return CODE_UNSTABLE, math.nan
+    worst = -1.0
+    for s in (short0, short1, short2):
+        if not math.isnan(s) and s > worst:
+            worst = s
+    if worst >= 0.0:
+        return CODE_NOT_REACHED, worst
+    if unsettled:
+        return CODE_NOT_SETTLED, 0.0
+    if limited:
+        return CODE_LIMITED, 0.0
+    return CODE_OK, 0.0
+
+
+@njit(cache=True, inline="always")
+def _shortfall(n_end, lo, n_ref, limit_at_end):
+    """n_ref - n_end (r/min) when the phase ended below the band with a limit
+    acting in its last quarter, else NaN."""
+    if limit_at_end and n_end < lo:
+        return n_ref - n_end
+    return math.nan
+
+
+@njit(cache=True, inline="always")
+def _flag(b):
+    """A boolean as the 1.0/0.0 of a metrics row."""
+    return 1.0 if b else 0.0
+
+
+@njit(cache=True, inline="always")
+def _write_metrics(metrics, code, indicators, evidence):
+    """Fill one metrics row: the status code, the indicators (NaN for an
+    unstable run) and the evidence, in the order of :data:`METRICS`."""
+    metrics[0] = code
+    for c in range(len(indicators)):
+        metrics[_I0 + c] = math.nan if code == CODE_UNSTABLE else indicators[c]
+    for c in range(len(evidence)):
+        metrics[_E0 + c] = evidence[c]
+
+
+# ---------------------------------------------------------------------------
+# one run
+# ---------------------------------------------------------------------------
+
+
 @njit(cache=True)
 def _run_one(row, cfg, opt, metrics, trace, record):
+    """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
+    ``record``, ``trace`` (n_steps+1, len(TRACE))."""
     Rs, Ld, Lq, psi, J, B, p = row[0], row[1], row[2], row[3], row[4], row[5], row[6]
-    Rs_c, Ld_c, Lq_c, psi_c = row[7], row[8], row[9], row[10]
+    Ld_c, Lq_c, psi_c = row[8], row[9], row[10]      # row[7]: the controller's R_s (unused)
     Kpi, Kii, Kpw, Kiw = row[11], row[12], row[13], row[14]
     Vdc, iq_max = row[15], row[16]
     h = cfg[0]
@@ -79,6 +444,18 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     w_div = 3.0 * max(w_ref_final, 1.0)
     lo = n_ref * (1.0 - band)
     hi = n_ref * (1.0 + band)
+    t_on = k_on * h
+
+    # phase quarters: last quarter of start-up, of the load window, of the end
+    k_steady0 = k_on - (k_on // 4)
+    k_load_q = k_off - (k_off - k_on) // 4
+    k_final0 = n_steps - (n_steps - k_off) // 4
+    # oscillation windows over the second half of the unloaded end
+    k_obs0 = n_steps - (n_steps - k_off) // 2
+    win_len = max((n_steps + 1 - k_obs0) // OSC_WINDOWS, 1)
+    k_last0 = k_obs0 + (OSC_WINDOWS - 1) * win_len  # first sample of the last window
+    delta_n = OSC_FLOOR_OF_BAND * band * n_ref    # r/min
+    delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
 
     # plant state
     i_d = 0.0
@@ -99,9 +476,10 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     u_q = 0.0
     ud_pending = 0.0
     uq_pending = 0.0
+    i_count = 0                                   # samples to the next current / speed sample
+    w_count = 0
 
     # metrics state
-    status = STATUS_OK
     start_entry = math.nan
     first_band = math.nan
     rise10 = math.nan
@@ -111,23 +489,35 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     rec_entry = math.nan
     t_prev = math.nan
     n_prev = math.nan
-    t_prev_load = math.nan
     sq_all = 0.0
     sq_load = 0.0
     sq_steady = 0.0
     iq_peak = 0.0
     u_peak = 0.0
     itae = 0.0
-    k_steady0 = k_on - (k_on // 4)                # last quarter before the load
-    k_final0 = n_steps - (n_steps - k_off) // 4   # last quarter after the load
-    limit_cycle = False
+    # status evidence
+    diverged = False
+    n_v_limited = 0
+    n_i_limited = 0
+    lim0 = False                                  # a limit acted in the last quarter of ...
+    lim1 = False                                  # ... start-up, the load window, the end
+    lim2 = False
+    out_final = False
+    n_end0 = math.nan                             # speed at the end of start-up / load
+    n_end1 = math.nan
+    win_end = k_obs0 + win_len                    # first sample of the next window
+    n_closed = 0                                  # windows closed so far
+    n_v_last = 0                                  # voltage-limited samples in the last window
+    osc_n = _osc_start(0.0)                       # swing trackers of n and i_q
+    osc_i = _osc_start(0.0)
 
     for k in range(n_steps + 1):
         t = k * h
         # ---------------- discrete controller -------------------------
-        if k % Ni == 0:
-            j = k // Ni
-            if j % Nw == 0:
+        if i_count == 0:
+            i_count = Ni
+            if w_count == 0:
+                w_count = Nw
                 # speed loop, every Tsw
                 if smeas == 0:
                     w_meas = w
@@ -135,45 +525,30 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                     w_meas = (theta - theta_last) / Tsw if k > 0 else 0.0
                     theta_last = theta
                 w_ref = w_ref_final * min(t / t_ramp, 1.0)
-                e_w = w_ref - w_meas
-                u_unl, I_next = pi_step(e_w, e_w_prev, I_w, Kpw, KiT_w, form_w)
-                iq_cmd = min(max(u_unl, -iq_max), iq_max)   # current limit
-                if k >= k_final0 and abs(u_unl) > iq_max:
-                    limit_cycle = True
-                I_w = anti_windup(e_w, I_w, I_next, u_unl, iq_cmd, abs(u_unl) > iq_max, aw)
-                e_w_prev = e_w
+                iq_cmd, I_w, e_w_prev, i_clip = _speed_loop(
+                    w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_max)
+                if i_clip:
+                    if k < n_steps:
+                        n_i_limited += 1
+                    lim0, lim1, lim2 = _limit_seen(k, k_steady0, k_on, k_load_q, k_off,
+                                                   k_final0, lim0, lim1, lim2)
                 if sdel == 1:
                     iq_ref = iq_pending
                     iq_pending = iq_cmd
                 else:
                     iq_ref = iq_cmd
-            # current loops with dq decoupling, every Tsi
-            w_e = p * w
-            e_d = 0.0 - i_d
-            e_q = iq_ref - i_q
-            vd_unl, Id_next = pi_step(e_d, e_d_prev, I_d, Kpi, KiT_i, form)
-            vq_unl, Iq_next = pi_step(e_q, e_q_prev, I_q, Kpi, KiT_i, form)
-            dec_d = -w_e * Lq_c * i_q                         # Eq. 5 cross term
-            dec_q = w_e * (Ld_c * i_d + psi_c)                # Eq. 6 cross term + EMF
-            ud_c = vd_unl + dec_d
-            uq_c = vq_unl + dec_q
-            mag = math.sqrt(ud_c * ud_c + uq_c * uq_c)
-            v_limited = mag > u_max                           # |u| <= Vdc/sqrt(3)
-            if k >= k_final0 and v_limited:
-                limit_cycle = True
-            if v_limited:
-                if vlim == 0:                                 # shrink the vector
-                    scale = u_max / mag
-                    ud_c *= scale
-                    uq_c *= scale
-                else:                                         # d-axis first
-                    ud_c = min(max(ud_c, -u_max), u_max)
-                    uq_lim = math.sqrt(u_max * u_max - ud_c * ud_c)
-                    uq_c = min(max(uq_c, -uq_lim), uq_lim)
-            I_d = anti_windup(e_d, I_d, Id_next, vd_unl, ud_c - dec_d, v_limited, aw)
-            I_q = anti_windup(e_q, I_q, Iq_next, vq_unl, uq_c - dec_q, v_limited, aw)
-            e_d_prev = e_d
-            e_q_prev = e_q
+            w_count -= 1
+            # current loops, every Tsi
+            ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip = _current_loop(
+                i_d, i_q, w, iq_ref, I_d, I_q, e_d_prev, e_q_prev, Kpi, KiT_i, form, aw,
+                p, Ld_c, Lq_c, psi_c, u_max, vlim)
+            if v_clip:
+                if k >= k_last0:
+                    n_v_last += 1
+                if k < n_steps:
+                    n_v_limited += 1
+                lim0, lim1, lim2 = _limit_seen(k, k_steady0, k_on, k_load_q, k_off,
+                                               k_final0, lim0, lim1, lim2)
             if cdel == 1:
                 u_d = ud_pending
                 u_q = uq_pending
@@ -182,6 +557,10 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             else:
                 u_d = ud_c
                 u_q = uq_c
+            u_now = math.sqrt(u_d * u_d + u_q * u_q)   # |u| changes only here
+            if u_now > u_peak:
+                u_peak = u_now
+        i_count -= 1
 
         T_L = T_load if (k >= k_on and k < k_off) else 0.0
 
@@ -191,99 +570,87 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         a_iq = abs(i_q)
         if a_iq > iq_peak:
             iq_peak = a_iq
-        u_now = math.sqrt(u_d * u_d + u_q * u_q)
-        if u_now > u_peak:
-            u_peak = u_now
         if k < k_on:
-            start_entry = band_entry_update(start_entry, t_prev, n_prev, t, n, lo, hi)
-            first_band = level_crossing_update(first_band, t_prev, n_prev, t, n, lo)
-            rise10 = level_crossing_update(rise10, t_prev, n_prev, t, n, 0.1 * n_ref)
-            rise90 = level_crossing_update(rise90, t_prev, n_prev, t, n, 0.9 * n_ref)
-            if n > n_max:
-                n_max = n
+            start_entry, first_band, rise10, rise90, n_max = _startup_update(
+                start_entry, first_band, rise10, rise90, n_max, t_prev, n_prev, t, n,
+                lo, hi, n_ref)
+            n_end0 = n
         elif k < k_off:
-            if k == k_on:
-                rec_entry = t if (n >= lo and n <= hi) else math.nan
-            else:
-                rec_entry = band_entry_update(rec_entry, t_prev_load, n_prev, t, n, lo, hi)
-            t_prev_load = t
-            if n < n_min:
-                n_min = n
-            itae += (t - k_on * h) * abs(n_ref - n) * h
+            rec_entry, n_min, itae = _load_update(
+                rec_entry, n_min, itae, t_prev if k > k_on else math.nan, n_prev, t, n,
+                lo, hi, n_ref, t_on, h)
+            n_end1 = n
+        elif k >= k_obs0:                               # oscillation windows
+            if k == k_obs0:
+                osc_n = _osc_start(n)
+                osc_i = _osc_start(i_q)
+            elif k == win_end and n_closed < OSC_WINDOWS - 1:
+                osc_n = _osc_close_window(osc_n, n_closed)
+                osc_i = _osc_close_window(osc_i, n_closed)
+                n_closed += 1
+                win_end += win_len
+            osc_n = _osc_sample(osc_n, n, delta_n)
+            osc_i = _osc_sample(osc_i, i_q, delta_i)
         if k >= k_final0 and (n < lo or n > hi):
-            limit_cycle = True
+            out_final = True
         t_prev = t
         n_prev = n
 
-        if record:
-            trace[k, 0] = t
-            trace[k, 1] = n
-            trace[k, 2] = n_ref * min(t / t_ramp, 1.0)
-            trace[k, 3] = i_d
-            trace[k, 4] = i_q
-            trace[k, 5] = iq_ref
-            trace[k, 6] = torque(i_d, i_q, psi, Ld, Lq, p)
-            trace[k, 7] = u_d
-            trace[k, 8] = u_q
-            trace[k, 9] = w
-            trace[k, 10] = T_L
+        if record:                                      # one row of TRACE
+            row_k = (t, n, n_ref * min(t / t_ramp, 1.0), i_d, i_q, iq_ref,
+                     torque(i_d, i_q, psi, Ld, Lq, p), u_d, u_q, w, T_L)
+            for c in range(len(row_k)):
+                trace[k, c] = row_k[c]
 
         if k == n_steps:
             break
 
         # ---------------- plant: one RK4 step of h -----------------------
-        a1, b1, c1 = derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
-        a2, b2, c2 = derivatives(i_d + 0.5 * h * a1, i_q + 0.5 * h * b1, w + 0.5 * h * c1,
-                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
-        a3, b3, c3 = derivatives(i_d + 0.5 * h * a2, i_q + 0.5 * h * b2, w + 0.5 * h * c2,
-                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
-        a4, b4, c4 = derivatives(i_d + h * a3, i_q + h * b3, w + h * c3,
-                             u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
-        theta += h / 6.0 * (w + 2.0 * (w + 0.5 * h * c1) + 2.0 * (w + 0.5 * h * c2)
-                            + (w + h * c3))
-        i_d += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        i_q += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        w += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-
-        # Eq. 15 error as a time integral over the step (trapezoid; the
-        # reference is constant within it, so this converges as h^2)
-        err_next = i_q - iq_ref
-        sq_step = 0.5 * h * (err_iq * err_iq + err_next * err_next)
-        sq_all += sq_step
-        if k >= k_on and k < k_off:
-            sq_load += sq_step
-        if k >= k_steady0 and k < k_on:
-            sq_steady += sq_step
+        i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
+                                      Rs, Ld, Lq, psi, J, B, p, h)
+        sq_all, sq_load, sq_steady = _iq_error_update(
+            sq_all, sq_load, sq_steady, err_iq, i_q - iq_ref, h, k, k_on, k_off, k_steady0)
 
         if not (abs(i_d) < i_div and abs(i_q) < i_div and abs(w) < w_div):
-            status = STATUS_UNSTABLE                 # diverged (or NaN): stop early
+            diverged = True                          # diverged (or NaN): stop early
             if record:
                 for kk in range(k + 1, n_steps + 1):
                     for c in range(trace.shape[1]):
                         trace[kk, c] = math.nan
             break
 
-    # A stable drive ends the run at rest in its speed band, unloaded, with
-    # neither limit acting; anything else is a limit cycle (or a collapse).
-    if limit_cycle:
-        status = STATUS_UNSTABLE
-    metrics[0] = status
-    if status != STATUS_OK:
-        for c in range(1, metrics.shape[0]):
-            metrics[c] = math.nan
-        return
-    metrics[1] = start_entry
-    metrics[2] = (n_max - n_ref) / n_ref * 100.0
-    metrics[3] = n_ref - n_min
-    metrics[4] = rec_entry - k_on * h
-    metrics[5] = math.sqrt(sq_all / (n_steps * h))
-    metrics[6] = math.sqrt(sq_load / ((k_off - k_on) * h))
-    metrics[7] = math.sqrt(sq_steady / ((k_on - k_steady0) * h))
-    metrics[8] = rise90 - rise10
-    metrics[9] = first_band
-    metrics[10] = iq_peak
-    metrics[11] = u_peak
-    metrics[12] = itae
+    # ---------------- status ---------------------------------------------------
+    oscillating = False
+    swing_n = math.nan
+    swing_i = math.nan
+    if not diverged:
+        rep_n, halves_n, swing_n, _, _ = _osc_verdict(_osc_close_window(osc_n, n_closed))
+        rep_i, _, _, last_i, swing_i = _osc_verdict(_osc_close_window(osc_i, n_closed))
+        # a current-loop limit cycle is held by the voltage limit: it must act
+        # on at least half of the current samples of the last window
+        held = 2 * n_v_last * Ni >= n_steps + 1 - k_last0
+        oscillating = n_closed == OSC_WINDOWS - 1 and (
+            (rep_n and halves_n) or (rep_i and last_i and held))
+    start_time = start_entry
+    recovery_time = rec_entry - t_on
+    n_end2 = n_prev
+    times_defined = not (math.isnan(start_time) or math.isnan(recovery_time))
+    unsettled = not times_defined or out_final
+    code, shortfall = _decide_status(
+        diverged, oscillating,
+        _shortfall(n_end0, lo, n_ref, lim0), _shortfall(n_end1, lo, n_ref, lim1),
+        _shortfall(n_end2, lo, n_ref, lim2),
+        unsettled, n_v_limited > 0 or n_i_limited > 0)
+
+    _write_metrics(
+        metrics, code,
+        (start_time, (n_max - n_ref) / n_ref * 100.0, n_ref - n_min, recovery_time,
+         math.sqrt(sq_all / (n_steps * h)),                      # Eq. 15, whole run
+         math.sqrt(sq_load / ((k_off - k_on) * h)),              # ... load window
+         math.sqrt(sq_steady / ((k_on - k_steady0) * h)),        # ... before the load
+         rise90 - rise10, first_band, iq_peak, u_peak, itae, shortfall),
+        (n_v_limited * Tsi, n_i_limited * Tsw, swing_n, swing_i, _flag(diverged),
+         _flag(oscillating), _flag(lim2), _flag(out_final), _flag(times_defined)))
 
 
 @njit(cache=True, parallel=True)

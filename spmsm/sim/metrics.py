@@ -20,6 +20,13 @@ Definitions (n in r/min, t in s):
   taken over time over the whole run (the paper does not give the window);
 * F — ``M_p + 0.01 dn_load + 100 t_rec + 2 e_iq`` (Eq. 14).
 
+What the limits did, and the status these indicators are reported under
+(``ok``, ``limited``, ``not_settled``, ``not_reached``, ``unstable``), is
+decided by the kernel: ``shortfall_rpm`` (n_ref - n at the end of a phase the
+drive could not finish within its limits), ``v_limit_time_s`` and
+``i_limit_time_s`` (how long the voltage and the current limit acted); see
+:mod:`spmsm.sim.kernel`.
+
 A band entry instant is interpolated linearly between the two samples that
 straddle the band edge, so that it does not jump by a whole step when the
 step changes.

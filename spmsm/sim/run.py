@@ -8,20 +8,24 @@ motor itself (``--set`` on the command line) goes into ``params`` and so into
 plant and controller alike.
 
 Single runs and batches go through the same compiled kernel
-(:mod:`spmsm.kernel`), so a scenario gives the same numbers in either.
+(:mod:`spmsm.sim.kernel`), so a scenario gives the same numbers in either.
+Each run has one status of :mod:`spmsm.sim.status` (``ok``, ``limited``,
+``not_settled``, ``not_reached``, ``unstable``); the kernel decides it (its
+module text gives the rules) and :func:`previous_rule_status` gives what the
+project's earlier, coarser rule would have said.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from spmsm.sim import kernel
-from spmsm.control.pi import ANTI_WINDUP_CODES, INTEGRATOR_CODES
+from spmsm.sim import kernel, status
+from spmsm.control.pi import ANTI_WINDUP_CODES, INTEGRATOR_CODES, VOLTAGE_LIMIT_CODES
 from spmsm.sim.metrics import cost_F
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.control.tuning import Gains
@@ -37,7 +41,16 @@ REPORTED_METRICS = (*TABLE5_METRICS, "iq_peak_A", "u_peak_V", "itae_load", "F")
 """The metrics the studies beyond the paper report per scenario: Table 5's
 five (s, %, r/min, s, A), the peak |i_q| (A), the peak |u| (V), the ITAE of
 the speed error over the load window (r/min s^2) and F of Eq. 14."""
-STATUS_OK, STATUS_UNSTABLE, STATUS_NOT_SETTLED = "ok", "unstable", "not_settled"
+LIMIT_METRICS = ("shortfall_rpm", "v_limit_time_s", "i_limit_time_s")
+"""What the limits did: the speed missing at the end of a phase the drive
+could not finish (r/min, 0 when reached) and how long the voltage and the
+current limit acted (s)."""
+
+JSON_METRICS = ("status", *TABLE5_METRICS, "F", "limit", *LIMIT_METRICS)
+"""The metrics of one run that the ``simulate`` command prints."""
+TRACE_COLUMNS = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm", "ud_V", "uq_V")
+"""The trace columns a run's CSV keeps (s, r/min, r/min, A, A, A, N m, V, V)."""
+
 
 Perturbation = Mapping[str, float]
 
@@ -96,19 +109,60 @@ def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
                     r.speed_delay, ANTI_WINDUP_CODES[r.anti_windup],
                     ("sample", "average").index(r.speed_measurement),
                     INTEGRATOR_CODES[r.speed_integrator],
-                    ("vector", "d_priority").index(r.voltage_limit)], dtype=np.int64)
+                    VOLTAGE_LIMIT_CODES[r.voltage_limit]], dtype=np.int64)
     return cfg, opt
 
 
+_STATUS_NAMES = np.array(status.STATUSES, dtype=object)
+_LIMIT_NAMES = np.array(["", "voltage", "current", "voltage+current"], dtype=object)
+
+
+def limit_name(v_limit_time_s, i_limit_time_s):
+    """Which limit acted: ``"voltage"``, ``"current"``, ``"voltage+current"``
+    or ``""``, from the times (s) each one acted.  Scalars or arrays."""
+    code = (np.asarray(v_limit_time_s) > 0).astype(int) + 2 * (np.asarray(i_limit_time_s) > 0)
+    names = _LIMIT_NAMES[code]
+    return str(names) if names.ndim == 0 else names
+
+
 def _metrics_frame(raw: np.ndarray) -> pd.DataFrame:
-    df = pd.DataFrame(raw[:, 1:], columns=list(kernel.METRICS[1:]))
-    unstable = raw[:, 0] != kernel.STATUS_OK
-    not_settled = ~unstable & df[["start_time_s", "recovery_time_s"]].isna().any(axis=1).to_numpy()
-    df.insert(0, "status", np.where(unstable, STATUS_UNSTABLE,
-                                    np.where(not_settled, STATUS_NOT_SETTLED, STATUS_OK)))
-    df["F"] = cost_F(df["overshoot_pct"], df["load_drop_rpm"],
-                     df["recovery_time_s"], df["iq_error_A"])
+    """The kernel's metrics rows (n, len(kernel.METRICS)) as a frame: status
+    name, the indicators with F (Eq. 14) before ``shortfall_rpm``, the name
+    of the limit that acted and the status evidence (see
+    :mod:`spmsm.sim.kernel`).  Built from one float block, which is what
+    keeps a single run's Python overhead small."""
+    n_ind = len(kernel.INDICATORS)                  # raw: status, indicators, evidence
+    col = kernel.METRICS.index
+    block = np.empty((raw.shape[0], raw.shape[1]))  # indicators + F + evidence
+    block[:, :n_ind - 1] = raw[:, 1:n_ind]
+    block[:, n_ind - 1] = cost_F(raw[:, col("overshoot_pct")], raw[:, col("load_drop_rpm")],
+                                 raw[:, col("recovery_time_s")], raw[:, col("iq_error_A")])
+    block[:, n_ind:] = raw[:, n_ind:]
+    df = pd.DataFrame(block, columns=[*kernel.INDICATORS[:-1], "F", kernel.INDICATORS[-1],
+                                      *kernel.EVIDENCE])
+    df.insert(0, "status", _STATUS_NAMES[raw[:, 0].astype(np.int64)])
+    df.insert(n_ind + 2, "limit", limit_name(raw[:, col("v_limit_time_s")],
+                                             raw[:, col("i_limit_time_s")]))
     return df
+
+
+def previous_rule_status(metrics):
+    """The status the project's earlier rule gave a run: ``unstable`` when it
+    diverged, when a limit acted or the speed left the band in the last
+    quarter of the unloaded end; else ``not_settled`` when a start or
+    recovery time is undefined; else ``ok``.
+
+    ``metrics``: a metrics frame (returns an array of names) or one run's
+    metrics dict (returns a name).
+    """
+    def flag(name):
+        return np.asarray(metrics[name], dtype=float) > 0.5
+    old_unstable = flag("diverged") | flag("limit_in_final_quarter") | \
+        flag("out_of_band_in_final_quarter")
+    names = np.where(old_unstable, status.UNSTABLE,
+                     np.where(flag("start_and_recovery_defined"), status.OK,
+                              status.NOT_SETTLED)).astype(object)
+    return str(names) if names.ndim == 0 else names
 
 
 @dataclass
@@ -119,7 +173,8 @@ class Run:
     t_s, n_rpm, n_ref_rpm, id_A, iq_A, iq_ref_A, Te_Nm, ud_V, uq_V and also
     omega_m in rad/s and the load T_L_Nm); the voltages of a row are those
     applied from that instant to the next.  ``metrics``: the indicators
-    (NaN where undefined) and ``status``.
+    (NaN where undefined), ``status``, ``limit`` and the status evidence
+    (columns of :func:`run_rows`).
     """
 
     params: Parameters
@@ -129,13 +184,25 @@ class Run:
     metrics: dict
 
     @property
+    def status(self) -> str:
+        """One of :data:`spmsm.sim.status.STATUSES`."""
+        return self.metrics["status"]
+
+    @property
     def stable(self) -> bool:
-        return self.metrics["status"] != STATUS_UNSTABLE
+        """Neither diverged nor oscillating."""
+        return self.metrics["status"] != status.UNSTABLE
 
 
 def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0
              ) -> tuple[pd.DataFrame, np.ndarray]:
-    """Low level: simulate kernel rows; returns metrics and traces."""
+    """Low level: simulate kernel rows (n, len(kernel.ROW)).
+
+    Returns the metrics frame (one row per scenario: ``status``, the
+    indicators of :data:`spmsm.sim.kernel.INDICATORS` with ``F`` before
+    ``shortfall_rpm``, ``limit`` and :data:`spmsm.sim.kernel.EVIDENCE`) and
+    the traces, shape (max(n_record, 1), n_steps+1 or 1, len(kernel.TRACE)).
+    """
     cfg, opt = kernel_config(params)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(kernel.METRICS)))
@@ -156,7 +223,7 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
     row = scenario_row(params, gains, perturb)[None, :]
     frame, trace = run_rows(params, row, n_record=1)
     tr = pd.DataFrame(trace[0], columns=list(kernel.TRACE))
-    if frame.loc[0, "status"] == STATUS_UNSTABLE:
+    if frame.loc[0, "status"] == status.UNSTABLE:
         tr = tr.dropna()
     return Run(params, gains, check_perturbation(perturb), tr, frame.iloc[0].to_dict())
 
@@ -170,26 +237,3 @@ def scenario_rows(params: Parameters, gains: Sequence[Gains],
         raise ValueError("gains and perturbs must have the same length")
     rows = np.array([scenario_row(params, g, p) for g, p in zip(gains, perturbs)])
     return rows.reshape(len(gains), len(kernel.ROW))
-
-
-def simulate_batch(params: Parameters, gains: Sequence[Gains],
-                   perturbs: Sequence[Perturbation | None] | None = None,
-                   **scale) -> pd.DataFrame:
-    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
-
-    Returns one row of metrics per scenario, in order.  ``scale``: the
-    options of :func:`spmsm.sim.scaleout.run_rows_chunked` (``workers``,
-    ``scheduler``, ``progress``, ``chunk_size``); they never change a result.
-    """
-    rows = scenario_rows(params, gains, perturbs)
-    if not scale:
-        return run_rows(params, rows)[0]
-    from spmsm.sim.scaleout import run_rows_chunked
-    return run_rows_chunked(params, rows, **scale)
-
-
-def product(gains: Iterable[Gains], perturbs: Iterable[Perturbation | None]
-            ) -> tuple[list[Gains], list[Perturbation | None]]:
-    """Every gain set under every perturbation, as two aligned lists."""
-    gains, perturbs = list(gains), list(perturbs)
-    return ([g for g in gains for _ in perturbs], [p for _ in gains for p in perturbs])

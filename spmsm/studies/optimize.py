@@ -53,10 +53,11 @@ import pandas as pd
 from scipy.optimize import differential_evolution, minimize
 
 from spmsm.paper import inputs
-from spmsm.paper import printed as reference
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
-from spmsm.sim.run import REPORTED_METRICS, STATUS_OK, simulate_batch
+from spmsm.sim import status
+from spmsm.sim.batch import simulate_batch
+from spmsm.sim.run import REPORTED_METRICS
 from spmsm.studies.stability_map import MARGIN_COLUMNS, gain_margins, stability_map
 
 OBJECTIVES = {"F": "F", "itae": "itae_load"}
@@ -99,7 +100,7 @@ def violation(row: pd.Series | dict, iq_max: float, min_pm_deg: float = MIN_PM_D
     margin counts as -180 deg), ``iq_peak_A`` above ``iq_max`` (per
     iq_max) and 1 if a loop is linearly unstable.  Infinite if the run did
     not settle."""
-    if row["status"] != STATUS_OK:
+    if not status.is_valid(row["status"]):
         return math.inf
     v = 0.0
     for col in ("pm_current_deg", "pm_speed_deg"):
@@ -140,7 +141,7 @@ class Evaluator:
                 rec = {"speed_scale": a, "current_scale": b, "current_ratio": ri,
                        "speed_ratio": rw, **g.as_dict(), "status": m["status"],
                        **{c: float(m[c]) for c in METRIC_COLUMNS}}
-                if m["status"] == STATUS_OK:
+                if status.is_valid(m["status"]):
                     rec.update(gain_margins(self.params, g))
                 else:
                     rec.update({c: math.nan for c in MARGIN_COLUMNS}, linear_stable=False)
@@ -173,7 +174,7 @@ def grid_best(params: Parameters, objective: str = "F",
     ``feasible`` (whether it meets the constraints of :func:`optimize`)."""
     column = check_objective(objective)
     df = stability_map(params, speed_scales, current_scales, **scale)
-    ok = df[df["status"] == STATUS_OK]
+    ok = df[status.is_valid(df["status"])]
     if ok.empty:
         raise ValueError("no point of the grid settled")
     best = ok.loc[ok[column].idxmin()].copy()
@@ -214,6 +215,7 @@ class Result:
     coarse_map: pd.DataFrame
     seconds: float
     de_message: str = ""
+    min_pm_deg: float = MIN_PM_DEG
 
 
 def optimize(params: Parameters = PAPER, objective: str = "F", *, seed: int = 1,
@@ -247,7 +249,7 @@ def optimize(params: Parameters = PAPER, objective: str = "F", *, seed: int = 1,
     evals = ev.frame()
     best = evals.iloc[int(np.argmin(evals["score"].to_numpy()))]
     return Result(objective, best, gbest, start, evals, cmap, time.perf_counter() - t0,
-                  str(de.message))
+                  str(de.message), min_pm_deg)
 
 
 def pareto_front(df: pd.DataFrame, columns: Sequence[str] = PARETO_COLUMNS) -> pd.DataFrame:
@@ -279,7 +281,7 @@ def dominates(p: np.ndarray, q: np.ndarray) -> bool:
 
 
 def report(result: Result, params: Parameters) -> dict:
-    """JSON-ready summary of a :class:`Result`: the optimum's gains, scales
+    """Summary of a :class:`Result` (undefined values NaN): the optimum's gains, scales
     and ratios relative to matched, metrics, margins and constraints; the
     grid's best and the coarse start likewise; improvement in %."""
     column = OBJECTIVES[result.objective]
@@ -291,16 +293,16 @@ def report(result: Result, params: Parameters) -> dict:
         if "current_ratio" in row:
             out["scales"].update({k: float(row[k]) for k in ("current_ratio", "speed_ratio")})
         out["status"] = str(row["status"])
-        out["metrics"] = {k: _num(row[k]) for k in METRIC_COLUMNS}
-        out["margins"] = {k: _num(row[k]) for k in MARGIN_COLUMNS if k != "linear_stable"}
+        out["metrics"] = {k: float(row[k]) for k in METRIC_COLUMNS}
+        out["margins"] = {k: float(row[k]) for k in MARGIN_COLUMNS if k != "linear_stable"}
         out["linear_stable"] = bool(row["linear_stable"])
-        out["feasible"] = bool(violation(row, params.motor.iq_max) == 0.0)
+        out["feasible"] = bool(violation(row, params.motor.iq_max, result.min_pm_deg) == 0.0)
         return out
 
     best, grid = result.best, result.grid_best
     return {
         "objective": result.objective, "objective_column": column,
-        "constraints": {"status": "ok", "min_phase_margin_deg": MIN_PM_DEG,
+        "constraints": {"status": list(status.VALID), "min_phase_margin_deg": result.min_pm_deg,
                         "iq_peak_max_A": params.motor.iq_max},
         "matched_gains": tuning.matched(params).as_dict(),
         "optimum": point(best),
@@ -311,8 +313,3 @@ def report(result: Result, params: Parameters) -> dict:
         "seconds": round(result.seconds, 2),
         "optimizer": result.de_message,
     }
-
-
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None

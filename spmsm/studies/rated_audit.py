@@ -16,7 +16,7 @@ delivers T_N - B omega_m.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Mapping
 
 import pandas as pd
@@ -266,7 +266,7 @@ def controller_implications(params: Parameters,
     ]
     rows = []
     for label, change in variants:
-        p = replace(params, motor=replace(params.motor, **change))
+        p = params.updated(change)
         Kpi, Kii = current_loop_gains(p)                         # Eq. 13
         lm = loops.current_margins(p, nominal)
         rows.append({"motor": label, "Rs_ohm": p.motor.Rs, "Lq_mH": p.motor.Lq * 1e3,

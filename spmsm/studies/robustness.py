@@ -34,13 +34,14 @@ import numpy as np
 import pandas as pd
 
 from spmsm.paper import inputs
-from spmsm.paper import printed as reference
 from spmsm.studies import tables as studies
 from spmsm.control import tuning
+from spmsm.studies.schemes import SCHEMES, scheme
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.sim.scaleout import run_rows_chunked
-from spmsm.sim.run import (REPORTED_METRICS, STATUS_NOT_SETTLED, STATUS_OK, STATUS_UNSTABLE,
-                       TABLE5_METRICS, Perturbation, check_perturbation, scenario_rows)
+from spmsm.sim import status
+from spmsm.sim.run import (REPORTED_METRICS, TABLE5_METRICS, Perturbation, check_perturbation,
+                           scenario_rows)
 
 METRIC_COLUMNS = REPORTED_METRICS
 """The metrics reported per scenario (:data:`spmsm.sim.run.REPORTED_METRICS`)."""
@@ -119,11 +120,10 @@ def _run_plants(params: Parameters, gains: Sequence[tuning.Gains],
 
 
 def _metrics_dict(row: Mapping[str, Any]) -> dict[str, Any]:
-    """Status and :data:`METRIC_COLUMNS` of one result row; NaN as None."""
+    """Status and :data:`METRIC_COLUMNS` of one result row (NaN where undefined)."""
     out: dict[str, Any] = {"status": str(row["status"])}
     for k in METRIC_COLUMNS:
-        v = float(row[k])
-        out[k] = v if math.isfinite(v) else None
+        out[k] = float(row[k])
     return out
 
 
@@ -140,7 +140,7 @@ def badness(frame: pd.DataFrame, objective: str) -> np.ndarray:
         raise ValueError(f"unknown objective '{objective}' (known: {', '.join(OBJECTIVES)})")
     v = frame[objective].to_numpy(dtype=float).copy()
     v[~np.isfinite(v)] = np.inf
-    v[(frame["status"] == STATUS_UNSTABLE).to_numpy()] = np.inf
+    v[(frame["status"] == status.UNSTABLE).to_numpy()] = np.inf
     return v
 
 
@@ -150,13 +150,14 @@ class WorstCase:
     """The worst plant found in a box for one scheme and one objective.
 
     ``factors``: the perturbation factors there; ``metrics``: status and
-    :data:`METRIC_COLUMNS` there (None where undefined); ``value``: the
+    :data:`METRIC_COLUMNS` there (NaN where undefined); ``value``: the
     objective there (r/min or s; inf when unstable or not settled);
     ``grid_factors`` / ``grid_value``: the worst point of the coarse grid;
     ``combined``: factors and metrics of the paper's combined case;
     ``nominal``: metrics of the unperturbed plant; ``evaluations``: scenarios
     simulated for this objective (the grid is shared between objectives);
-    ``grid_unstable`` / ``grid_not_settled``: grid points with that status.
+    ``grid_unstable`` / ``grid_not_settled``: grid points that are unstable /
+    not settled or not reached.
     """
 
     scheme: str
@@ -174,8 +175,8 @@ class WorstCase:
     method: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        def num(v: float) -> float | None:
-            return float(v) if math.isfinite(v) else None
+        def num(v: float) -> float:
+            return float(v)
         return {
             "factors": self.factors, "status": self.metrics["status"],
             "value": num(self.value), "metrics": self.metrics,
@@ -199,7 +200,7 @@ def worst_cases(params: Parameters, scheme_name: str,
                 points: int = 5, starts: int = 3, rounds: int = 4,
                 **scale) -> dict[str, WorstCase]:
     """:func:`worst_case` for several objectives, sharing the coarse grid."""
-    gains = tuning.scheme(scheme_name, params)
+    gains = scheme(scheme_name, params)
     for obj in objectives:
         badness(pd.DataFrame({obj: [], "status": []}), obj)   # check the name
     if points < 2 or starts < 1 or rounds < 0:
@@ -214,8 +215,8 @@ def worst_cases(params: Parameters, scheme_name: str,
     grid_res = res.iloc[:-2].reset_index(drop=True)
     combined = {"factors": dict(studies.COMBINED), "metrics": _metrics_dict(combined_row)}
     nominal = _metrics_dict(nominal_row)
-    n_unst = int((grid_res["status"] == STATUS_UNSTABLE).sum())
-    n_ns = int((grid_res["status"] == STATUS_NOT_SETTLED).sum())
+    n_unst = int((grid_res["status"] == status.UNSTABLE).sum())
+    n_ns = int(grid_res["status"].isin([status.NOT_SETTLED, status.NOT_REACHED]).sum())
     spacing = (box.high - box.low) / (points - 1)
     method = WORST_CASE_METHOD.format(points=points, starts=starts, rounds=rounds)
 
@@ -350,7 +351,7 @@ def check_seed(seed: Any) -> int:
 
 
 def montecarlo(params: Parameters, samples: int, seed: int, box: Box = PAPER_BOX,
-               schemes: Sequence[str] = tuning.SCHEMES, **scale) -> MonteCarlo:
+               schemes: Sequence[str] = SCHEMES, **scale) -> MonteCarlo:
     """``samples`` random plants from ``box`` (:func:`distribution`), each
     under every scheme of ``schemes`` (gains from ``params``).
 
@@ -360,7 +361,7 @@ def montecarlo(params: Parameters, samples: int, seed: int, box: Box = PAPER_BOX
     frame is ordered by scheme, then sample.
     """
     x = draw_plants(samples, seed, box)
-    gains = [tuning.scheme(name, params) for name in schemes]
+    gains = [scheme(name, params) for name in schemes]
     perturbs = [box.perturbation(row) for row in x]
     t0 = time.perf_counter()
     res = _run_plants(params, [g for g in gains for _ in perturbs], perturbs * len(gains),
@@ -377,16 +378,17 @@ def montecarlo(params: Parameters, samples: int, seed: int, box: Box = PAPER_BOX
 
 
 def summarise(frame: pd.DataFrame, metrics: Sequence[str] = METRIC_COLUMNS) -> dict[str, Any]:
-    """Per scheme: ``share_unstable``, ``share_not_settled`` (fractions of the
-    runs) and for each metric ``{"p5", "median", "p95"}`` over the runs where
-    it is defined (None if it is defined nowhere), plus ``n`` of them.
+    """Per scheme: ``share_limited``, ``share_not_settled``, ``share_not_reached``,
+    ``share_unstable`` (fractions of the runs) and for each metric
+    ``{"p5", "median", "p95"}`` over the runs where it is defined (NaN if it
+    is defined nowhere), plus ``n`` of them.
     Percentiles by linear interpolation (``numpy.percentile``)."""
     out: dict[str, Any] = {"schemes": {}}
     for name, g in frame.groupby("scheme", sort=False):
         s: dict[str, Any] = {
             "runs": len(g),
-            "share_unstable": float((g["status"] == STATUS_UNSTABLE).mean()),
-            "share_not_settled": float((g["status"] == STATUS_NOT_SETTLED).mean()),
+            **{f"share_{name}": float((g["status"] == name).mean())
+               for name in status.STATUSES if name != status.OK},
         }
         for m in metrics:
             v = g[m].to_numpy(dtype=float)
@@ -395,7 +397,7 @@ def summarise(frame: pd.DataFrame, metrics: Sequence[str] = METRIC_COLUMNS) -> d
                 p5, med, p95 = np.percentile(v, [5, 50, 95])
                 s[m] = {"p5": float(p5), "median": float(med), "p95": float(p95), "n": len(v)}
             else:
-                s[m] = {"p5": None, "median": None, "p95": None, "n": 0}
+                s[m] = {"p5": math.nan, "median": math.nan, "p95": math.nan, "n": 0}
         out["schemes"][str(name)] = s
     return out
 
@@ -510,9 +512,9 @@ def fe_findings(study: FEStudy) -> dict[str, bool]:
     out: dict[str, bool] = {}
     for v in FE_VARIANTS:
         t5, t6 = study.table5.loc[v], study.table6.loc[v]
-        out[f"{v}: all settled"] = bool((t5["status"] == STATUS_OK).all()
-                                        and (t6["manual_status"] == STATUS_OK).all()
-                                        and (t6["matched_status"] == STATUS_OK).all())
+        out[f"{v}: all settled"] = bool(status.is_valid(t5["status"]).all()
+                                        and status.is_valid(t6["manual_status"]).all()
+                                        and status.is_valid(t6["matched_status"]).all())
         for m in ("load_drop_rpm", "recovery_time_s"):
             out[f"{v}: matched < manual, {m}"] = bool(t5.loc["matched", m] < t5.loc["manual", m])
             out[f"{v}: optimized < matched, {m}"] = bool(t5.loc["optimized", m]

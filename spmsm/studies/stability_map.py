@@ -15,16 +15,10 @@ base gains (the matched ones by default) written C_1:
   b only, and the controller is a C_1,w(z), so L_ab(z) = a C_1,w(z) P_b(z).
 
 Per current scale the frequency responses of L_1 and of C_1,w P_b are
-evaluated once (:func:`spmsm.control.loops.response`) on a dense logarithmic grid up
-to the Nyquist frequency pi/T; the margins for every scale factor then follow
-from arrays:
-
-* gain crossover of k H(w): where |H| falls through 1/k (log-magnitude and
-  unwrapped phase interpolated linearly in log w between grid points); the
-  phase margin is 180 deg + arg H there, wrapped to (-180, 180], the least
-  over all such crossings (as :func:`spmsm.control.loops.stability_margins`);
-* phase crossovers (H real and negative, including Nyquist itself) do not
-  move with k > 0, so the gain margin is GM_1 - 20 log10 k dB.
+evaluated once on a dense logarithmic grid up to the Nyquist frequency pi/T;
+the margins for every scale factor then follow from arrays, by the one
+margins routine of the project
+(:func:`spmsm.control.margins.margins_from_response`).
 
 The closed-loop poles (roots of den + k num of the loop's transfer function)
 give a linear stability flag too.  All of it is a linear model: limits,
@@ -37,21 +31,18 @@ Units: frequencies in rad/s, phase margins in degrees, gain margins in dB.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Sequence
 
-import control as ct
 import numpy as np
 import pandas as pd
 
 from spmsm.control import loops
+from spmsm.control.margins import (N_GRID, closed_loop_stable, frequency_response,
+                                   margins_from_response)
 from spmsm.studies import tables as studies
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
-from spmsm.sim.run import simulate_batch
-
-N_GRID = 6000
-"""Points of the logarithmic frequency grid, from 1e-6 Nyquist to Nyquist."""
+from spmsm.sim import status
 
 MARGIN_COLUMNS = ("pm_current_deg", "gm_current_dB", "wc_current_rad_s",
                   "pm_speed_deg", "gm_speed_dB", "wc_speed_rad_s", "linear_stable")
@@ -59,102 +50,6 @@ MARGIN_COLUMNS = ("pm_current_deg", "gm_current_dB", "wc_current_rad_s",
 
 EXTRA_METRICS = ("start_time_s", "iq_peak_A", "u_peak_V", "itae_load")
 """Simulated metrics the map carries beyond those of :func:`studies.sweep`."""
-
-
-@dataclass(frozen=True)
-class FrequencyResponse:
-    """A unit-gain loop H on a grid: ``omega`` (rad/s, ascending, last point
-    the Nyquist frequency), complex ``h``, and the numerator and denominator
-    of H(z) (descending powers of z) for its closed-loop poles."""
-
-    omega: np.ndarray
-    h: np.ndarray
-    num: np.ndarray
-    den: np.ndarray
-
-
-def frequency_response(open_loop, n_grid: int = N_GRID) -> FrequencyResponse:
-    """Frequency response of a discrete loop gain from 1e-6 Nyquist up to and
-    including the Nyquist frequency pi/T (rad/s).
-
-    The system is first converted to a transfer function, whose evaluation
-    on the unit circle is fast; for the loops of :mod:`spmsm.loops` it agrees
-    with the state-space response to about 1e-6 relative.
-    """
-    tf = ct.tf(open_loop)
-    w_nyq = loops.nyquist_frequency(tf)
-    omega = np.geomspace(w_nyq * 1e-6, w_nyq, n_grid)
-    num = np.atleast_1d(np.squeeze(np.asarray(tf.num[0][0], dtype=float)))
-    den = np.atleast_1d(np.squeeze(np.asarray(tf.den[0][0], dtype=float)))
-    return FrequencyResponse(omega, loops.response(tf, omega), num, den)
-
-
-def margins_from_response(fr: FrequencyResponse, k: Sequence[float] | np.ndarray
-                          ) -> dict[str, np.ndarray]:
-    """Margins of the loops k H for every positive factor in ``k``, vectorised.
-
-    Returns arrays (one entry per factor) ``pm_deg`` (least phase margin over
-    the points where |k H| falls through 1; NaN if it never does),
-    ``wc_rad_s`` (that crossover), ``gm_dB`` (least gain margin over the
-    phase crossovers, +inf if none) and ``wp_rad_s``.  Same definitions as
-    :func:`spmsm.control.loops.stability_margins`, with the root search replaced by
-    linear interpolation on the grid.
-    """
-    k = np.atleast_1d(np.asarray(k, dtype=float))
-    logw = np.log(fr.omega)
-    logm = np.log(np.abs(fr.h))
-    phase = np.unwrap(np.angle(fr.h))
-    # --- gain crossovers: log|H| falls through level -log k
-    level = -np.log(k)[:, None]                                  # (nk, 1)
-    m0, m1 = logm[None, :-1], logm[None, 1:]
-    cross = (m0 >= level) & (m1 < level)                         # (nk, nw-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(cross, (m0 - level) / (m0 - m1), 0.0)
-    ph = phase[:-1] + t * (phase[1:] - phase[:-1])
-    pm_all = np.degrees(ph) + 180.0
-    pm_all = -((-pm_all + 180.0) % 360.0 - 180.0)                # wrap to (-180, 180]
-    pm_all = np.where(cross, pm_all, np.inf)
-    idx = np.argmin(pm_all, axis=1)
-    rows = np.arange(len(k))
-    has = cross.any(axis=1)
-    pm = np.where(has, pm_all[rows, idx], np.nan)
-    wc_all = np.exp(logw[:-1] + t * (logw[1:] - logw[:-1]))
-    wc = np.where(has, wc_all[rows, idx], np.nan)
-    # --- phase crossovers: Im H changes sign with Re H < 0, and Nyquist
-    im = fr.h.imag
-    cand_w, cand_mag = [], []
-    for j in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
-        s = im[j] / (im[j] - im[j + 1])
-        re = fr.h.real[j] + s * (fr.h.real[j + 1] - fr.h.real[j])
-        if re < 0.0:
-            cand_w.append(math.exp(logw[j] + s * (logw[j + 1] - logw[j])))
-            cand_mag.append(math.exp(logm[j] + s * (logm[j + 1] - logm[j])))
-    last = fr.h[-1]
-    if last.real < 0.0 and abs(last.imag) <= 1e-6 * abs(last):
-        cand_w.append(float(fr.omega[-1]))
-        cand_mag.append(float(abs(last)))
-    if cand_w:
-        g1 = -20.0 * np.log10(np.array(cand_mag))
-        j = int(np.argmin(g1))
-        gm = g1[j] - 20.0 * np.log10(k)
-        wp = np.full(len(k), cand_w[j])
-    else:
-        gm = np.full(len(k), np.inf)
-        wp = np.full(len(k), np.nan)
-    return {"pm_deg": pm, "wc_rad_s": wc, "gm_dB": gm, "wp_rad_s": wp}
-
-
-def closed_loop_stable(fr: FrequencyResponse, k: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Whether 1 + k H(z) = 0 has all roots strictly inside the unit circle,
-    for each factor in ``k`` (roots of den + k num)."""
-    k = np.atleast_1d(np.asarray(k, dtype=float))
-    n = max(len(fr.num), len(fr.den))
-    num = np.pad(fr.num, (n - len(fr.num), 0))
-    den = np.pad(fr.den, (n - len(fr.den), 0))
-    out = np.empty(len(k), dtype=bool)
-    for i, ki in enumerate(k):
-        out[i] = bool(np.all(np.abs(np.roots(den + ki * num)) < 1.0))
-    return out
 
 
 def margin_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,),
@@ -238,7 +133,7 @@ def summary(df: pd.DataFrame) -> dict[str, float]:
     out: dict[str, float] = {
         "points": int(len(df)),
         "stable_share": float(df["stable"].mean()),
-        "settled_share": float((df["status"] == "ok").mean()),
+        "settled_share": float(status.is_valid(df["status"]).mean()),
         "linear_stable_share": float(df["linear_stable"].mean()),
     }
     for col in ("pm_current_deg", "pm_speed_deg"):

@@ -10,7 +10,6 @@ which, and the undefined metrics are NaN.
 from __future__ import annotations
 
 import itertools
-from dataclasses import replace
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -21,7 +20,11 @@ from spmsm.paper import printed as reference
 from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
-from spmsm.sim.run import TABLE5_METRICS, Perturbation, product, simulate_batch
+from spmsm.sim import status
+from spmsm.studies.schemes import SCHEMES, schemes
+from spmsm.studies.sweep import SWEEP_COLUMNS, sweep, sweep_best  # noqa: F401 (re-exported)
+from spmsm.sim.batch import product, simulate_batch
+from spmsm.sim.run import TABLE5_METRICS, Perturbation
 
 # -- Table 6 ----------------------------------------------------------------
 TABLE6_COLUMNS = ("manual_drop_rpm", "matched_drop_rpm",
@@ -31,17 +34,16 @@ TABLE6_COLUMNS = ("manual_drop_rpm", "matched_drop_rpm",
 def table4(params: Parameters = PAPER) -> pd.DataFrame:
     """Table 4: the three schemes' gains (Kpi V/A, Kii V/(A s), Kpw A s/rad,
     Kiw A/rad)."""
-    rows = [{"scheme": name, **tuning.scheme(name, params).as_dict()}
-            for name in tuning.SCHEMES]
+    rows = [{"scheme": name, **g.as_dict()} for name, g in schemes(params).items()]
     return pd.DataFrame(rows).set_index("scheme")
 
 
 def schemes_metrics(params: Parameters = PAPER,
                     perturb: Perturbation | None = None) -> pd.DataFrame:
     """All metrics of the three schemes, one row each (index ``scheme``)."""
-    gains = [tuning.scheme(name, params) for name in tuning.SCHEMES]
+    gains = list(schemes(params).values())
     df = simulate_batch(params, gains, [perturb] * len(gains))
-    df.index = pd.Index(tuning.SCHEMES, name="scheme")
+    df.index = pd.Index(SCHEMES, name="scheme")
     return df
 
 
@@ -57,7 +59,7 @@ def table6(params: Parameters = PAPER,
     """Table 6: load drop and recovery of the manual and matched schemes under
     each plant perturbation (index ``case``)."""
     cases = PERTURBATION_CASES if cases is None else cases
-    gains = [tuning.MANUAL, tuning.matched(params)]
+    gains = [tuning.manual(params), tuning.matched(params)]
     g, p = product(gains, list(cases.values()))
     df = simulate_batch(params, g, p)
     n = len(cases)
@@ -90,40 +92,6 @@ def combined_cases(params: Parameters = PAPER,
     return df
 
 
-# -- the local gain sweep ------------------------------------------------------
-SWEEP_COLUMNS = ("speed_scale", "current_scale", "Kpi", "Kii", "Kpw", "Kiw",
-                 "overshoot_pct", "load_drop_rpm", "recovery_time_s",
-                 "iq_error_A", "F")
-
-
-def sweep(params: Parameters = PAPER,
-          speed_scales: Sequence[float] = inputs.SWEEP_SPEED_SCALES,
-          current_scales: Sequence[float] = inputs.SWEEP_CURRENT_SCALES,
-          base: tuning.Gains | None = None, **scale) -> pd.DataFrame:
-    """The local sweep of Section 3.2: the matched gains (or ``base``) with the
-    speed-loop pair scaled by each ``speed_scales`` and the current-loop pair
-    by each ``current_scales``; F of Eq. 14 for each point, ``stable`` and
-    ``status``, then every other metric of the run (peak current, ITAE, ...).  ``scale``: workers/scheduler options (see
-    :mod:`spmsm.scaleout`), which never change a result."""
-    base = tuning.matched(params) if base is None else base
-    grid = [(a, b) for a in speed_scales for b in current_scales]
-    gains = [base.scaled(a, b) for a, b in grid]
-    df = simulate_batch(params, gains, **scale)
-    out = pd.DataFrame(grid, columns=["speed_scale", "current_scale"])
-    out = pd.concat([out, pd.DataFrame([g.as_dict() for g in gains]), df], axis=1)
-    out["stable"] = df["status"] != "unstable"
-    others = [c for c in df.columns if c not in SWEEP_COLUMNS and c != "status"]
-    return out[[*SWEEP_COLUMNS, "stable", "status", *others]]
-
-
-def sweep_best(df: pd.DataFrame) -> pd.Series:
-    """The row of a :func:`sweep` with the least F among settled runs."""
-    ok = df[df["status"] == "ok"]
-    if ok.empty:
-        raise ValueError("no point of the sweep settled")
-    return ok.loc[ok["F"].idxmin()]
-
-
 # -- the unstated implementation details ----------------------------------
 READING_VARIANTS: dict[str, tuple] = {
     "current_integrator": ("forward", "backward", "trapezoidal"),
@@ -150,7 +118,7 @@ def readings(params: Parameters = PAPER) -> pd.DataFrame:
         for value in values:
             if value == getattr(params.reading, detail):
                 continue
-            variant = replace(params, reading=replace(params.reading, **{detail: value}))
+            variant = params.updated({detail: value})
             frames.append(schemes_metrics(variant).assign(detail=detail, value=str(value)))
     df = pd.concat(frames).reset_index()
     return df.set_index(["detail", "value", "scheme"])

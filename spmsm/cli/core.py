@@ -1,0 +1,160 @@
+"""Commands ``tables``, ``simulate``, ``sweep`` and ``bench``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import pandas as pd
+
+from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
+                              mark_undefined, output_path, params_from_args, scale_from_args,
+                              scales, to_json, write_all)
+from spmsm.control.tuning import Gains
+from spmsm.model.parameters import Parameters, parse_assignment
+from spmsm.paper import inputs
+from spmsm.sim import status
+from spmsm.sim.run import JSON_METRICS, TABLE5_METRICS, TRACE_COLUMNS, check_perturbation, simulate
+from spmsm.studies import schemes
+from spmsm.studies import tables as studies
+
+SWEEP_MARGINS = ("pm_current_deg", "pm_speed_deg", "gm_current_dB", "gm_speed_dB")
+"""Discrete-time margins of both loops that ``sweep`` adds to each point."""
+
+
+def _gains(args, params: Parameters) -> Gains:
+    if args.gains is None:
+        return schemes.scheme(args.scheme, params)
+    parts = args.gains.split(",")
+    if len(parts) != 4:
+        raise UsageError("option '--gains' must be four numbers Kpi,Kii,Kpw,Kiw "
+                         f"(got '{args.gains}')")
+    values = []
+    for name, text in zip(("Kpi", "Kii", "Kpw", "Kiw"), parts):
+        try:
+            v = float(text)
+        except ValueError:
+            raise UsageError(f"gain '{name}' in '--gains' must be a number "
+                             f"(got '{text}')") from None
+        if not math.isfinite(v) or v < 0:
+            raise UsageError(f"gain '{name}' in '--gains' must be a finite "
+                             f"number >= 0 (got '{text}')")
+        values.append(v)
+    return Gains(*values)
+
+
+def metrics_json(metrics: dict) -> str:
+    """The JSON line of ``simulate``: :data:`spmsm.sim.run.JSON_METRICS` and ``stable``."""
+    out = {k: metrics[k] for k in JSON_METRICS}
+    out["stable"] = metrics["status"] != status.UNSTABLE
+    return to_json(out)
+
+
+def sweep_csv(sw: pd.DataFrame, extra=()) -> pd.DataFrame:
+    metric_cols = ["overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F"]
+    out = mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable",
+                                                         "status", *extra]]
+    for col in extra:              # a margin is undefined where its crossing does not exist
+        if out[col].isna().any():
+            out[col] = [f"{v:.10g}" if v == v else "no_crossing" for v in out[col]]
+    return out
+
+
+def cmd_tables(args) -> int:
+    out = output_path(args.out, kind="dir")
+    params = params_from_args(args)
+    t4 = studies.table4(params)
+    t5 = studies.table5(params)
+    t5_csv = mark_undefined(t5, TABLE5_METRICS, t5["status"])[list(TABLE5_METRICS)]
+    t6 = studies.table6(params)
+    t6_csv = t6[list(studies.TABLE6_COLUMNS)].copy()
+    for who in ("manual", "matched"):
+        cols = [f"{who}_drop_rpm", f"{who}_recovery_s"]
+        t6_csv[cols] = mark_undefined(t6, cols, t6[f"{who}_status"])[cols]
+    sw = studies.sweep(params)
+    write_all({out / "table4.csv": csv_writer(t4), out / "table5.csv": csv_writer(t5_csv),
+               out / "table6.csv": csv_writer(t6_csv),
+               out / "sweep.csv": csv_writer(sweep_csv(sw), index=False)})
+    print(f"wrote table4.csv, table5.csv, table6.csv, sweep.csv to {out}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    out = output_path(args.out)
+    speed = scales(args.speed_scales, "--speed-scales") if args.speed_scales else \
+        inputs.SWEEP_SPEED_SCALES
+    current = scales(args.current_scales, "--current-scales") if args.current_scales else \
+        inputs.SWEEP_CURRENT_SCALES
+    scale = scale_from_args(args)
+    params = params_from_args(args)
+    sw = studies.sweep(params, speed, current, **scale)
+    from spmsm.studies.stability_map import margin_map
+    margins = margin_map(params, speed, current)      # discrete-time loop margins
+    sw = pd.concat([sw, margins[list(SWEEP_MARGINS)]], axis=1)
+    write_all({out: csv_writer(sweep_csv(sw, SWEEP_MARGINS), index=False)})
+    valid = sw[status.is_valid(sw["status"])]
+    summary = {"points": len(sw), "stable": int(sw["stable"].sum()), "valid": len(valid)}
+    if len(valid):
+        best = studies.sweep_best(sw)
+        summary.update({"best_speed_scale": float(best["speed_scale"]),
+                        "best_current_scale": float(best["current_scale"]),
+                        "best_F": float(best["F"])})
+    print(to_json(summary))
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    out = output_path(args.out)
+    params = params_from_args(args)
+    gains = _gains(args, params)
+    perturb = check_perturbation(dict(parse_assignment(s) for s in args.perturb))
+    run = simulate(params, gains, perturb)
+    write_all({out: csv_writer(run.trace[list(TRACE_COLUMNS)], index=False)})
+    print(metrics_json(run.metrics))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from spmsm.sim.bench import run_benchmark
+    batch = whole(args.batch, "--batch")
+    repeats = whole(args.repeats, "--repeats")
+    print(to_json(run_benchmark(n_batch=batch, repeats=repeats)))
+    return 0
+
+
+def whole(text, option):
+    from spmsm.cli.common import whole_number
+    return whole_number(text, option, 1)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``tables``, ``simulate``, ``sweep`` and ``bench``."""
+    p = sub.add_parser("tables", help="Tables 4, 5, 6 and the sweep as CSV files")
+    add_params_args(p)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_tables)
+
+    p = sub.add_parser("simulate", help="one run: time series CSV, metrics as JSON")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--scheme", choices=schemes.SCHEMES)
+    g.add_argument("--gains", metavar="Kpi,Kii,Kpw,Kiw")
+    add_params_args(p)
+    p.add_argument("--perturb", action="append", default=[], metavar="NAME=FACTOR",
+                   help="multiply a plant value only (Rs, Ld, Lq, Ldq, psi_f, J, B); repeatable")
+    p.add_argument("--out", required=True, metavar="run.csv")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("sweep", help="the local gain sweep, ranked by F (Eq. 14)")
+    add_params_args(p)
+    p.add_argument("--speed-scales", metavar="START:STOP:N",
+                   help="speed-loop gain scales (default 0.6:1.4:9, the paper's)")
+    p.add_argument("--current-scales", metavar="START:STOP:N",
+                   help="current-loop gain scales (default 0.8:1.2:5, the paper's)")
+    p.add_argument("--out", required=True, metavar="sweep.csv")
+    add_scale_args(p)
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("bench", help="speed of one run and of a batch, as JSON")
+    p.add_argument("--batch", default="1000", metavar="N", help="scenarios in the batch (1000)")
+    p.add_argument("--repeats", default="20", metavar="N", help="timed single runs (20)")
+    p.set_defaults(func=cmd_bench)

@@ -1,0 +1,77 @@
+"""The three PI schemes of Table 4, for any motor.
+
+* ``matched`` — computed from the motor: Eq. 13 for the current loop and the
+  speed-loop rule of :mod:`spmsm.control.tuning` (predicted, nothing fitted
+  but the speed rule's two constants).
+* ``optimized`` — the best point, by F of Eq. 14, of *this motor's own* local
+  sweep over the paper's grid of scales (speed loop 0.6-1.4, current loop
+  0.8-1.2, Section 3.2), which is what the paper's method does.  For the
+  paper's motor it lands on (1.4, 1.2), the paper's choice.
+* ``manual`` — the paper's empirical baseline carried over as its
+  manual-to-matched ratios, or the ``manual_*`` parameters where given
+  (:func:`spmsm.control.tuning.manual`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from spmsm.control import tuning
+from spmsm.control.tuning import Gains
+from spmsm.model.parameters import Parameters
+from spmsm.paper import inputs
+from spmsm.studies.sweep import sweep, sweep_best
+
+SCHEMES: tuple[str, ...] = ("manual", "matched", "optimized")
+"""The schemes of Table 4, in its order."""
+
+
+@lru_cache(maxsize=64)
+def optimized_point(params: Parameters) -> tuple[float, float, float]:
+    """``(speed_scale, current_scale, F)`` of the best valid point of the
+    motor's own sweep over the paper's grid (:func:`spmsm.studies.sweep.sweep`)."""
+    best = sweep_best(sweep(params, inputs.SWEEP_SPEED_SCALES, inputs.SWEEP_CURRENT_SCALES))
+    return float(best["speed_scale"]), float(best["current_scale"]), float(best["F"])
+
+
+def optimized(params: Parameters) -> Gains:
+    """Matched gains times the scales of the best point of the motor's sweep."""
+    a, b, _ = optimized_point(params)
+    return tuning.matched(params).scaled(a, b)
+
+
+def scheme(name: str, params: Parameters) -> Gains:
+    """The gains of one scheme by name (``manual``, ``matched``, ``optimized``)."""
+    if name == "manual":
+        return tuning.manual(params)
+    if name == "matched":
+        return tuning.matched(params)
+    if name == "optimized":
+        return optimized(params)
+    raise ValueError(f"unknown scheme '{name}' (known: {', '.join(SCHEMES)})")
+
+
+def schemes(params: Parameters) -> dict[str, Gains]:
+    """The three schemes' gains for ``params``, in Table 4's order."""
+    return {name: scheme(name, params) for name in SCHEMES}
+
+
+def origins(params: Parameters) -> dict[str, str]:
+    """How each scheme's gains were obtained for ``params``, one sentence each."""
+    a, b, F = optimized_point(params)
+    derived = tuning.manual_is_derived(params)
+    if all(derived.values()):
+        manual = ("the paper's manual-to-matched ratios (Kpi 20/41, Kii 6000/14250, "
+                  "Kpw 0.35/0.75, Kiw 60/150) times this motor's matched gains")
+    elif not any(derived.values()):
+        manual = "set by the manual_Kpi, manual_Kii, manual_Kpw, manual_Kiw parameters"
+    else:
+        given = ", ".join(f"manual_{k}" for k, d in derived.items() if not d)
+        manual = f"set by {given}; the rest by the paper's manual-to-matched ratios"
+    return {
+        "manual": manual,
+        "matched": "computed from the motor: Eq. 13 (current loop) and the speed-loop rule "
+                   "Kpw = J wc/Kt, Kiw = Kpw wc/3, wc = 0.6/Tsw",
+        "optimized": f"the best point by F (Eq. 14) of this motor's own sweep over the paper's "
+                     f"grid: speed x{a:g}, current x{b:g} (F = {F:.4g})",
+    }
