@@ -77,16 +77,15 @@ sphinx:
       - sphinx.ext.autodoc
       - sphinx.ext.napoleon
     # The "Python API" page is generated from the docstrings of the installed
-    # package; signatures without type hints keep it readable, and references
-    # to objects the page does not document render as plain text.
+    # package; signatures without type hints keep it readable.
     autodoc_typehints: none
     autodoc_member_order: bysource
     napoleon_numpy_docstring: true
     napoleon_google_docstring: false
     nitpick_ignore_regex:
-      - ["py:.*", "(pd|pandas|np|numpy|typing|collections|matplotlib)\\..*"]
-      - ["py:.*", "spmsm\\..*"]
-      - ["py:.*", "(Mapping|Sequence|Iterable|Any|Path|float|int|str|bool|dict|tuple|list|optional)"]
+      # a docstring's reference to something the page does not document
+      # (an internal module, a type hint) renders as plain text
+      - ["py:.*", ".*"]
     html_context:
       # the theme's default "" is reported as an error in the browser's
       # console ("invalid theme mode") on a reader's first visit; the

@@ -12,6 +12,6 @@ psi_f: 0.085     # Wb
 J: 0.00035       # kg m^2 (motor and a light load)
 B: 0.0002        # N m s/rad
 Vdc: 320         # V
-iq_max: 12       # A
-n_ref: 3000      # r/min
-T_load: 3.18     # N m  (rated torque, 9550 * 1.0 / 3000)
+# Not set, so they follow the motor: n_ref = n_N = 3000 r/min, T_load = the
+# rated torque 9550 * 1.0 / 3000 = 3.18 N m, iq_max = 2 x rated current
+# = 12.5 A, and the manual gains = the paper's manual-to-matched ratios.

@@ -191,3 +191,43 @@ def test_parameter_file_feeds_the_tables(tmp_path):
     assert r.returncode == 0, r.stderr
     t4 = pd.read_csv(out / "table4.csv", index_col=0)
     assert t4.loc["matched", "Kpw"] == pytest.approx(1.125)   # J omega_c / K_t
+
+
+@pytest.mark.parametrize("args", [("tables", "--out", "/proc/nope"),
+                                  ("simulate", "--scheme", "matched", "--out", "/proc/x/run.csv"),
+                                  ("sweep", "--out", "/proc/sweep.csv")])
+def test_an_output_path_that_cannot_be_written_is_bad_input(args):
+    r = spmsm(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot write" in lines[0] and args[-1] in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_a_bug_is_a_traceback_not_bad_input(monkeypatch):
+    """Only ParameterError and usage errors are exit 2; any other exception
+    (here a ValueError raised inside a command) propagates."""
+    from spmsm import cli
+    from spmsm.cli import core
+
+    def broken(args):
+        raise ValueError("an internal bug")
+    monkeypatch.setattr(core, "cmd_bench", broken)
+    with pytest.raises(ValueError, match="an internal bug"):
+        cli.main(["bench"])
+
+
+def test_simulate_reports_the_limit_and_the_shortfall(tmp_path):
+    """The honest statuses through the command line: at 4640 r/min the
+    voltage limit holds the loaded drive outside the band (not_reached, with
+    the shortfall); at 6000 r/min too, further."""
+    lines = {}
+    for n in (4640, 6000):
+        r = spmsm("simulate", "--scheme", "matched", "--set", f"n_ref={n}", "--set", "T_load=2",
+                  "--out", str(tmp_path / f"r{n}.csv"))
+        assert r.returncode == 0, r.stderr
+        lines[n] = json.loads(r.stdout.strip().splitlines()[-1])
+    for n, m in lines.items():
+        assert m["status"] == "not_reached" and m["stable"] is True
+        assert "voltage" in m["limit"] and m["recovery_time_s"] is None
+    assert 0 < lines[4640]["shortfall_rpm"] < lines[6000]["shortfall_rpm"]

@@ -11,12 +11,16 @@ from spmsm.model.parameters import PAPER
 
 from helpers import paper_sweep, table5, table6
 
-TOL = 0.03
+TOL = 0.02
+"""Tables 5 and 6: the worst entry achieved is 1.64 % (Table 5, the optimized
+load drop); a regression past 2 % fails."""
+FAR = 0.03
+"""What a reading must miss by to count as not reproducing the paper."""
 
 
 @pytest.mark.parametrize("scheme", schemes.SCHEMES)
 @pytest.mark.parametrize("col", ["overshoot_pct", "load_drop_rpm", "recovery_time_s"])
-def test_table5_within_3_percent(scheme, col):
+def test_table5_within_2_percent(scheme, col):
     ours, theirs = table5().loc[scheme, col], reference.TABLE5.loc[scheme, col]
     assert ours == pytest.approx(theirs, rel=TOL)
 
@@ -26,7 +30,7 @@ SINGLE = [c for c in studies.PERTURBATION_CASES if c != "combined"]
 
 @pytest.mark.parametrize("case", SINGLE)
 @pytest.mark.parametrize("col", studies.TABLE6_COLUMNS)
-def test_table6_single_parameter_cases_within_3_percent(case, col):
+def test_table6_single_parameter_cases_within_2_percent(case, col):
     assert table6().loc[case, col] == pytest.approx(reference.TABLE6.loc[case, col], rel=TOL)
 
 
@@ -56,7 +60,7 @@ def test_start_time_evidence_the_book_reports():
     dev = (r.drop(columns="paper").div(r["paper"], axis=0) - 1).abs()
     assert (dev["sustained_band_minus_20ms"] < 5e-4).all()
     for col in ("sustained_band", "first_band", "rise_10_90"):
-        assert dev[col].max() > TOL, col
+        assert dev[col].max() > FAR, col
 
 
 def test_iq_error_evidence_the_book_reports():
@@ -64,4 +68,4 @@ def test_iq_error_evidence_the_book_reports():
     r = studies.iq_error_readings(PAPER)
     for scheme in schemes.SCHEMES:
         for col in ("whole_run", "load_window", "steady_before_load"):
-            assert abs(r.loc[scheme, col] / r.loc[scheme, "paper"] - 1) > TOL
+            assert abs(r.loc[scheme, col] / r.loc[scheme, "paper"] - 1) > FAR

@@ -68,17 +68,28 @@ class Motor:
 
     Attributes
     ----------
-    P_N : rated power, W.
-    n_N : rated speed, r/min.
-    f_N : rated electrical frequency, Hz.
-    p : pole pairs (Eq. 2 gives 2 for 50 Hz and 1500 r/min).
-    Rs : stator phase resistance, ohm.
-    Ld, Lq : d- and q-axis inductance, H.
-    psi_f : permanent-magnet flux linkage (peak, per phase), Wb.
-    J : moment of inertia of motor and load, kg m^2.
-    B : viscous friction coefficient, N m s/rad.
-    Vdc : DC-link voltage, V.  The linear-region SVPWM limit is Vdc/sqrt(3).
-    iq_max : limit of the q-axis current reference, A.  The paper does not
+    P_N
+        Rated power, W.
+    n_N
+        Rated speed, r/min.
+    f_N
+        Rated electrical frequency, Hz.
+    p
+        Pole pairs (Eq. 2 gives 2 for 50 Hz and 1500 r/min).
+    Rs
+        Stator phase resistance, ohm.
+    Ld, Lq
+        The d- and q-axis inductances, H.
+    psi_f
+        Permanent-magnet flux linkage (peak, per phase), Wb.
+    J
+        Moment of inertia of motor and load, kg m^2.
+    B
+        Viscous friction coefficient, N m s/rad.
+    Vdc
+        DC-link voltage, V.  The linear-region SVPWM limit is Vdc/sqrt(3).
+    iq_max
+        Limit of the q-axis current reference, A.  The paper does not
         give one.  ``None`` (the default) follows the motor:
         :data:`IQ_MAX_OVER_RATED` (2) times the current of rated torque
         T_N/K_t (Eq. 1 and 11), 2 x 9.95 = 19.9 A for the paper's motor.
@@ -113,9 +124,12 @@ class Timing:
 
     Attributes
     ----------
-    Tsi : current-loop sampling period (100 us); a whole multiple of h.
-    Tsw : speed-loop sampling period (1 ms); a whole multiple of Tsi.
-    h : fixed plant integration step (20 us).
+    Tsi
+        Current-loop sampling period (100 us); a whole multiple of h.
+    Tsw
+        Speed-loop sampling period (1 ms); a whole multiple of Tsi.
+    h
+        Fixed plant integration step (20 us).
 
     "Whole multiple" is to :data:`WHOLE_RATIO_RTOL` relative: nothing rounds
     a period to make it fit (h = 30 us with Tsi = 100 us is an error).
@@ -147,15 +161,21 @@ class Scenario:
 
     Attributes
     ----------
-    n_ref : final speed reference, r/min, > 0.  ``None`` (the default)
+    n_ref
+        Final speed reference, r/min, > 0.  ``None`` (the default)
         follows the motor: its rated speed ``n_N`` (1500 r/min).
-    t_ramp : time at which the linear reference ramp from 0 reaches n_ref, s.
-    T_load : load torque step, N m.  ``None`` (the default) follows the
+    t_ramp
+        Time at which the linear reference ramp from 0 reaches n_ref, s.
+    T_load
+        Load torque step, N m.  ``None`` (the default) follows the
         motor: its rated torque by Eq. 1, 9550 P_N[kW]/n_N (9.55 N m, the
         paper's load step).
-    t_load_on, t_load_off : load applied at / removed at, s.
-    t_end : end of the simulation, s.
-    band : half-width of the speed band for start and recovery times, as a
+    t_load_on, t_load_off
+        Load applied at / removed at, s.
+    t_end
+        End of the simulation, s.
+    band
+        Half-width of the speed band for start and recovery times, as a
         fraction of n_ref (0.02 is the paper's +-2 %).
 
     ``n_ref`` and ``T_load`` are resolved by :class:`Parameters`.
@@ -201,19 +221,25 @@ class Reading:
 
     Attributes
     ----------
-    current_integrator, speed_integrator : integrator of the current and the
+    current_integrator, speed_integrator
+        Integrator of the current and the
         speed PI: ``forward`` Euler (the default of Simulink's discrete PID
         block), ``backward`` Euler or ``trapezoidal``.
-    current_delay : samples of computation delay of the current loop (0 or 1):
+    current_delay
+        Samples of computation delay of the current loop (0 or 1):
         with 1, the voltage computed at one sampling instant is applied at the
         next, as in a real digital drive.
-    speed_delay : the same for the speed loop's current reference (0 or 1).
-    anti_windup : ``clamp`` (conditional integration), ``backcalc`` (the
+    speed_delay
+        The same for the speed loop's current reference (0 or 1).
+    anti_windup
+        ``clamp`` (conditional integration), ``backcalc`` (the
         integrator tracks the realised, limited output) or ``none``.
-    speed_measurement : ``sample`` (the instantaneous speed at each speed-loop
+    speed_measurement
+        ``sample`` (the instantaneous speed at each speed-loop
         instant) or ``average`` (mean speed over the last Tsw, as from an
         encoder's position difference).
-    voltage_limit : how |u| <= Vdc/sqrt(3) is enforced: ``vector`` (shrink
+    voltage_limit
+        How ``|u| <= Vdc/sqrt(3)`` is enforced: ``vector`` (shrink
         the voltage vector, keeping its angle) or ``d_priority`` (limit u_d
         first, give u_q what is left).
     """
@@ -240,10 +266,14 @@ class ManualGains:
 
     Attributes
     ----------
-    manual_Kpi : current-loop proportional gain, V/A.
-    manual_Kii : current-loop integral gain, V/(A s).
-    manual_Kpw : speed-loop proportional gain, A s/rad.
-    manual_Kiw : speed-loop integral gain, A/rad.
+    manual_Kpi
+        Current-loop proportional gain, V/A.
+    manual_Kii
+        Current-loop integral gain, V/(A s).
+    manual_Kpw
+        Speed-loop proportional gain, A s/rad.
+    manual_Kiw
+        Speed-loop integral gain, A/rad.
     """
 
     manual_Kpi: float | None = None
@@ -275,11 +305,13 @@ class Parameters:
 
     Attributes
     ----------
-    motor, timing, scenario, reading, manual : the groups, resolved: every
+    motor, timing, scenario, reading, manual
+        The groups, resolved: every
         value of ``motor``, ``timing``, ``scenario`` and ``reading`` is a plain
         float, int or str; ``manual`` values are floats or ``None`` (derived
         later, by :mod:`spmsm.control.tuning`).
-    derived : the names whose value was derived from the motor here (not an
+    derived
+        The names whose value was derived from the motor here (not an
         argument: set from which values were ``None``).  :meth:`updated`
         derives them again.  ``dataclasses.replace`` on a ``Parameters``
         passes the resolved groups, so their derived values become set

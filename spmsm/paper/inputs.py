@@ -51,4 +51,9 @@ CONTROL_INDUCTANCE = 8.2e-3
 
 MAXWELL_INDUCTANCE: dict[str, float] = {"Ld": 13.0e-3, "Lq": 14.1e-3}
 """Table 3: the approximate Maxwell check values of the inductances, H.  For
-another motor they enter as their ratios to :data:`CONTROL_INDUCTANCE`."""
+another motor they enter as their ratios to :data:`CONTROL_INDUCTANCE`
+(:data:`MAXWELL_RATIO`)."""
+
+MAXWELL_RATIO: dict[str, float] = {axis: L / CONTROL_INDUCTANCE
+                                   for axis, L in MAXWELL_INDUCTANCE.items()}
+"""Maxwell check value over the control value, per axis: 1.585 (d), 1.720 (q)."""

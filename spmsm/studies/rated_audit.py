@@ -25,7 +25,8 @@ from spmsm.model.parameters import Parameters
 from spmsm.model.plant import steady_state
 from spmsm.model.rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,
                     rated_torque_exact, synchronous_speed, torque_constant)
-from spmsm.paper.inputs import MAXWELL_INDUCTANCE
+from spmsm.paper.inputs import MAXWELL_RATIO
+from spmsm.paper.compare import deviation_pct
 from spmsm.paper.printed import RATED_POINT
 
 SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
@@ -150,7 +151,7 @@ def implied(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
 
 
 def _pct(value: float, ref: float) -> float:
-    return 100.0 * (value - ref) / ref if ref else math.nan
+    return deviation_pct(value, ref)
 
 
 def audit_table(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
@@ -228,14 +229,24 @@ def audit_table(params: Parameters, ref: Mapping[str, float] = RATED_POINT,
     return df.set_index("quantity")
 
 
+def maxwell_inductances(params: Parameters) -> dict[str, float]:
+    """The Maxwell check inductances for ``params``' motor, H: the paper's
+    13.0 / 14.1 mH for its motor; for another, the motor's own inductances
+    times the paper's Maxwell-to-control ratios (13.0/8.2, 14.1/8.2)."""
+    return {"Ld": params.motor.Ld * MAXWELL_RATIO["Ld"],
+            "Lq": params.motor.Lq * MAXWELL_RATIO["Lq"]}
+
+
 def maxwell_inductance_table(params: Parameters,
-                             check: Mapping[str, float] = MAXWELL_INDUCTANCE) -> pd.DataFrame:
-    """Table 3: control-model inductances beside the Maxwell check values.
+                             check: Mapping[str, float] | None = None) -> pd.DataFrame:
+    """Table 3: control-model inductances beside the Maxwell check values
+    (:func:`maxwell_inductances` unless ``check`` is given).
 
     Deviation of the Maxwell value from the control value, in %, and the
     electrical time constant L/R_s each gives, ms.
     """
     m = params.motor
+    check = maxwell_inductances(params) if check is None else check
     rows = []
     for axis, L_c in (("d", m.Ld), ("q", m.Lq)):
         L_fe = check[f"L{axis}"]
@@ -246,7 +257,7 @@ def maxwell_inductance_table(params: Parameters,
 
 
 def controller_implications(params: Parameters,
-                            check: Mapping[str, float] = MAXWELL_INDUCTANCE,
+                            check: Mapping[str, float] | None = None,
                             ref: Mapping[str, float] = RATED_POINT) -> pd.DataFrame:
     """Eq. 13 gains, and what the paper's matched gains do, for three motors.
 
@@ -258,6 +269,7 @@ def controller_implications(params: Parameters,
     """
     from spmsm.control import loops
     from spmsm.control.tuning import current_loop_gains, matched
+    check = maxwell_inductances(params) if check is None else check
     nominal = matched(params)
     variants = [
         ("Table 1 (control model)", {}),

@@ -434,9 +434,14 @@ def _compose(a: Perturbation, b: Perturbation) -> dict[str, float]:
     return {k: fa.get(k, 1.0) * fb.get(k, 1.0) for k in sorted(set(fa) | set(fb))}
 
 
-def fe_inductance_study(params: Parameters, Ld: float = inputs.MAXWELL_INDUCTANCE["Ld"],
-                        Lq: float = inputs.MAXWELL_INDUCTANCE["Lq"]) -> FEStudy:
+def fe_inductance_study(params: Parameters, Ld: float | None = None,
+                        Lq: float | None = None) -> FEStudy:
     """Tables 5 and 6 with the Maxwell inductances of Table 3 (H).
+
+    ``Ld``, ``Lq`` default to the motor's own inductances times the paper's
+    Maxwell-to-control ratios (:data:`spmsm.paper.inputs.MAXWELL_RATIO`:
+    13.0/8.2 and 14.1/8.2), which are the Maxwell values themselves for the
+    paper's motor.
 
     (a) ``fe_plant``: the plant's L_d, L_q multiplied by ``Ld / params.Ld``
     and ``Lq / params.Lq`` (13.0/8.2 and 14.1/8.2 for the paper), the
@@ -479,6 +484,8 @@ def fe_inductance_study(params: Parameters, Ld: float = inputs.MAXWELL_INDUCTANC
     larger with the Maxwell values, more so for the faster schemes because
     they are the ones that meet the voltage limit.
     """
+    Ld = params.motor.Ld * inputs.MAXWELL_RATIO["Ld"] if Ld is None else Ld
+    Lq = params.motor.Lq * inputs.MAXWELL_RATIO["Lq"] if Lq is None else Lq
     for name, v in (("Ld", Ld), ("Lq", Lq)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ParameterError(f"parameter '{name}' must be a positive inductance in H (got {v!r})")
