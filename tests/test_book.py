@@ -274,6 +274,18 @@ def test_book_builds_with_every_chapter(built_book: dict[str, Any]) -> None:
             assert scan.images >= 1, f"{entry}: no figure"
 
 
+def test_api_page_documents_the_public_api(built_book: dict[str, Any]) -> None:
+    """The "Python API" page is generated from the docstrings: every name the
+    README's quick start and the issue's API use has its entry, with text."""
+    text = (built_book["html"] / "book" / "api.html").read_text(encoding="utf-8")
+    for name in ("Motor", "Timing", "Scenario", "Reading", "ManualGains", "Parameters", "PAPER",
+                 "load_parameters", "ParameterError", "Gains", "matched", "manual", "schemes",
+                 "scheme", "optimized", "simulate", "Run", "simulate_batch", "sweep",
+                 "sweep_best", "table4", "table5", "table6"):
+        assert f'id="spmsm.{name}"' in text, f"the API page has no entry for spmsm.{name}"
+    assert "not_reached" in text and "shortfall" in text       # the status table
+
+
 # -- headless browser --------------------------------------------------------
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") \

@@ -103,3 +103,13 @@ def test_manual_is_the_papers_ratio_to_matched_unless_set():
     assert (given.Kpi, given.Kiw) == (12.5, 40.0)
     assert given.Kii == pytest.approx(g.Kii) and given.Kpw == pytest.approx(g.Kpw)
     assert "manual_Kpi" in schemes.origins(other.updated({"manual_Kpi": 12.5}))["manual"]
+
+
+def test_a_motor_whose_sweep_never_settles_has_no_optimum():
+    """A load step beyond iq_max: no sweep point is valid, so the optimized
+    scheme is the matched one and its origin says why."""
+    p = PAPER.updated({"T_load": 30.0})                  # needs 31 A, iq_max is 19.9 A
+    point = schemes.optimized_point(p)
+    assert (point.speed_scale, point.current_scale) == (1.0, 1.0) and math.isnan(point.F)
+    assert schemes.optimized(p) == tuning.matched(p)
+    assert "no optimum" in schemes.origins(p)["optimized"]

@@ -9,6 +9,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from spmsm.paper import printed as reference
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "servo_1kw.yaml"
 
@@ -54,5 +56,9 @@ def test_user_tables_agree_with_the_command_line_and_differ_from_the_paper(
         ours = book[book_col].astype(float)
         assert ours.to_numpy() == pytest.approx(cli.loc[book.index, cli_col].astype(float).to_numpy(),
                                                 rel=2e-3), book_col
-        paper = book[book_col.replace("reproduced", "paper")].astype(float)
-        assert ((ours - paper).abs() / paper > 0.03).any(), book_col
+        # the paper's printed values describe the paper's motor only: a
+        # user's book shows none of them, and its own values differ from them
+        assert not [c for c in book.columns if c.endswith(": paper") or "deviation" in c]
+        printed = getattr(reference, book_csv.split(".")[0].upper())
+        theirs = printed.loc[book.index, cli_col].astype(float)
+        assert ((ours - theirs).abs() / theirs > 0.03).any(), book_col

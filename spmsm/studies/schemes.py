@@ -14,24 +14,45 @@
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
+from typing import NamedTuple
 
 from spmsm.control import tuning
 from spmsm.control.tuning import Gains
 from spmsm.model.parameters import Parameters
 from spmsm.paper import inputs
+from spmsm.sim import status
 from spmsm.studies.sweep import sweep, sweep_best
 
 SCHEMES: tuple[str, ...] = ("manual", "matched", "optimized")
 """The schemes of Table 4, in its order."""
 
 
+class OptimizedPoint(NamedTuple):
+    """The sweep point the ``optimized`` scheme is taken from."""
+
+    speed_scale: float
+    current_scale: float
+    F: float
+    """F of Eq. 14 there; NaN when no point of the sweep is valid, and the
+    scales are then 1 (the matched gains, unchanged)."""
+
+
 @lru_cache(maxsize=64)
-def optimized_point(params: Parameters) -> tuple[float, float, float]:
-    """``(speed_scale, current_scale, F)`` of the best valid point of the
-    motor's own sweep over the paper's grid (:func:`spmsm.studies.sweep.sweep`)."""
-    best = sweep_best(sweep(params, inputs.SWEEP_SPEED_SCALES, inputs.SWEEP_CURRENT_SCALES))
-    return float(best["speed_scale"]), float(best["current_scale"]), float(best["F"])
+def optimized_point(params: Parameters) -> OptimizedPoint:
+    """``(speed_scale, current_scale, F)`` of the best valid point (status
+    ``ok`` or ``limited``) of the motor's own sweep over the paper's grid
+    (:func:`spmsm.studies.sweep.sweep`).  A motor none of whose sweep points
+    is valid (a load beyond ``iq_max``, a speed beyond the voltage limit) has
+    no optimum: the point is (1, 1, NaN) and the ``optimized`` scheme is the
+    matched one, which :func:`origins` says."""
+    sw = sweep(params, inputs.SWEEP_SPEED_SCALES, inputs.SWEEP_CURRENT_SCALES)
+    if not status.is_valid(sw["status"]).any():
+        return OptimizedPoint(1.0, 1.0, math.nan)
+    best = sweep_best(sw)
+    return OptimizedPoint(float(best["speed_scale"]), float(best["current_scale"]),
+                          float(best["F"]))
 
 
 def optimized(params: Parameters) -> Gains:
@@ -68,10 +89,15 @@ def origins(params: Parameters) -> dict[str, str]:
     else:
         given = ", ".join(f"manual_{k}" for k, d in derived.items() if not d)
         manual = f"set by {given}; the rest by the paper's manual-to-matched ratios"
+    if math.isfinite(F):
+        optimized = (f"the best point by F (Eq. 14) of this motor's own sweep over the paper's "
+                     f"grid: speed x{a:g}, current x{b:g} (F = {F:.4g})")
+    else:
+        optimized = ("no point of this motor's sweep over the paper's grid settles, so there is "
+                     "no optimum: the matched gains, unchanged")
     return {
         "manual": manual,
         "matched": "computed from the motor: Eq. 13 (current loop) and the speed-loop rule "
                    "Kpw = J wc/Kt, Kiw = Kpw wc/3, wc = 0.6/Tsw",
-        "optimized": f"the best point by F (Eq. 14) of this motor's own sweep over the paper's "
-                     f"grid: speed x{a:g}, current x{b:g} (F = {F:.4g})",
+        "optimized": optimized,
     }
