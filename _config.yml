@@ -92,3 +92,6 @@ sphinx:
       # figures are drawn on white, so the page is light too
       default_mode: light
     html_show_copyright: false
+    # Markdown that a notebook cell displays is parsed like the pages (MyST
+    # with dollarmath), so that its maths is typeset too
+    nb_render_markdown_format: myst
