@@ -59,6 +59,10 @@ def test_user_tables_agree_with_the_command_line_and_differ_from_the_paper(
         # the paper's printed values describe the paper's motor only: a
         # user's book shows none of them, and its own values differ from them
         assert not [c for c in book.columns if c.endswith(": paper") or "deviation" in c]
-        printed = getattr(reference, book_csv.split(".")[0].upper())
-        theirs = printed.loc[book.index, cli_col].astype(float)
-        assert ((ours - theirs).abs() / theirs > 0.03).any(), book_col
+        # (not the overshoot: the matched rule puts every motor's speed loop at
+        # the same crossover and damping, and the manual gains keep the paper's
+        # ratios to them, so the start-up overshoot is the paper's to 0.4 %)
+        if cli_col != "overshoot_pct":
+            printed = getattr(reference, book_csv.split(".")[0].upper())
+            theirs = printed.loc[book.index, cli_col].astype(float)
+            assert ((ours - theirs).abs() / theirs > 0.03).any(), book_col
