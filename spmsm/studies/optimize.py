@@ -53,6 +53,7 @@ import pandas as pd
 from scipy.optimize import differential_evolution, minimize
 
 from spmsm.paper import inputs
+from spmsm.paper.compare import deviation_pct
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.sim import status
@@ -308,7 +309,7 @@ def report(result: Result, params: Parameters) -> dict:
         "optimum": point(best),
         "grid_best": point(grid),
         "coarse_start": point(result.start),
-        "improvement_over_grid_pct": float(100.0 * (grid[column] - best[column]) / grid[column]),
+        "improvement_over_grid_pct": -deviation_pct(float(best[column]), float(grid[column])),
         "evaluations": int(len(result.evaluations)),
         "seconds": round(result.seconds, 2),
         "optimizer": result.de_message,

@@ -15,12 +15,11 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from spmsm.paper import inputs
-from spmsm.paper import printed as reference
-from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES
+from spmsm.paper import printed as reference  # noqa: F401 (re-exported for the notebooks)
+from spmsm.paper.compare import deviation_pct
+from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES  # noqa: F401 (re-exported)
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
-from spmsm.sim import status
 from spmsm.studies.schemes import SCHEMES, schemes
 from spmsm.studies.sweep import SWEEP_COLUMNS, sweep, sweep_best  # noqa: F401 (re-exported)
 from spmsm.sim.batch import product, simulate_batch
@@ -169,7 +168,7 @@ def compare(reproduced: pd.DataFrame, paper: pd.DataFrame) -> pd.DataFrame:
         for col in paper.columns:
             ours = reproduced.loc[row, col] if row in reproduced.index else np.nan
             theirs = paper.loc[row, col]
-            dev = (ours - theirs) / abs(theirs) * 100.0 if theirs else np.nan
+            dev = deviation_pct(ours, theirs)
             records.append({"row": row, "quantity": col, "paper": theirs,
                             "reproduced": ours, "deviation_pct": dev})
     return pd.DataFrame(records)
