@@ -22,27 +22,34 @@ import time
 import numpy as np
 import pandas as pd
 
-from spmsm.studies import optimize as opt
 from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
                               json_writer, mark_undefined, output_path, params_from_args,
                               scale_from_args, scales, to_json, whole_number, write_all)
 from spmsm.sim import status
-from spmsm.studies.stability_map import EXTRA_METRICS, MARGIN_COLUMNS, stability_map, summary
-from spmsm.studies.tables import SWEEP_COLUMNS
+from spmsm.studies.sweep import SWEEP_COLUMNS
 
 DEFAULT_SPEED_SCALES = "0.2:4:50"
 DEFAULT_CURRENT_SCALES = "0.4:3:40"
 
-MAP_COLUMNS = (*SWEEP_COLUMNS, "stable", "status", *EXTRA_METRICS, *MARGIN_COLUMNS)
-"""Columns of map.csv: those of sweep.csv, ``stable`` and ``status``, the
-extra metrics and the margins."""
 
-_UNDEFINED = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F",
-              *EXTRA_METRICS, "pm_current_deg", "wc_current_rad_s", "pm_speed_deg",
-              "wc_speed_rad_s")
+
+def map_columns() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Columns of map.csv (those of sweep.csv, ``stable`` and ``status``, the
+    extra metrics and the margins) and those of them that may be undefined.
+    (The study modules load python-control and scipy: imported on use, so
+    that the other commands start quickly.)"""
+    from spmsm.studies.stability_map import EXTRA_METRICS, MARGIN_COLUMNS
+    columns = (*SWEEP_COLUMNS, "stable", "status", *EXTRA_METRICS, *MARGIN_COLUMNS)
+    undefined = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F",
+                 *EXTRA_METRICS, "pm_current_deg", "wc_current_rad_s", "pm_speed_deg",
+                 "wc_speed_rad_s")
+    return columns, undefined
 
 
 def cmd_map(args) -> int:
+    from spmsm.studies import optimize as opt
+    from spmsm.studies.stability_map import stability_map, summary
+    columns, undefined = map_columns()
     out = output_path(args.out)
     pareto_out = output_path(args.pareto, "--pareto") if args.pareto else None
     speed = scales(args.speed_scales, "--speed-scales")
@@ -52,13 +59,13 @@ def cmd_map(args) -> int:
     t0 = time.perf_counter()
     df = stability_map(params, speed, current, **scale)
     seconds = time.perf_counter() - t0
-    table = mark_undefined(df, _UNDEFINED, df["status"])[list(MAP_COLUMNS)]
+    table = mark_undefined(df, undefined, df["status"])[list(columns)]
     files = {out: csv_writer(table, index=False)}
     info = summary(df)
     if pareto_out is not None:
         ok = df[status.is_valid(df["status"])]
         front = opt.pareto_front(ok, opt.PARETO_COLUMNS)
-        front_table = mark_undefined(front, _UNDEFINED, front["status"])[list(MAP_COLUMNS)]
+        front_table = mark_undefined(front, undefined, front["status"])[list(columns)]
         files[pareto_out] = csv_writer(front_table, index=False)
         info["pareto_points"] = int(len(front))
     write_all(files)
@@ -68,6 +75,7 @@ def cmd_map(args) -> int:
 
 
 def cmd_optimize(args) -> int:
+    from spmsm.studies import optimize as opt
     out = output_path(args.out)
     try:
         opt.check_objective(args.objective)
