@@ -172,3 +172,17 @@ def test_the_papers_nominal_runs_are_valid_and_settled(scheme):
         assert run.status == status.LIMITED and m["limit"] == "voltage"
         assert 0.0 < m["v_limit_time_s"] <= 1e-3
         assert m["u_peak_V"] == pytest.approx(U_MAX, rel=1e-9)
+
+
+def test_a_load_beyond_the_current_limit_is_not_reached_not_unstable():
+    """T_L = 30 N m needs 31 A of i_q; iq_max is 19.9 A.  The load drives the
+    motor backwards (a hoist overload), its currents stay bounded, and it
+    runs back up once the load is removed: not a loop going unstable."""
+    p, run = _matched({"T_load": 30.0})
+    m, tr = run.metrics, run.trace
+    assert run.status == status.NOT_REACHED and "current" in m["limit"]
+    window = tr[(tr.t_s > 0.35) & (tr.t_s < 0.4)]
+    assert window.n_rpm.max() < 0.0                               # driven backwards
+    assert tr.iq_A.abs().max() < 3 * p.motor.iq_max                # bounded currents
+    assert m["shortfall_rpm"] == pytest.approx(1500.0 - tr[tr.t_s < 0.4].n_rpm.iloc[-1], rel=1e-3)
+    assert tr.n_rpm.iloc[-1] == pytest.approx(1500.0, rel=0.02)    # back once unloaded

@@ -32,7 +32,11 @@ Kernel codes ``CODE_*`` of :mod:`spmsm.sim.status`; the first match wins.
 ``unstable``
     the state diverged (|i_d| or |i_q| > 3 iq_max, |omega_m| > 3 omega_ref, or
     NaN; the run stops there), or it oscillates in a sustained way at the end
-    of the run (*Oscillation test* below).
+    of the run (*Oscillation test* below).  A speed beyond 3 omega_ref with
+    bounded currents while the speed PI demands its full iq_max towards the
+    reference is not a divergence: the load is beyond the drive's torque
+    (T_L > K_t iq_max) and drives the motor backwards; the run goes on and is
+    ``not_reached``.
 ``not_reached``
     at the end of a phase — the start-up window [0, t_load_on), the load
     window [t_load_on, t_load_off), the unloaded end [t_load_off, t_end] —
@@ -497,6 +501,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     itae = 0.0
     # status evidence
     diverged = False
+    i_clip_now = False                            # the last speed sample was clipped
     n_v_limited = 0
     n_i_limited = 0
     lim0 = False                                  # a limit acted in the last quarter of ...
@@ -527,6 +532,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                 w_ref = w_ref_final * min(t / t_ramp, 1.0)
                 iq_cmd, I_w, e_w_prev, i_clip = _speed_loop(
                     w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_max)
+                # at the limit and pushing towards the reference
+                i_clip_now = i_clip and e_w_prev * iq_cmd > 0.0
                 if i_clip:
                     if k < n_steps:
                         n_i_limited += 1
@@ -611,7 +618,13 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         sq_all, sq_load, sq_steady = _iq_error_update(
             sq_all, sq_load, sq_steady, err_iq, i_q - iq_ref, h, k, k_on, k_off, k_steady0)
 
-        if not (abs(i_d) < i_div and abs(i_q) < i_div and abs(w) < w_div):
+        currents_bounded = abs(i_d) < i_div and abs(i_q) < i_div      # False for NaN
+        # a speed running away while the speed PI asks for all the current it
+        # may have, towards the reference, is a load beyond the drive's torque
+        # (T_L > K_t iq_max), not a loop going unstable: the run goes on, and
+        # the phases it cannot finish make it not_reached
+        runaway = not abs(w) < w_div
+        if not currents_bounded or (runaway and not i_clip_now):
             diverged = True                          # diverged (or NaN): stop early
             if record:
                 for kk in range(k + 1, n_steps + 1):
