@@ -9,7 +9,7 @@ import pandas as pd
 
 from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
                               mark_undefined, output_path, params_from_args, scale_from_args,
-                              scales, to_json, write_all)
+                              scales, to_json, whole_number, write_all)
 from spmsm.control.tuning import Gains
 from spmsm.model.parameters import Parameters, parse_assignment
 from spmsm.paper import inputs
@@ -116,15 +116,10 @@ def cmd_simulate(args) -> int:
 
 def cmd_bench(args) -> int:
     from spmsm.sim.bench import run_benchmark
-    batch = whole(args.batch, "--batch")
-    repeats = whole(args.repeats, "--repeats")
+    batch = whole_number(args.batch, "--batch", 1)
+    repeats = whole_number(args.repeats, "--repeats", 1)
     print(to_json(run_benchmark(n_batch=batch, repeats=repeats)))
     return 0
-
-
-def whole(text, option):
-    from spmsm.cli.common import whole_number
-    return whole_number(text, option, 1)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
