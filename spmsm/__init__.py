@@ -25,8 +25,9 @@ The package is layered, each layer importing only those below it:
 """
 
 from spmsm.control.tuning import Gains, manual, matched
+from spmsm.model.parameter_files import load_parameters
 from spmsm.model.parameters import (PAPER, ManualGains, Motor, ParameterError, Parameters,
-                                    Reading, Scenario, Timing, load_parameters)
+                                    Reading, Scenario, Timing)
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import Run, simulate
 from spmsm.sim.status import STATUSES

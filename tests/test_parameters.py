@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
+from spmsm.model import parameter_files as PF
 from spmsm.model import parameters as P
 from spmsm.model import rated
 
@@ -73,7 +74,7 @@ def test_direct_construction_follows_the_motor_too():
     p = P.Parameters(motor=P.Motor(n_N=3000.0))
     assert p.scenario.n_ref == 3000.0 and p.motor.iq_max == pytest.approx(2 * 4.775 / 0.96)
     assert P.Motor().iq_max is None and P.Scenario().n_ref is None   # raw until resolved
-    assert P.Parameters() == P.PAPER == P.from_flat({}) == P.load_parameters()
+    assert P.Parameters() == P.PAPER == P.from_flat({}) == PF.load_parameters()
 
 
 def test_resolved_values_are_plain_numbers_and_strings():
@@ -148,10 +149,10 @@ def _file(values, tmp_path):
 ROUTES = {
     "from_flat": lambda values, tmp_path: P.from_flat(values),
     "updated": lambda values, tmp_path: P.PAPER.updated(values),
-    "load_mapping": lambda values, tmp_path: P.load_parameters(values),
-    "load_overrides": lambda values, tmp_path: P.load_parameters(None, values),
-    "load_file": lambda values, tmp_path: P.load_parameters(_file(values, tmp_path)),
-    "load_file_str": lambda values, tmp_path: P.load_parameters(str(_file(values, tmp_path))),
+    "load_mapping": lambda values, tmp_path: PF.load_parameters(values),
+    "load_overrides": lambda values, tmp_path: PF.load_parameters(None, values),
+    "load_file": lambda values, tmp_path: PF.load_parameters(_file(values, tmp_path)),
+    "load_file_str": lambda values, tmp_path: PF.load_parameters(str(_file(values, tmp_path))),
 }
 
 
@@ -234,16 +235,16 @@ def test_manual_gains_are_parameters_derived_unless_set():
 def test_a_yaml_subset_keeps_the_other_defaults(tmp_path):
     f = tmp_path / "m.yaml"
     f.write_text("Rs: 1.5\nJ: 0.004\nanti_windup: none\nmanual_Kiw: 120\n")
-    p = P.load_parameters(f)
+    p = PF.load_parameters(f)
     assert p.motor.Rs == 1.5 and p.motor.J == 0.004 and p.reading.anti_windup == "none"
     assert p.motor.Ld == 8.2e-3 and p.manual.manual_Kiw == 120.0
-    assert P.load(f) == p
+    assert PF.load(f) == p
 
 
 def test_a_file_value_of_null_follows_the_motor(tmp_path):
     f = tmp_path / "m.yaml"
     f.write_text("n_N: 3000\nn_ref: null\nT_load: ~\n")
-    p = P.load_parameters(f)
+    p = PF.load_parameters(f)
     assert p.scenario.n_ref == 3000.0 and p.derived == {"n_ref", "T_load", "iq_max"}
 
 
@@ -256,7 +257,7 @@ def test_a_name_set_twice_in_a_file_is_an_error(tmp_path, text, lines):
     f = tmp_path / "twice.yaml"
     f.write_text(text)
     with pytest.raises(P.ParameterError, match="parameter 'Rs' is set twice") as exc:
-        P.load_parameters(f)
+        PF.load_parameters(f)
     assert lines in str(exc.value) and str(f) in str(exc.value)
     assert "\n" not in str(exc.value)
 
@@ -265,7 +266,7 @@ def test_yaml_is_read_with_a_safe_loader(tmp_path):
     f = tmp_path / "evil.yaml"
     f.write_text("Rs: !!python/object/apply:os.system ['echo hacked']\n")
     with pytest.raises(P.ParameterError, match="not valid YAML"):
-        P.load_parameters(f)
+        PF.load_parameters(f)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -277,25 +278,25 @@ def test_bad_files_are_named_in_one_line(tmp_path, text, message):
     f = tmp_path / "bad.yaml"
     f.write_text(text)
     with pytest.raises(P.ParameterError, match=message) as exc:
-        P.load_parameters(f)
+        PF.load_parameters(f)
     assert "\n" not in str(exc.value)
 
 
 def test_missing_file_is_a_parameter_error(tmp_path):
     with pytest.raises(P.ParameterError, match="parameter file"):
-        P.load_parameters(tmp_path / "absent.yaml")
+        PF.load_parameters(tmp_path / "absent.yaml")
 
 
 def test_load_parameters_sources_and_precedence(tmp_path):
     f = tmp_path / "m.yaml"
     f.write_text("Rs: 1.5\nJ: 0.004\n")
-    p = P.load_parameters(f, {"Rs": "2.0"})
+    p = PF.load_parameters(f, {"Rs": "2.0"})
     assert (p.motor.Rs, p.motor.J) == (2.0, 0.004)
-    assert P.load_parameters({"Rs": 1.5, "J": 0.004}) == P.load_parameters(str(f))
+    assert PF.load_parameters({"Rs": 1.5, "J": 0.004}) == PF.load_parameters(str(f))
     with pytest.raises(P.ParameterError, match="file path or a mapping"):
-        P.load_parameters(42)
+        PF.load_parameters(42)
     with pytest.raises(P.ParameterError, match="overrides must be a mapping"):
-        P.load_parameters(None, ["Rs=1"])
+        PF.load_parameters(None, ["Rs=1"])
 
 
 def test_updated_and_from_namespace():

@@ -23,7 +23,8 @@ from urllib.parse import urlsplit
 import numpy as np
 import pandas as pd
 
-from spmsm.model.parameters import Parameters, load_parameters, parse_assignment
+from spmsm.model.parameter_files import load_parameters, parse_assignment
+from spmsm.model.parameters import Parameters
 from spmsm.sim import status
 
 

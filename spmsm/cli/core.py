@@ -11,7 +11,8 @@ from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_w
                               mark_undefined, output_path, params_from_args, scale_from_args,
                               scales, to_json, whole_number, write_all)
 from spmsm.control.tuning import Gains
-from spmsm.model.parameters import Parameters, parse_assignment
+from spmsm.model.parameter_files import parse_assignment
+from spmsm.model.parameters import Parameters
 from spmsm.paper import inputs
 from spmsm.sim import status
 from spmsm.sim.run import JSON_METRICS, TABLE5_METRICS, TRACE_COLUMNS, check_perturbation, simulate

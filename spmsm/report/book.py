@@ -164,17 +164,18 @@ def _run(args: argparse.Namespace) -> None:
 def read_parameters(path: str | Path) -> dict[str, Any]:
     """Check the parameter file and return the values to inject.
 
-    The file is validated with :func:`spmsm.model.parameters.load`, so a wrong
+    The file is validated with :func:`spmsm.model.parameter_files.load_parameters`, so a wrong
     name or value raises a one-line :class:`BookError` (status 2).  The
     names are those of the file (read with ``yaml.safe_load``); each value is
     the checked, converted one (``8e-3`` is a string to YAML's 1.1 rules, a
     float to the package), so the notebooks receive numbers.
     """
-    from spmsm.model import parameters as spar
+    from spmsm.model.parameter_files import load_parameters
+    from spmsm.model.parameters import ParameterError
 
     try:
-        checked = spar.load(path).flat()
-    except spar.ParameterError as exc:
+        checked = load_parameters(path).flat()
+    except ParameterError as exc:
         raise BookError(str(exc), 2) from None
     with open(path, encoding="utf-8") as fh:
         raw = yaml.safe_load(fh) or {}
