@@ -90,7 +90,7 @@ def test_dead_time_shifts_the_mean_phase_voltage_by_t_dead_f_pwm_vdc(t_dead):
     per_period = currents.reshape(-1, steps, 3)
     clear = np.all(np.abs(per_period) > 0.5, axis=(1, 2))
     signs = np.sign(per_period[:, 0, :])
-    unit = t_dead * params.pwm.f_pwm * params.motor.Vdc
+    unit = t_dead * params.inverter.f_pwm * params.motor.Vdc
     expected = -unit * (signs[:, 0] - signs.sum(axis=1) / 3.0)
     assert clear.sum() > 500                        # most periods of 0.1 s
     dev = np.abs(err[clear] - expected[clear]) / unit
@@ -112,7 +112,7 @@ def test_sign_compensation_cancels_the_dead_time_error():
     currents = np.stack([inverter.phase_currents(d, q, th)
                          for d, q, th in zip(w.id_A, w.iq_A, theta_e)]).reshape(-1, steps, 3)
     clear = np.all(np.abs(currents) > 0.5, axis=(1, 2))
-    unit = params.pwm.t_dead * params.pwm.f_pwm * params.motor.Vdc
+    unit = params.inverter.t_dead * params.inverter.f_pwm * params.motor.Vdc
     assert clear.sum() > 500
     assert np.max(np.abs(err[clear])) / unit < 1e-9
 

@@ -280,6 +280,12 @@ class Reading:
     def __post_init__(self) -> None:
         _coerce_fields(self)
 
+    @property
+    def name(self) -> str:
+        """The named reading (``paper`` or ``practice``): the flat parameter
+        ``reading``."""
+        return self.reading
+
 
 @dataclass(frozen=True)
 class ManualGains:
@@ -359,13 +365,18 @@ class Inverter:
                 f"carrier period (t_dead={self.t_dead:g} s, 1/f_pwm={1 / self.f_pwm:g} s)")
 
     @property
+    def model(self) -> str:
+        """``average`` or ``switching``: the flat parameter ``inverter``."""
+        return self.inverter
+
+    @property
     def switching(self) -> bool:
         """The switching model is selected."""
         return self.inverter == "switching"
 
 
 _GROUPS = (Motor, Timing, Scenario, Reading, ManualGains, Inverter)
-_GROUP_FIELDS = ("motor", "timing", "scenario", "reading", "manual", "pwm")
+_GROUP_FIELDS = ("motor", "timing", "scenario", "reading", "manual", "inverter")
 
 FOLLOWS_MOTOR: dict[str, str] = {
     "iq_max": "2 x rated-torque current T_N/K_t (Eq. 1, 11)",
@@ -386,7 +397,7 @@ class Parameters:
 
     Attributes
     ----------
-    motor, timing, scenario, reading, manual, pwm
+    motor, timing, scenario, reading, manual, inverter
         The groups, resolved: every
         value of ``motor``, ``timing``, ``scenario`` and ``reading`` is a plain
         float, int or str; ``manual`` values are floats or ``None`` (derived
@@ -404,7 +415,7 @@ class Parameters:
     scenario: Scenario = field(default_factory=Scenario)
     reading: Reading = field(default_factory=Reading)
     manual: ManualGains = field(default_factory=ManualGains)
-    pwm: Inverter = field(default_factory=Inverter)
+    inverter: Inverter = field(default_factory=Inverter)
     derived: frozenset[str] = field(default=frozenset(), init=False)
 
     def __post_init__(self) -> None:
@@ -419,7 +430,7 @@ class Parameters:
             motor = replace(motor, iq_max=IQ_MAX_OVER_RATED * rated_iq(motor))
             derived.add("iq_max")
         reading = self.reading
-        preset = {name: value for name, value in READING_PRESETS[reading.reading].items()
+        preset = {name: value for name, value in READING_PRESETS[reading.name].items()
                   if getattr(reading, name) is None}
         if preset:
             reading = replace(reading, **preset)
@@ -439,11 +450,11 @@ class Parameters:
         if not scenario.t_end > 2 * self.timing.Tsw:
             raise ParameterError(f"parameter 't_end' must exceed two speed samples "
                                  f"(t_end={scenario.t_end:g} s, Tsw={self.timing.Tsw:g} s)")
-        if self.pwm.switching:
+        if self.inverter.switching:
             # carrier periods per current update, plant steps per carrier period
-            _whole_ratio_named("f_pwm", self.pwm.f_pwm * self.timing.Tsi,
+            _whole_ratio_named("f_pwm", self.inverter.f_pwm * self.timing.Tsi,
                                "f_pwm x Tsi (carrier periods per current sample)")
-            _whole_ratio_named("f_pwm", 1.0 / (self.pwm.f_pwm * self.timing.h),
+            _whole_ratio_named("f_pwm", 1.0 / (self.inverter.f_pwm * self.timing.h),
                                "1/(f_pwm x h) (plant steps per carrier period)")
 
     # -- flat views ------------------------------------------------------
@@ -452,7 +463,7 @@ class Parameters:
         (manual gains not given are ``None``)."""
         return {f.name: getattr(group, f.name)
                 for group in (self.motor, self.timing, self.scenario, self.reading, self.manual,
-                              self.pwm)
+                              self.inverter)
                 for f in fields(group)}
 
     def explicit(self) -> dict[str, Any]:
@@ -486,12 +497,12 @@ class Parameters:
     @property
     def carriers_per_current_sample(self) -> int:
         """f_pwm x Tsi, carrier periods per current update (switching model)."""
-        return int(round(self.pwm.f_pwm * self.timing.Tsi))
+        return int(round(self.inverter.f_pwm * self.timing.Tsi))
 
     @property
     def steps_per_carrier(self) -> int:
         """1/(f_pwm h), plant steps per carrier period (switching model)."""
-        return int(round(1.0 / (self.pwm.f_pwm * self.timing.h)))
+        return int(round(1.0 / (self.inverter.f_pwm * self.timing.h)))
 
     @property
     def n_steps(self) -> int:

@@ -48,7 +48,7 @@ def waveforms_figure(params: Parameters, run: Run, t_carrier: float,
     current (A).  Bottom: the electrical periods of ``window`` (s): the
     phase-a voltage averaged over each carrier period, and the current.
     ``run``: a fine-step run of the switching model (``params``)."""
-    Tp = 1.0 / params.pwm.f_pwm
+    Tp = 1.0 / params.inverter.f_pwm
     fig, axes = plt.subplots(2, 2, figsize=(FIGURE_WIDTH_IN, 5.2), layout="constrained")
     w = _slice(run, t_carrier, t_carrier + Tp)
     t_us = (w.t_s - t_carrier) * 1e6

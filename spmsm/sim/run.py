@@ -101,19 +101,19 @@ def scenario_row(params: Parameters, gains: Gains,
 
 def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays."""
-    t, s, r, pwm = params.timing, params.scenario, params.reading, params.pwm
+    t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = np.array([t.h, params.n_steps, params.steps_per_current_sample,
                     params.current_samples_per_speed_sample, s.n_ref, s.t_ramp,
                     s.T_load, round(s.t_load_on / t.h), round(s.t_load_off / t.h),
-                    s.band, params.steps_per_carrier if pwm.switching else 0,
-                    pwm.t_dead, r.encoder_counts], dtype=np.float64)
+                    s.band, params.steps_per_carrier if inv.switching else 0,
+                    inv.t_dead, r.encoder_counts], dtype=np.float64)
     opt = np.array([INTEGRATOR_CODES[r.current_integrator], r.current_delay,
                     r.speed_delay, ANTI_WINDUP_CODES[r.anti_windup],
                     SPEED_MEASUREMENTS.index(r.speed_measurement),
                     INTEGRATOR_CODES[r.speed_integrator],
                     VOLTAGE_LIMIT_CODES[r.voltage_limit],
-                    INVERTER_MODELS.index(pwm.inverter),
-                    DEAD_TIME_COMPENSATIONS.index(pwm.dead_time_comp)], dtype=np.int64)
+                    INVERTER_MODELS.index(inv.inverter),
+                    DEAD_TIME_COMPENSATIONS.index(inv.dead_time_comp)], dtype=np.int64)
     return cfg, opt
 
 

@@ -84,7 +84,7 @@ def worst_deviation_from_average(table: pd.DataFrame) -> pd.Series:
 def fine(params: Parameters) -> Parameters:
     """``params`` with the plant step set to 1/:data:`FINE_STEPS_PER_CARRIER`
     of the carrier period, so that the trace resolves the ripple."""
-    return params.updated({"h": 1.0 / (params.pwm.f_pwm * FINE_STEPS_PER_CARRIER)})
+    return params.updated({"h": 1.0 / (params.inverter.f_pwm * FINE_STEPS_PER_CARRIER)})
 
 
 @dataclass
@@ -122,7 +122,7 @@ def rated_ripple(params: Parameters, scheme: str = "matched", periods: int = 3) 
     """Ripple of the switching model (``params`` must select it) at the rated
     point: the fine-step run of ``scheme`` over the last ``periods``
     electrical periods of the load window."""
-    if not params.pwm.switching:
+    if not params.inverter.switching:
         raise ValueError("rated_ripple needs inverter=switching")
     p = fine(params)
     run = simulate(p, schemes.scheme(scheme, p))
@@ -175,7 +175,7 @@ def dead_time_distortion(params: Parameters, scheme: str = "matched") -> pd.Data
                                  "i_a_A": carrier_period_means(p, run, "ia_A", t0, t1),
                                  "error_V": err}))
     df = pd.concat(out, ignore_index=True)
-    df.attrs["unit_V"] = params.pwm.t_dead * params.pwm.f_pwm * params.motor.Vdc
+    df.attrs["unit_V"] = params.inverter.t_dead * params.inverter.f_pwm * params.motor.Vdc
     return df
 
 
