@@ -40,10 +40,12 @@ class Parser(argparse.ArgumentParser):
 
 
 # -- parameters ---------------------------------------------------------------------
-def add_params_args(p: argparse.ArgumentParser) -> None:
-    """``-f PARAMS.yaml`` and repeatable ``--set NAME=VALUE``."""
+def add_params_args(p: argparse.ArgumentParser, help: str | None = None) -> None:
+    """``-f PARAMS.yaml`` and repeatable ``--set NAME=VALUE``; ``help``
+    replaces the help text of ``-f`` (a command that reads more names)."""
     p.add_argument("-f", "--params", metavar="PARAMS.yaml",
-                   help="YAML file of parameter names and values (the rest keep the paper's)")
+                   help=help or "YAML file of parameter names and values "
+                                "(the rest keep the paper's)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                    help="change one parameter (motor: plant and controller alike); repeatable")
 
