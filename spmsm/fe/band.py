@@ -60,7 +60,9 @@ class Band:
 
     ``xy`` (t, 3, 2) vertex coordinates (stator frame), m; ``node`` (t, 3)
     mesh node of each vertex; ``vsign`` (t, 3) sign of the image (+1 inside
-    the sector).
+    the sector); ``weight`` (t,) each triangle's weight in an integral over
+    the band, 0.5: every segment is split along both diagonals, so the
+    triangles cover the ring twice.
     """
 
     xy: np.ndarray
@@ -140,3 +142,14 @@ def band_values(band: Band, red: Reduction, A_red: np.ndarray) -> np.ndarray:
     """A at the band triangles' vertices (t, 3), signs applied."""
     dof = red.dof[band.node]
     return np.where(dof >= 0, A_red[np.maximum(dof, 0)], 0.0) * red.sgn[band.node] * band.vsign
+
+
+def band_field(band: Band, red: Reduction, A_red: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The field in the band's triangles from the reduced potentials
+    ``A_red`` (n_red,), Wb/m: their weighted areas (t,), m^2 (area times
+    ``band.weight``, so that a sum over the band is an integral over its
+    ring), and B = curl(A e_z) = (dA/dy, -dA/dx) (t, 2), T, in the stator
+    frame.  |B|^2 = |grad A|^2."""
+    area, G = p1_gradients(band.xy)
+    grad_A = np.einsum("tia,ta->ti", G, band_values(band, red, A_red))
+    return band.weight * area, np.stack([grad_A[:, 1], -grad_A[:, 0]], 1)

@@ -40,13 +40,16 @@ def _gap_elements(pb: Problem, sol: Solution):
     sel = (mesh.region == REGIONS["rotor_gap"]) | (mesh.region == REGIONS["stator_gap"])
     B_fix = element_b(pb, A)[sel]
     c_fix = mesh.nodes[mesh.tris[sel]].mean(1)
-    bd = sol.band
-    area_b, G_b = bandmod.p1_gradients(bd.xy)
-    Ab = bandmod.band_values(bd, pb.red, sol.A)
-    g = np.einsum("tia,ta->ti", G_b, Ab)
-    B_b = np.stack([g[:, 1], -g[:, 0]], 1)
-    return (np.vstack([c_fix, bd.xy.mean(1)]), np.r_[pb.area[sel], bd.weight * area_b],
+    area_b, B_b = bandmod.band_field(sol.band, pb.red, sol.A)
+    return (np.vstack([c_fix, sol.band.xy.mean(1)]), np.r_[pb.area[sel], area_b],
             np.vstack([B_fix, B_b]))
+
+
+def band_energy(pb: Problem, sol: Solution) -> float:
+    """Field energy of the sliding band's air, 1/2 nu0 integral |B|^2 dS, J
+    per metre of core length, in the modelled sector."""
+    area_b, B_b = bandmod.band_field(sol.band, pb.red, sol.A)
+    return float(0.5 * NU0 * np.sum(area_b * (B_b ** 2).sum(1)))
 
 
 def arkkio_torque(pb: Problem, sol: Solution) -> float:
@@ -78,12 +81,8 @@ def coenergy(pb: Problem, sol: Solution, currents, turns: float, magnets: float 
     cent = pb.mesh.nodes[pb.mesh.tris].mean(1)
     Brem = magnet_remanence(pb.fe, pb.p, cent) * is_mag[:, None] * magnets
     w = w - pb.nu_lin * (Brem * B).sum(1)
-    bd = sol.band
-    area_b, G_b = bandmod.p1_gradients(bd.xy)
-    gb = np.einsum("tia,ta->ti", G_b, bandmod.band_values(bd, pb.red, sol.A))
-    W_band = 0.5 * NU0 * np.sum(bd.weight * area_b * (gb ** 2).sum(1))
     JA = current_source(pb, currents, turns) @ A
-    Pi = np.sum(pb.area * w) + W_band - JA
+    Pi = np.sum(pb.area * w) + band_energy(pb, sol) - JA
     return float(-Pi * pb.fe.L_stk * pb.multiplicity)
 
 
@@ -91,11 +90,7 @@ def stored_energy_linear(pb: Problem, sol: Solution) -> float:
     """Energy 1/2 integral nu B^2 of a linear field without magnets, J."""
     A = full_potential(pb, sol)
     b2 = (element_b(pb, A) ** 2).sum(1)
-    bd = sol.band
-    area_b, G_b = bandmod.p1_gradients(bd.xy)
-    gb = np.einsum("tia,ta->ti", G_b, bandmod.band_values(bd, pb.red, sol.A))
-    W = 0.5 * np.sum(pb.area * sol.nu * b2) + 0.5 * NU0 * np.sum(bd.weight * area_b
-                                                                 * (gb ** 2).sum(1))
+    W = 0.5 * np.sum(pb.area * sol.nu * b2) + band_energy(pb, sol)
     return float(W * pb.fe.L_stk * pb.multiplicity)
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from spmsm.fe import post
 from spmsm.fe.mesh import REGIONS
 from spmsm.fe.parameters import FEParams
-from spmsm.fe.solver import NU0, Problem, Solution, build_problem, solve
+from spmsm.fe.solver import Problem, Solution, build_problem, solve
 from spmsm.fe.winding import resistance_estimate
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.model.rated import rated_iq, rated_torque
@@ -232,11 +232,7 @@ def energy_split(pb: Problem, cal: Calibration, op: Solution, k: int) -> dict:
               "slots_and_openings": [REGIONS["coil"], REGIONS["opening"]],
               "iron": [REGIONS["rotor_iron"], REGIONS["stator_iron"]]}
     parts = {name: float(w[np.isin(reg, codes)].sum()) for name, codes in groups.items()}
-    bd = s.band
-    from spmsm.fe import band as bandmod
-    area_b, G_b = bandmod.p1_gradients(bd.xy)
-    gb = np.einsum("tia,ta->ti", G_b, bandmod.band_values(bd, pb.red, s.A))
-    parts["gap_and_magnets"] += float(0.5 * NU0 * np.sum(bd.weight * area_b * (gb ** 2).sum(1)))
+    parts["gap_and_magnets"] += post.band_energy(pb, s)
     total = sum(parts.values())
     return {name: 100 * v / total for name, v in parts.items()}
 
