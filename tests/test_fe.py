@@ -17,7 +17,7 @@ from spmsm.fe.geometry import Radii
 from spmsm.fe.materials import check_bh
 from spmsm.fe.parameters import FEParams, fe_from_flat
 from spmsm.fe.solver import (build_problem, full_matrix_own, linear_stiffness_skfem, solve)
-from spmsm.fe.study import (calibrate, cogging, inverse_park, no_load_sweep, run_fe)
+from spmsm.fe.study import calibrate, cogging, no_load_sweep, phase_currents, run_fe
 from spmsm.model.parameter_files import load_parameters
 from spmsm.model.parameters import PAPER, ParameterError
 
@@ -133,7 +133,7 @@ def test_mesh_refinement_moves_results_little(default):
 # -- turns and energy -------------------------------------------------------------------
 def test_flux_linkage_exactly_proportional_to_turns(coarse_sector):
     pb, _ = coarse_sector
-    i = inverse_park(0.0, 10.0, 0.3)
+    i = phase_currents(0.0, 10.0, 0.3)
     s1 = solve(pb, 3, i, 100.0)
     s2 = solve(pb, 3, i / 2, 200.0)                 # same ampere-turns, same field
     psi1, psi2 = post.flux_linkage(pb, s1, 100.0), post.flux_linkage(pb, s2, 200.0)

@@ -7,8 +7,9 @@ the Ld/Lq map (apparent and frozen permeability), and
 Angles: ``k`` counts rotor steps (``Problem.step`` rad mechanical); the
 electrical angle of the rotor's d-axis is theta_e = p * k * step - phi,
 with phi from the no-load flux linkage of phase a, so that
-psi_a = psi_f cos(theta_e) + harmonics.  Park transform amplitude-invariant
-(the project's convention: T = 1.5 p psi_f i_q, Eq. 7).
+psi_a = psi_f cos(theta_e) + harmonics.  Phase and dq values are related
+by the project's one amplitude-invariant Park transform
+(:mod:`spmsm.model.frames`: T = 1.5 p psi_f i_q, Eq. 7).
 """
 
 from __future__ import annotations
@@ -23,23 +24,26 @@ import numpy as np
 from spmsm.fe import post
 from spmsm.fe.mesh import REGIONS
 from spmsm.fe.parameters import FEParams
-from spmsm.fe.solver import Problem, Solution, build_problem, solve
+from spmsm.fe.solver import Problem, Solution, build_problem, element_b, solve
 from spmsm.fe.winding import resistance_estimate
+from spmsm.model.frames import abc_to_dq, dq_to_abc, rpm_to_rad_s
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.model.rated import rated_iq, rated_torque
 
-TWO_PI_3 = 2 * math.pi / 3
+
+def phase_currents(i_d: float, i_q: float, theta_e: float) -> np.ndarray:
+    """The phase currents (3,) A, as :func:`~spmsm.fe.solver.solve` takes
+    them, of the dq current (i_d, i_q) A with the d axis at ``theta_e``
+    (rad, electrical): :func:`spmsm.model.frames.dq_to_abc`."""
+    return np.array(dq_to_abc(i_d, i_q, theta_e))
 
 
-def park(abc: np.ndarray, theta_e: float) -> tuple[float, float]:
-    """Amplitude-invariant Park transform of (3,) phase values."""
-    a = np.array([theta_e, theta_e - TWO_PI_3, theta_e + TWO_PI_3])
-    return (float(2 / 3 * np.dot(abc, np.cos(a))), float(-2 / 3 * np.dot(abc, np.sin(a))))
-
-
-def inverse_park(d: float, q: float, theta_e: float) -> np.ndarray:
-    a = np.array([theta_e, theta_e - TWO_PI_3, theta_e + TWO_PI_3])
-    return d * np.cos(a) - q * np.sin(a)
+def dq_flux(psi_abc: np.ndarray, theta_e: float) -> tuple[float, float]:
+    """(psi_d, psi_q), Wb, of the phase flux linkages ``psi_abc`` (3,) Wb
+    with the d axis at ``theta_e`` (rad, electrical):
+    :func:`spmsm.model.frames.abc_to_dq`."""
+    psi_d, psi_q = abc_to_dq(psi_abc[0], psi_abc[1], psi_abc[2], theta_e)
+    return float(psi_d), float(psi_q)
 
 
 def sweep_steps(pb: Problem) -> int:
@@ -138,7 +142,7 @@ def back_emf(pb: Problem, nl: NoLoad, cal: Calibration, n_rpm: float) -> dict:
     (V), the fundamental's RMS E1, THD (%) and psi_f by Eq. 3."""
     psi_a = cal.turns * period_of_phase_a(pb, nl.psi_per_turn)
     S = len(psi_a)
-    w_m = n_rpm * math.pi / 30
+    w_m = rpm_to_rad_s(n_rpm)
     h = np.fft.rfftfreq(S, d=1.0 / S)                    # harmonic order (electrical)
     spec = np.fft.rfft(psi_a)
     w_e = pb.p * w_m
@@ -182,7 +186,7 @@ def rated_load(pb: Problem, cal: Calibration, iq: float, A0: np.ndarray | None) 
     ks = np.unique(np.round(np.linspace(0, K, n, endpoint=False)).astype(int))
     T, sol = [], None
     for k in ks:
-        i_abc = inverse_park(0.0, iq, theta_e(pb, cal, k))
+        i_abc = phase_currents(0.0, iq, theta_e(pb, cal, k))
         sol = solve(pb, int(k), i_abc, cal.turns, A0=A0 if sol is None else sol.A)
         T.append(post.arkkio_torque(pb, sol))
     T = np.array(T)
@@ -194,7 +198,7 @@ def rated_load(pb: Problem, cal: Calibration, iq: float, A0: np.ndarray | None) 
 def virtual_work_check(pb: Problem, cal: Calibration, iq: float, k: int = 10) -> dict:
     """Arkkio torque at step ``k`` against co-energy difference over +-1
     step at the same (fixed) phase currents, rated i_q."""
-    i_abc = inverse_park(0.0, iq, theta_e(pb, cal, k))
+    i_abc = phase_currents(0.0, iq, theta_e(pb, cal, k))
     s0 = solve(pb, k, i_abc, cal.turns)
     T_a = post.arkkio_torque(pb, s0)
     W = [post.coenergy(pb, solve(pb, k + d, i_abc, cal.turns, A0=s0.A), i_abc, cal.turns)
@@ -211,8 +215,8 @@ def frozen_inductances(pb: Problem, cal: Calibration, op: Solution, k: int) -> t
     out = []
     th = theta_e(pb, cal, k)
     for d, q in ((1.0, 0.0), (0.0, 1.0)):
-        s = solve(pb, k, inverse_park(d, q, th), cal.turns, magnets=0.0, frozen_nu=op.nu)
-        psi_d, psi_q = park(post.flux_linkage(pb, s, cal.turns), th)
+        s = solve(pb, k, phase_currents(d, q, th), cal.turns, magnets=0.0, frozen_nu=op.nu)
+        psi_d, psi_q = dq_flux(post.flux_linkage(pb, s, cal.turns), th)
         out.append(psi_d if d else psi_q)
     return out[0], out[1]
 
@@ -222,9 +226,8 @@ def energy_split(pb: Problem, cal: Calibration, op: Solution, k: int) -> dict:
     air gap and magnets (magnetising inductance), slots and openings (slot
     and tooth-tip leakage), iron."""
     th = theta_e(pb, cal, k)
-    s = solve(pb, k, inverse_park(0.0, 1.0, th), cal.turns, magnets=0.0, frozen_nu=op.nu)
+    s = solve(pb, k, phase_currents(0.0, 1.0, th), cal.turns, magnets=0.0, frozen_nu=op.nu)
     A = post.full_potential(pb, s)
-    from spmsm.fe.solver import element_b
     w = 0.5 * s.nu * (element_b(pb, A) ** 2).sum(1) * pb.area
     reg = pb.mesh.region
     groups = {"gap_and_magnets": [REGIONS["rotor_gap"], REGIONS["stator_gap"],
@@ -244,15 +247,15 @@ def inductance_map(pb: Problem, cal: Calibration, i_rated: float, k: int = 0) ->
     th = theta_e(pb, cal, k)
     currents = np.linspace(0, 2 * i_rated, pb.fe.inductance_points)
     s0 = solve(pb, k, (0, 0, 0), cal.turns)
-    psi_d0, psi_q0 = park(post.flux_linkage(pb, s0, cal.turns), th)
+    psi_d0, psi_q0 = dq_flux(post.flux_linkage(pb, s0, cal.turns), th)
     rows = []
     for axis in ("d", "q"):
         prev = s0
         for i in currents:
             d, q = (i, 0.0) if axis == "d" else (0.0, i)
-            s = solve(pb, k, inverse_park(d, q, th), cal.turns, A0=prev.A) if i else s0
+            s = solve(pb, k, phase_currents(d, q, th), cal.turns, A0=prev.A) if i else s0
             prev = s
-            psi_d, psi_q = park(post.flux_linkage(pb, s, cal.turns), th)
+            psi_d, psi_q = dq_flux(post.flux_linkage(pb, s, cal.turns), th)
             Ld_fp, Lq_fp = frozen_inductances(pb, cal, s, k)
             app = ((psi_d - psi_d0) / i if axis == "d" else (psi_q - psi_q0) / i) if i \
                 else math.nan
@@ -310,7 +313,7 @@ def run_fe(params: Parameters, fe: FEParams, progress: Callable[[str], None] | N
     t_ind = time.perf_counter() - t1
     if progress:
         progress("inductance map done")
-    s_rated = solve(pb, 0, inverse_park(0.0, i_rated, theta_e(pb, cal, 0)), cal.turns)
+    s_rated = solve(pb, 0, phase_currents(0.0, i_rated, theta_e(pb, cal, 0)), cal.turns)
     Ld_r, Lq_r = frozen_inductances(pb, cal, s_rated, 0)
     Ld_0, Lq_0 = frozen_inductances(pb, cal, nl.first, 0)
     t2 = time.perf_counter()
@@ -374,11 +377,11 @@ def sensitivity(params: Parameters, fe: FEParams, changes: dict[str, tuple[float
             nl = no_load_sweep(pb)
             cal = calibrate(pb, nl, params.motor.psi_f, f.turns_per_phase)
             i_r = rated_iq(params.motor)
-            s = solve(pb, 0, inverse_park(0.0, i_r, theta_e(pb, cal, 0)), cal.turns)
+            s = solve(pb, 0, phase_currents(0.0, i_r, theta_e(pb, cal, 0)), cal.turns)
             Ld, Lq = frozen_inductances(pb, cal, s, 0)
             rows.append({"parameter": name, "value": v if v is not None else math.nan,
                          "turns_per_phase": cal.turns, "Ld_H": Ld, "Lq_H": Lq})
     return rows
 
 
-__all__ = ["run_fe", "FEResult", "sensitivity", "park", "inverse_park"]
+__all__ = ["run_fe", "FEResult", "sensitivity", "phase_currents", "dq_flux"]
