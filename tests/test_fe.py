@@ -15,7 +15,7 @@ from spmsm.cli import main
 from spmsm.fe import post
 from spmsm.fe.geometry import Radii
 from spmsm.fe.materials import check_bh
-from spmsm.fe.parameters import FEParams, fe_from_flat
+from spmsm.fe.parameters import FEParams, fe_from_flat, inputs_from_values, read_inputs
 from spmsm.fe.solver import (build_problem, full_matrix_own, linear_stiffness_skfem, solve)
 from spmsm.fe.study import calibrate, cogging, no_load_sweep, phase_currents, run_fe
 from spmsm.model.parameter_files import load_parameters
@@ -180,6 +180,18 @@ def test_fe_names_are_validated():
     with pytest.raises(ParameterError, match="magnetisation"):
         fe_from_flat({"magnetisation": "axial"})
     assert fe_from_flat({"turns_per_phase": "None"}).turns_per_phase is None
+
+
+def test_read_inputs_file_then_sets(tmp_path):
+    path = tmp_path / "motor_fe.yaml"
+    path.write_text("Rs: 2.0\nband_steps: 180\ngap: 6e-4\n", encoding="utf-8")
+    params, fe = read_inputs(path, {"band_steps": "144"})            # --set wins
+    assert (params.motor.Rs, fe.band_steps, fe.gap) == (2.0, 144, 6e-4)
+    assert read_inputs(None) == (PAPER, FEParams())
+    with pytest.raises(ParameterError, match="band_steps"):           # FE rules, for p
+        inputs_from_values({"band_steps": 100})
+    with pytest.raises(ParameterError, match="no_such"):
+        read_inputs(path, {"no_such": 1})
 
 
 def test_fe_command_writes_files_tables_accepts(tmp_path):

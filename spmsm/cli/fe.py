@@ -1,34 +1,34 @@
 """Command ``fe``: the open finite-element check of the motor (Sections
-2.2-2.3 of the paper), and its timing with ``--bench``."""
+2.2-2.3 of the paper), and its timing with ``--bench``.
+
+Only the parser is built at import (``python -m spmsm --help`` stays fast):
+the FE model, numpy and pandas are imported by the command when it runs.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+from typing import TYPE_CHECKING
 
-import pandas as pd
+from spmsm.cli.common import UsageError, add_params_args
 
-from spmsm.cli.common import (UsageError, csv_writer, json_writer, output_path, to_json,
-                              write_all)
-from spmsm.model.parameter_files import load_yaml, parse_assignment
-from spmsm.model.parameters import from_flat
+if TYPE_CHECKING:
+    from spmsm.fe.parameters import FEParams
+    from spmsm.fe.study import FEResult
+    from spmsm.model.parameters import Parameters
 
 
-def fe_inputs(args):
+def fe_inputs(args: argparse.Namespace) -> tuple[Parameters, FEParams]:
     """(motor Parameters, FEParams) from ``-f`` and ``--set``, both checked
     (including the FE rules between fields) before anything is meshed."""
-    from spmsm.fe.parameters import fe_from_flat, split_flat
-    values = load_yaml(args.params) if args.params else {}
-    values.update(dict(parse_assignment(s) for s in args.sets))
-    motor_values, fe_values = split_flat(values)
-    params = from_flat(motor_values)
-    fe = fe_from_flat(fe_values)
-    fe.check(params.motor.p)
-    return params, fe
+    from spmsm.fe.parameters import read_inputs
+    from spmsm.model.parameter_files import parse_assignment
+    return read_inputs(args.params, dict(parse_assignment(s) for s in args.sets))
 
 
-def fe_params_yaml(result) -> str:
+def fe_params_yaml(result: FEResult) -> str:
     """The motor parameters the check gives, in the project's flat names
     (``python -m spmsm tables -f`` reads the file as it is)."""
     s = result.scalars
@@ -36,15 +36,19 @@ def fe_params_yaml(result) -> str:
             f"psi_f: {s['psi_f_Wb']:.6g}\nLd: {s['Ld_H']:.6g}\nLq: {s['Lq_H']:.6g}\n")
 
 
-def cmd_fe(args) -> int:
+def cmd_fe(args: argparse.Namespace) -> int:
+    """Run the check and write its five files to ``--out`` (all or none)."""
     if args.bench:
         return bench(args)
     if not args.out:
         raise UsageError("option '--out' is required (or --bench)")
+    from spmsm.cli.common import csv_writer, json_writer, output_path, write_all
     out = output_path(args.out, kind="dir")
     params, fe = fe_inputs(args)
-    progress = (lambda m: print(m, file=sys.stderr, flush=True)) if args.progress else None
+    import pandas as pd                           # after the checks: bad input fails fast
+
     from spmsm.fe.study import run_fe
+    progress = (lambda m: print(m, file=sys.stderr, flush=True)) if args.progress else None
     r = run_fe(params, fe, progress)
     results = {"scalars": r.scalars, "inputs": r.inputs, "timing_s": r.timing,
                "virtual_work": r.vw, "energy_split_pct": r.energy,
@@ -70,8 +74,9 @@ def cmd_fe(args) -> int:
     return 0
 
 
-def bench(args) -> int:
+def bench(args: argparse.Namespace) -> int:
     """Times of meshing, the no-load sweep and the Ld/Lq map, as JSON."""
+    from spmsm.cli.common import to_json
     params, fe = fe_inputs(args)
     from spmsm.fe.study import run_fe
     t = time.perf_counter()
@@ -86,10 +91,8 @@ def bench(args) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``fe``."""
     p = sub.add_parser("fe", help="open finite-element check: psi_f, Ld, Lq, back-EMF, cogging")
-    p.add_argument("-f", "--params", metavar="PARAMS.yaml",
-                   help="YAML file of motor and FE parameter names and values")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
-                   help="change one motor or FE parameter; repeatable")
+    add_params_args(p, help="YAML file of motor and FE parameter names and values "
+                            "(the rest keep the paper's and the model's defaults)")
     p.add_argument("--out", metavar="DIR", help="folder for the result files")
     p.add_argument("--progress", action="store_true", help="progress lines on stderr")
     p.add_argument("--bench", action="store_true", help="print the times of the steps as JSON")

@@ -12,19 +12,21 @@ magnet XG196/96 radially magnetised, steel M19_24G) and scaled to the 82 mm
 bore where needed.  Each field's docstring gives its reason.
 
 The names are flat like the motor's (:mod:`spmsm.model.parameters`) and do
-not collide with them; ``fe`` accepts both (:func:`split_flat`).  A broken
-rule raises :class:`~spmsm.model.parameters.ParameterError` with one line
+not collide with them; a file or mapping may hold both
+(:func:`read_inputs`, :func:`inputs_from_values`).  A broken rule raises :class:`~spmsm.model.parameters.ParameterError` with one line
 naming the parameter and the rule, before anything is meshed.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import MISSING, dataclass, fields, replace
 from typing import Any, Mapping
 
 from spmsm.model.parameters import NAMES as MOTOR_NAMES
-from spmsm.model.parameters import ParameterError
+from spmsm.model.parameter_files import load_yaml
+from spmsm.model.parameters import ParameterError, Parameters, from_flat
 from spmsm.model.values import ValueRules, coerce
 
 MU0 = 4e-7 * math.pi
@@ -123,9 +125,9 @@ class FEParams:
     mesh_scale
         Multiplies every element size (0.7: a refined mesh).
     sweep_deg
-        Mechanical span of the no-load sweep, deg: 30 (120 electrical
-        degrees: with the three phases and half-wave symmetry, one full
-        electrical period of each phase).
+        Mechanical span of the no-load sweep, deg: 30 (60 electrical
+        degrees at p = 2, the least allowed: with the three phases and
+        half-wave symmetry, one full electrical period of phase a).
     load_positions
         Rotor positions of the rated-load torque sweep over ``sweep_deg``: 30.
     inductance_points
@@ -325,6 +327,32 @@ def fe_from_flat(values: Mapping[str, Any]) -> FEParams:
     if unknown:
         raise ParameterError(f"unknown FE parameter '{unknown[0]}' (known: {', '.join(FE_NAMES)})")
     return FEParams(**dict(values))
+
+
+def inputs_from_values(values: Mapping[str, Any]) -> tuple[Parameters, FEParams]:
+    """The motor's :class:`~spmsm.model.parameters.Parameters` and the FE
+    model's :class:`FEParams` from one flat mapping that may hold names of
+    both (the rest keep their defaults), each checked, the FE rules between
+    fields included (for the motor's pole pairs), before anything is meshed.
+    A bad name or value is a one-line :class:`ParameterError`."""
+    motor_values, fe_values = split_flat(values)
+    params = from_flat(motor_values)
+    fe = fe_from_flat(fe_values)
+    fe.check(params.motor.p)
+    return params, fe
+
+
+def read_inputs(path: str | os.PathLike | None, sets: Mapping[str, Any] | None = None
+                ) -> tuple[Parameters, FEParams]:
+    """(motor Parameters, FEParams) from a parameter file of motor and FE
+    names (``path``; ``None``: none), then ``sets`` (NAME -> VALUE, already
+    parsed, e.g. the ``--set`` options), which win: the one reader of a
+    motor+FE parameter file (:func:`inputs_from_values` checks them).  The
+    file is read with the safe loader
+    :func:`spmsm.model.parameter_files.load_yaml`."""
+    values = load_yaml(path) if path is not None else {}
+    values.update(sets or {})
+    return inputs_from_values(values)
 
 
 def fe_from_namespace(namespace: Mapping[str, Any]) -> FEParams:
