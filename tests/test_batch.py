@@ -58,10 +58,10 @@ def test_unstable_gains_are_reported_not_hidden():
     # they are limit cycles held by the limits: bounded, run to the end, oscillating
     assert (df.oscillating[3:] == 1.0).all() and (df.diverged[3:] == 0.0).all()
     run = simulate(PAPER, gains[3])
-    assert not run.stable and run.trace.t_s.iloc[-1] == pytest.approx(PAPER.scenario.t_end)
+    assert not run.bounded and run.trace.t_s.iloc[-1] == pytest.approx(PAPER.scenario.t_end)
     # without the voltage limit the same current gains diverge, and the run stops early
     no_limit = PAPER.updated({"Vdc": 1e7})
     run = simulate(no_limit, gains[4])
-    assert not run.stable and run.metrics["diverged"] == 1.0
+    assert not run.bounded and run.metrics["diverged"] == 1.0
     assert run.trace.t_s.iloc[-1] < 0.01
     assert np.isfinite(run.trace.to_numpy()).all()

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from spmsm.model.frames import dq_to_abc
 from spmsm.model.parameters import PAPER, ParameterError, from_flat
 from spmsm.sim import inverter
 from spmsm.sim.run import simulate
@@ -27,7 +28,7 @@ def _period_mean_alpha_beta(edges, t0, Tp, Vdc, t_dead, currents):
         a, b = bounds[j], bounds[j + 1]
         s = [inverter.pole_state(0.5 * (a + b), edges[x], edges[3 + x], t_dead, currents[x])
              for x in range(3)]
-        u_alpha, u_beta, _ = inverter.alpha_beta(*s, Vdc)
+        u_alpha, u_beta = inverter.alpha_beta(*s, Vdc)
         mean += (b - a) * np.array([u_alpha, u_beta])
     return mean / Tp
 
@@ -84,8 +85,7 @@ def test_dead_time_shifts_the_mean_phase_voltage_by_t_dead_f_pwm_vdc(t_dead):
     # the three phase currents at every plant step, from the dq currents and the angle
     i_d, i_q, i_a = w.id_A.to_numpy(), w.iq_A.to_numpy(), w.ia_A.to_numpy()
     theta_e = params.motor.p * w.theta_m_rad.to_numpy()
-    currents = np.stack([inverter.phase_currents(d, q, th)
-                         for d, q, th in zip(i_d, i_q, theta_e)])
+    currents = np.stack(dq_to_abc(i_d, i_q, theta_e), axis=1)
     assert np.allclose(currents[:, 0], i_a, atol=1e-9)
     per_period = currents.reshape(-1, steps, 3)
     clear = np.all(np.abs(per_period) > 0.5, axis=(1, 2))
@@ -109,8 +109,8 @@ def test_sign_compensation_cancels_the_dead_time_error():
     w = tr.iloc[k0:k1]
     err = (w.ua_V - w.ua_ref_V).to_numpy().reshape(-1, steps).mean(axis=1)
     theta_e = params.motor.p * w.theta_m_rad.to_numpy()
-    currents = np.stack([inverter.phase_currents(d, q, th)
-                         for d, q, th in zip(w.id_A, w.iq_A, theta_e)]).reshape(-1, steps, 3)
+    currents = np.stack(dq_to_abc(w.id_A.to_numpy(), w.iq_A.to_numpy(), theta_e),
+                        axis=1).reshape(-1, steps, 3)
     clear = np.all(np.abs(currents) > 0.5, axis=(1, 2))
     unit = params.inverter.t_dead * params.inverter.f_pwm * params.motor.Vdc
     assert clear.sum() > 500

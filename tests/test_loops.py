@@ -13,7 +13,8 @@ from spmsm.control import loops
 from spmsm.control import margins
 from spmsm.studies import loop_tables
 from spmsm.studies import dq_checks
-from spmsm.control.pi import INTEGRATOR_CODES, pi_step
+from spmsm.control.pi import pi_step
+from spmsm.model.options import Integrator
 from spmsm.model.parameters import PAPER
 from spmsm.model.rated import torque_constant
 from spmsm.control.tuning import manual, matched
@@ -75,7 +76,7 @@ def test_pi_transfer_function_matches_controller_code(form):
     Kp, Ki, T = 3.0, 200.0, 1e-3
     u_code, integ, e_prev = [], 0.0, 0.0
     for ek in e:
-        u, integ = pi_step(ek, e_prev, integ, Kp, Ki * T, INTEGRATOR_CODES[form])
+        u, integ = pi_step(ek, e_prev, integ, Kp, Ki * T, Integrator[form])
         u_code.append(u)
         e_prev = ek
     resp = ct.forced_response(loops.pi_controller(Kp, Ki, T, form),

@@ -119,7 +119,7 @@ def test_a_speed_loop_limit_cycle_is_unstable_by_oscillation_not_divergence():
     p = PAPER.updated({"speed_delay": 1})
     run = simulate(p, tuning.matched(p).scaled(3.0, 1.0))
     m = run.metrics
-    assert run.status == status.UNSTABLE and not run.stable
+    assert run.status == status.UNSTABLE and not run.bounded
     assert m["oscillating"] == 1.0 and m["diverged"] == 0.0
     assert m["osc_speed_pp_rpm"] > 100.0
     assert run.trace.t_s.iloc[-1] == pytest.approx(p.scenario.t_end)   # ran to the end

@@ -7,16 +7,19 @@ does not say; the variants here are the ones a Simulink "Discrete PID
 Controller" block offers.  The functions are compiled (numba) because the
 kernel calls them every sample; they are ordinary functions from Python too.
 
-Integrator forms (``form``), with T the sampling period and e the error:
+Integrator forms (``form``, a code of :class:`~spmsm.model.options.Integrator`),
+with T the sampling period and e the error:
 
-* 0 forward Euler   u[k] = Kp e[k] + I[k],  I[k+1] = I[k] + Ki T e[k]
-* 1 backward Euler  I[k] = I[k-1] + Ki T e[k],  u[k] = Kp e[k] + I[k]
-* 2 trapezoidal     I[k] = I[k-1] + Ki T (e[k] + e[k-1])/2,  u[k] = Kp e[k] + I[k]
+* ``forward`` Euler   u[k] = Kp e[k] + I[k],  I[k+1] = I[k] + Ki T e[k]
+* ``backward`` Euler  I[k] = I[k-1] + Ki T e[k],  u[k] = Kp e[k] + I[k]
+* ``trapezoidal``     I[k] = I[k-1] + Ki T (e[k] + e[k-1])/2,  u[k] = Kp e[k] + I[k]
 
-Anti-windup (``aw``): 0 clamping (conditional integration), 1 back-calculation
-(the integrator tracks the realised, limited output), 2 none.
+Anti-windup (``aw``, a code of :class:`~spmsm.model.options.AntiWindup`):
+``clamp`` (conditional integration), ``backcalc`` (the integrator tracks the
+realised, limited output), ``none``.
 
-Voltage limit (:func:`limit_voltage`): the linear-region SVPWM bound
+Voltage limit (:func:`limit_voltage`, a code of
+:class:`~spmsm.model.options.VoltageLimit`): the linear-region SVPWM bound
 |u| <= Vdc/sqrt(3), by shrinking the vector or d-axis first.
 """
 
@@ -24,13 +27,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
-INTEGRATOR_CODES = {"forward": 0, "backward": 1, "trapezoidal": 2}
-ANTI_WINDUP_CODES = {"clamp": 0, "backcalc": 1, "none": 2}
+from spmsm.model.jit import compiled
+from spmsm.model.options import AntiWindup, Integrator, VoltageLimit
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def pi_step(e, e_prev, integ, Kp, KiT, form):
     """One sample of a discrete PI.
 
@@ -38,16 +39,16 @@ def pi_step(e, e_prev, integ, Kp, KiT, form):
     Returns ``(u_unlimited, integ_next)``: the output before any limit and the
     integrator state after this sample if no limit acts.
     """
-    if form == 0:
+    if form == Integrator.forward:
         return Kp * e + integ, integ + KiT * e
-    if form == 1:
+    if form == Integrator.backward:
         nxt = integ + KiT * e
         return Kp * e + nxt, nxt
     nxt = integ + KiT * 0.5 * (e + e_prev)
     return Kp * e + nxt, nxt
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def anti_windup(e, integ, integ_next, u_unlimited, u_realised, limited, aw):
     """Integrator state after a sample whose output may have been limited.
 
@@ -59,32 +60,29 @@ def anti_windup(e, integ, integ_next, u_unlimited, u_realised, limited, aw):
     if not limited:
         return integ_next
     excess = u_unlimited - u_realised
-    if aw == 0:
+    if aw == AntiWindup.clamp:
         if e * excess > 0.0:
             return integ
         return integ_next
-    if aw == 1:
+    if aw == AntiWindup.backcalc:
         return integ_next - excess
     return integ_next
 
 
-VOLTAGE_LIMIT_CODES = {"vector": 0, "d_priority": 1}
-
-
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def limit_voltage(u_d, u_q, u_max, mode):
     """The inverter's voltage limit |u| <= u_max (linear-region SVPWM,
     u_max = Vdc/sqrt(3)), applied to a dq voltage command in V.
 
-    ``mode`` 0 (``vector``) shrinks the vector along its own direction;
-    1 (``d_priority``) keeps u_d (clipped to +-u_max) and gives u_q what is
+    ``mode`` ``vector`` shrinks the vector along its own direction;
+    ``d_priority`` keeps u_d (clipped to +-u_max) and gives u_q what is
     left.  Returns ``(u_d, u_q, limited)``; ``limited`` says whether the
     command exceeded u_max (the commands come back unchanged if not).
     """
     mag = math.sqrt(u_d * u_d + u_q * u_q)
     if not mag > u_max:
         return u_d, u_q, False
-    if mode == 0:
+    if mode == VoltageLimit.vector:
         scale = u_max / mag
         return u_d * scale, u_q * scale, True
     ud_lim = min(max(u_d, -u_max), u_max)

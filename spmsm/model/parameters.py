@@ -40,7 +40,8 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, Mapping
 
-
+from spmsm.model.options import (AntiWindup, DeadTimeCompensation, Integrator, InverterModel,
+                                 SpeedMeasurement, VoltageLimit, words)
 from spmsm.model.rated import rated_iq, rated_torque
 from spmsm.model.values import ParameterError, ValueRules, coerce
 
@@ -197,10 +198,10 @@ class Scenario:
                                  f"(t_load_off={self.t_load_off:g} s, t_end={self.t_end:g} s)")
 
 
-PI_INTEGRATORS = ("forward", "backward", "trapezoidal")
-ANTI_WINDUP = ("clamp", "backcalc", "none")
-SPEED_MEASUREMENTS = ("sample", "average", "encoder")
-VOLTAGE_LIMITS = ("vector", "d_priority")
+PI_INTEGRATORS = words(Integrator)
+ANTI_WINDUP = words(AntiWindup)
+SPEED_MEASUREMENTS = words(SpeedMeasurement)
+VOLTAGE_LIMITS = words(VoltageLimit)
 READINGS = ("paper", "practice")
 READING_OPTIONS = ("current_integrator", "speed_integrator", "current_delay", "speed_delay",
                    "anti_windup", "speed_measurement", "voltage_limit")
@@ -316,8 +317,8 @@ class ManualGains:
         _coerce_fields(self)
 
 
-INVERTER_MODELS = ("average", "switching")
-DEAD_TIME_COMPENSATIONS = ("none", "sign")
+INVERTER_MODELS = words(InverterModel)
+DEAD_TIME_COMPENSATIONS = words(DeadTimeCompensation)
 DEAD_TIME_OF_CARRIER_MAX = 0.1
 """The largest dead time allowed, as a fraction of the carrier period: above
 it the dead time is no longer a small distortion of the pulse pattern."""

@@ -21,12 +21,19 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-SQRT3 = math.sqrt(3.0)
+from spmsm.model.frames import inverse_clarke, inverse_park_cs, park_cs
+from spmsm.model.jit import compiled
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
+def torque(i_d, i_q, psi, Ld, Lq, p):
+    """Electromagnetic torque of Eq. 7, N m (currents in A, flux linkage in
+    Wb, inductances in H, ``p`` pole pairs)."""
+    return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)
+
+
+@compiled(inline=True)
 def derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p):
     """Time derivatives of the state under constant voltages and load.
 
@@ -37,12 +44,12 @@ def derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p):
     w_e = p * w                                                   # electrical rad/s
     did = (u_d - Rs * i_d + w_e * Lq * i_q) / Ld                  # Eq. 5
     diq = (u_q - Rs * i_q - w_e * (Ld * i_d + psi)) / Lq          # Eq. 6
-    T_e = 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)           # Eq. 7
+    T_e = torque(i_d, i_q, psi, Ld, Lq, p)                        # Eq. 7
     dw = (T_e - T_L - B * w) / J                                  # Eq. 8
     return did, diq, dw
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h):
     """Advance Eq. 5-8 by one classical fourth-order Runge-Kutta step of ``h``.
 
@@ -71,7 +78,7 @@ def rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h):
     return i_d_next, i_q_next, w_next, theta_next
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _stationary_stage(i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, psi, J, B, p):
     """One RK4 stage under a stationary-frame voltage: the voltage rotated
     into dq at this stage's electrical angle p theta (Park, amplitude-
@@ -80,17 +87,14 @@ def _stationary_stage(i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, psi,
     3/2 Rs (i_d^2 + i_q^2) (W) and omega_m^2."""
     c = math.cos(p * theta)
     s = math.sin(p * theta)
-    u_d = u_alpha * c + u_beta * s
-    u_q = -u_alpha * s + u_beta * c
+    u_d, u_q = park_cs(u_alpha, u_beta, c, s)
     did, diq, dw = derivatives(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p)
-    i_alpha = i_d * c - i_q * s
-    i_beta = i_d * s + i_q * c
-    i_b = -0.5 * i_alpha + 0.5 * SQRT3 * i_beta
-    i_c = -0.5 * i_alpha - 0.5 * SQRT3 * i_beta
-    return (did, diq, dw, i_alpha, i_b, i_c, 1.5 * Rs * (i_d * i_d + i_q * i_q), w * w)
+    i_alpha, i_beta = inverse_park_cs(i_d, i_q, c, s)
+    i_a, i_b, i_c = inverse_clarke(i_alpha, i_beta)
+    return (did, diq, dw, i_a, i_b, i_c, 1.5 * Rs * (i_d * i_d + i_q * i_q), w * w)
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def rk4_step_stationary(i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, psi, J, B, p,
                         h):
     """One RK4 step of Eq. 5-8 under a voltage held constant in the
@@ -131,7 +135,7 @@ def rk4_step_stationary(i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, ps
             g * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]))
 
 
-@njit(cache=True)
+@compiled
 def rk4_run(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h, n):
     """``n`` steps of :func:`rk4_step` under constant voltages and load, from
     the state ``(i_d, i_q, w)`` (A, A, rad/s).  Returns the states at
@@ -149,12 +153,6 @@ def rk4_run(i_d, i_q, w, u_d, u_q, T_L, Rs, Ld, Lq, psi, J, B, p, h, n):
         out[k + 1, 1] = i_q
         out[k + 1, 2] = w
     return out
-
-
-@njit(cache=True, inline="always")
-def torque(i_d, i_q, psi, Ld, Lq, p):
-    """Electromagnetic torque of Eq. 7, N m."""
-    return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # parameters.py uses these relations to derive its defaults
@@ -20,7 +19,7 @@ def rated_torque(motor: Motor) -> float:
 
 def rated_torque_exact(motor: Motor) -> float:
     """P_N / omega_N with omega_N in rad/s, N m."""
-    return motor.P_N / (motor.n_N * 2.0 * math.pi / 60.0)
+    return motor.P_N / rated_speed_rad_s(motor)
 
 
 def synchronous_speed(f_Hz: float, p: int) -> float:
@@ -49,4 +48,5 @@ def rated_iq(motor: Motor, T_load: float | None = None) -> float:
 
 def rated_speed_rad_s(motor: Motor) -> float:
     """Rated mechanical speed, rad/s."""
-    return motor.n_N * math.pi / 30.0
+    from spmsm.model.frames import rpm_to_rad_s   # here: the parameter rules import this module
+    return rpm_to_rad_s(motor.n_N)

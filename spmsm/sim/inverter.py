@@ -25,10 +25,11 @@ motor unchanged.  This module is the switching alternative that the kernel
   plant step;
 * ``dead_time_comp = sign`` adds sign(i_x) t_dead / Tp to each duty, with the
   current sampled at the period start;
-* the phase voltages against the motor's isolated neutral, and their
-  amplitude-invariant Clarke transform (:func:`alpha_beta`), which the plant
-  rotates into dq with the rotor angle at each RK4 stage
-  (:func:`spmsm.model.plant.rk4_step_stationary`).
+* the stationary-frame voltage of the pole states (:func:`alpha_beta`): the
+  amplitude-invariant Clarke transform of the pole voltages, in which the
+  common mode drops out, so that ``u_alpha`` is phase a's voltage against
+  the motor's isolated neutral; the plant rotates it into dq with the rotor
+  angle at each RK4 stage (:func:`spmsm.model.plant.rk4_step_stationary`).
 
 The switching instants of a period are computed from the duties (no search):
 :func:`piece_bounds` lists, in time order, those that fall inside one plant
@@ -42,17 +43,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
+from spmsm.model.frames import clarke, dq_to_abc, inverse_clarke, inverse_park_cs
+from spmsm.model.jit import compiled
+from spmsm.model.options import DeadTimeCompensation
 from spmsm.model.plant import rk4_step_stationary
 
-SQRT3 = math.sqrt(3.0)
 EDGES_PER_PERIOD = 12
 """Switching instants per carrier period: 3 legs x (on, off) x (commanded,
 end of dead time)."""
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def svpwm_duties(u_alpha, u_beta, Vdc):
     """Duty cycles (0-1) of the three legs for the stationary-frame voltage
     command ``(u_alpha, u_beta)`` (V, amplitude-invariant): min-max
@@ -61,9 +62,7 @@ def svpwm_duties(u_alpha, u_beta, Vdc):
 
     Returns ``(d_a, d_b, d_c)``.
     """
-    v_a = u_alpha
-    v_b = -0.5 * u_alpha + 0.5 * SQRT3 * u_beta
-    v_c = -0.5 * u_alpha - 0.5 * SQRT3 * u_beta
+    v_a, v_b, v_c = inverse_clarke(u_alpha, u_beta)
     v_0 = -0.5 * (max(v_a, v_b, v_c) + min(v_a, v_b, v_c))     # zero sequence
     d_a = min(max(0.5 + (v_a + v_0) / Vdc, 0.0), 1.0)
     d_b = min(max(0.5 + (v_b + v_0) / Vdc, 0.0), 1.0)
@@ -71,7 +70,7 @@ def svpwm_duties(u_alpha, u_beta, Vdc):
     return d_a, d_b, d_c
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def compensate(d, i, t_dead, Tp):
     """A duty with the sign compensation of dead time: d + sign(i) t_dead/Tp,
     clipped to [0, 1] (no change for i = 0)."""
@@ -82,14 +81,14 @@ def compensate(d, i, t_dead, Tp):
     return min(max(d, 0.0), 1.0)
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def carrier_edges(d, t0, Tp):
     """Commanded rising and falling edge (s) of one leg with duty ``d`` in the
     carrier period starting at ``t0`` (centre-aligned)."""
     return t0 + 0.5 * (1.0 - d) * Tp, t0 + 0.5 * (1.0 + d) * Tp
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def pole_state(t, rise, fall, t_dead, i):
     """Pole state (1.0 high, 0.0 low) of one leg at time ``t`` (s) for the
     commanded edges ``rise``, ``fall`` and the phase current ``i`` (A).
@@ -105,7 +104,7 @@ def pole_state(t, rise, fall, t_dead, i):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def dead_interval_start(t, rise, fall, t_dead):
     """Start (s) of the dead interval of one leg that contains ``t``, or NaN
     when ``t`` is in none."""
@@ -116,32 +115,17 @@ def dead_interval_start(t, rise, fall, t_dead):
     return math.nan
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def alpha_beta(s_a, s_b, s_c, Vdc):
-    """Stationary-frame voltage (V) of the pole states: the phase voltages
-    against the isolated neutral, v_x = Vdc (s_x - (s_a + s_b + s_c)/3),
-    through the amplitude-invariant Clarke transform (the common mode cancels).
-    Returns ``(u_alpha, u_beta, v_a)``; ``v_a`` is phase a against neutral."""
-    common = (s_a + s_b + s_c) / 3.0
-    v_a = Vdc * (s_a - common)
-    u_alpha = v_a                                  # (2/3)(v_a - (v_b + v_c)/2) = v_a
-    u_beta = Vdc * (s_b - s_c) / SQRT3
-    return u_alpha, u_beta, v_a
+    """Stationary-frame voltage (V) of the pole states: the Clarke transform
+    of the pole voltages s_x Vdc against the negative rail.  Their common
+    mode drops out, so this is also the transform of the phase voltages
+    against the isolated neutral, v_x = Vdc (s_x - (s_a + s_b + s_c)/3), and
+    ``u_alpha`` is v_a.  Returns ``(u_alpha, u_beta)``."""
+    return clarke(Vdc * s_a, Vdc * s_b, Vdc * s_c)
 
 
-@njit(cache=True, inline="always")
-def phase_currents(i_d, i_q, theta_e):
-    """Phase currents (A) of the dq currents at the electrical angle (rad):
-    inverse Park and Clarke, amplitude-invariant."""
-    c = math.cos(theta_e)
-    s = math.sin(theta_e)
-    i_alpha = i_d * c - i_q * s
-    i_beta = i_d * s + i_q * c
-    return (i_alpha, -0.5 * i_alpha + 0.5 * SQRT3 * i_beta,
-            -0.5 * i_alpha - 0.5 * SQRT3 * i_beta)
-
-
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def piece_bounds(edges, t_a, t_b, out):
     """The instants of ``edges`` (the 6 commanded edges of a period; each is
     also followed by the end of its dead interval, passed as edges[6:12])
@@ -171,7 +155,7 @@ def piece_bounds(edges, t_a, t_b, out):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def plan_carrier(edges, u_d, u_q, iq_ref, w, theta, p, Vdc, t0, Tp, t_dead, comp):
     """Lay out the 12 switching instants of the carrier period starting at
     ``t0`` into ``edges`` (rises a, b, c, falls a, b, c, then each plus
@@ -186,11 +170,11 @@ def plan_carrier(edges, u_d, u_q, iq_ref, w, theta, p, Vdc, t0, Tp, t_dead, comp
     th_c = p * (theta + 0.5 * Tp * w)
     c = math.cos(th_c)
     s = math.sin(th_c)
-    u_alpha = u_d * c - u_q * s
-    u_beta = u_d * s + u_q * c
+    u_alpha, u_beta = inverse_park_cs(u_d, u_q, c, s)
     d_a, d_b, d_c = svpwm_duties(u_alpha, u_beta, Vdc)
-    if comp == 1:                                  # sign compensation, reference currents
-        i_a, i_b, i_c = phase_currents(0.0, iq_ref, th_c)
+    if comp == DeadTimeCompensation.sign:          # sign compensation, reference currents
+        i_alpha, i_beta = inverse_park_cs(0.0, iq_ref, c, s)
+        i_a, i_b, i_c = inverse_clarke(i_alpha, i_beta)
         d_a = compensate(d_a, i_a, t_dead, Tp)
         d_b = compensate(d_b, i_b, t_dead, Tp)
         d_c = compensate(d_c, i_c, t_dead, Tp)
@@ -202,7 +186,7 @@ def plan_carrier(edges, u_d, u_q, iq_ref, w, theta, p, Vdc, t0, Tp, t_dead, comp
     return u_alpha
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def poles(t, edges, t_dead, i_a, i_b, i_c):
     """The three pole states at ``t`` for the planned period, with the
     currents ``i_a, i_b, i_c`` deciding any dead interval (for the trace)."""
@@ -211,7 +195,7 @@ def poles(t, edges, t_dead, i_a, i_b, i_c):
             pole_state(t, edges[2], edges[5], t_dead, i_c))
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def latched_pole(x, t_mid, edges, t_dead, i_now, latch_edge, latch_i):
     """Pole state of leg ``x`` over a piece with midpoint ``t_mid``: inside a
     dead interval the current is the one latched at the interval's start
@@ -226,7 +210,7 @@ def latched_pole(x, t_mid, edges, t_dead, i_now, latch_edge, latch_i):
     return pole_state(t_mid, edges[x], edges[3 + x], t_dead, i_now)
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
                     t_a, h, edges, bounds, t_dead, latch_edge, latch_i):
     """Advance the plant over one plant step [t_a, t_a + h] under the
@@ -251,32 +235,30 @@ def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
         dt = bounds[j + 1] - t0
         if dt <= 0.0:
             continue
-        i_a, i_b, i_c = phase_currents(i_d, i_q, p * theta)
+        i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
         t_mid = t0 + 0.5 * dt
         s_a = latched_pole(0, t_mid, edges, t_dead, i_a, latch_edge, latch_i)
         s_b = latched_pole(1, t_mid, edges, t_dead, i_b, latch_edge, latch_i)
         s_c = latched_pole(2, t_mid, edges, t_dead, i_c, latch_edge, latch_i)
-        u_alpha, u_beta, v_a = alpha_beta(s_a, s_b, s_c, Vdc)
+        u_alpha, u_beta = alpha_beta(s_a, s_b, s_c, Vdc)
         i_d, i_q, w, theta, q_a, q_b, q_c, cu, w2 = rk4_step_stationary(
             i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, psi, J, B, p, dt)
         e_dc += Vdc * (s_a * q_a + s_b * q_b + s_c * q_c)
         e_cu += cu
         q_w2 += w2
-        va_int += v_a * dt
+        va_int += u_alpha * dt                    # phase a against the neutral
     return i_d, i_q, w, theta, e_dc, e_cu, q_w2, va_int / h
 
 
-
 def period_edges(u_alpha: float, u_beta: float, Vdc: float, t0: float, Tp: float,
-                 t_dead: float, currents=(0.0, 0.0, 0.0), comp: bool = False) -> np.ndarray:
-    """The 12 switching instants (s) of one carrier period, as the kernel
-    lays them out: rises a, b, c, falls a, b, c, then the same six plus
-    t_dead.  ``currents``: the phase currents (A) used by the sign
-    compensation.  For tests and plots."""
-    duties = svpwm_duties(u_alpha, u_beta, Vdc)
+                 t_dead: float, iq_ref: float = 0.0, comp: bool = False) -> np.ndarray:
+    """The 12 switching instants (s) of one carrier period starting at
+    ``t0`` for the stationary-frame command ``(u_alpha, u_beta)`` (V), laid
+    out by the kernel's own :func:`plan_carrier`: a rotor standing at angle
+    0 turns the dq command into that stationary one unchanged.  With
+    ``comp`` the sign compensation takes the reference currents (0,
+    ``iq_ref``) at that angle.  For tests and plots."""
     edges = np.empty(EDGES_PER_PERIOD)
-    for x in range(3):
-        d = compensate(duties[x], currents[x], t_dead, Tp) if comp else duties[x]
-        edges[x], edges[3 + x] = carrier_edges(d, t0, Tp)
-    edges[6:] = edges[:6] + t_dead
+    plan_carrier(edges, u_alpha, u_beta, iq_ref, 0.0, 0.0, 1, Vdc, t0, Tp, t_dead,
+                 int(DeadTimeCompensation.sign if comp else DeadTimeCompensation.none))
     return edges

@@ -23,9 +23,17 @@ inlined by numba (so the split costs nothing at run time):
 
 numba is used because a fixed-step run of 30 000 plant steps with a
 multi-rate controller cannot be vectorised over time; compiled, one run takes
-about 2 ms and a batch uses every core.  (numba's cache keys a compiled
-function on its own file only: after editing ``plant.py``, ``pi.py``, ``inverter.py``,
-``oscillation.py`` or ``metrics.py``, touch this file so that the kernel is recompiled.)
+about 2 ms and a batch uses every core.  The compiled code is cached on disk
+keyed on the content of every module it is compiled from
+(:mod:`spmsm.model.jit`), so an edit of any of them recompiles it.
+
+Inputs and outputs are plain arrays whose layout :mod:`spmsm.sim.layout`
+names: the kernel reads ``row[R.Kpi]``, ``cfg[C.h]``, ``opt[O.anti_windup]``
+and writes ``metrics[M.load_drop_rpm]``, ``trace[k, T.n_rpm]``; an option is
+compared with its code table (:mod:`spmsm.model.options`).  Under the
+average inverter the stationary-frame trace columns (i_a, u_a) are left to
+:func:`spmsm.sim.run.add_stationary_columns`, which derives them from the dq
+columns after the run; under the switching inverter the kernel writes them.
 
 Status rules
 ------------
@@ -87,14 +95,18 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
 import numpy as np
 
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
+from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, voltage_limit
+from spmsm.model.jit import compiled
+from spmsm.model.options import InverterModel, SpeedMeasurement
 from spmsm.model.plant import rk4_step, torque
-from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, phase_currents, plan_carrier,
-                                poles, switching_step)
+from spmsm.sim.inverter import EDGES_PER_PERIOD, alpha_beta, plan_carrier, poles, switching_step
+from spmsm.sim.layout import (CFG, ENERGIES, EVIDENCE, INDICATORS, METRICS, OPT, ROW,  # noqa: F401
+                              STATIONARY_TRACE, TRACE, C, M, O, R, T)
 from spmsm.sim.metrics import band_entry_update, level_crossing_update
 from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND,
                                    OSC_FLOOR_SWITCHING_OF_BAND, OSC_IQ_FLOOR_OF_MAX, OSC_WINDOWS,
@@ -102,64 +114,12 @@ from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND,
 from spmsm.sim.status import (CODE_LIMITED, CODE_NOT_REACHED, CODE_NOT_SETTLED, CODE_OK,
                               CODE_UNSTABLE)
 
-# -- scenario row: one float64 row per scenario --------------------------
-ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
-       "Rs_c", "Ld_c", "Lq_c", "psi_c",                 # controller's nominal values
-       "Kpi", "Kii", "Kpw", "Kiw",                      # PI gains
-       "Vdc", "iq_max")                                 # limits
-
-# -- shared configuration ---------------------------------------------------
-CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
-       "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts")
-OPT = ("current_integrator", "current_delay", "speed_delay", "anti_windup",
-       "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
-       "dead_time_comp")
-
-# -- metrics out: one float64 row per scenario ------------------------------
-INDICATORS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
-              "recovery_time_s", "iq_error_A", "iq_error_load_A",
-              "iq_error_steady_A", "rise_time_s", "t_first_band_s",
-              "iq_peak_A", "u_peak_V", "itae_load", "shortfall_rpm")
-"""Indicators of the run (NaN when the run is unstable)."""
-EVIDENCE = ("v_limit_time_s", "i_limit_time_s", "osc_speed_pp_rpm", "osc_iq_pp_A",
-            "diverged", "oscillating", "limit_in_final_quarter",
-            "out_of_band_in_final_quarter", "start_and_recovery_defined")
-"""What the status was decided on (written for every run; flags are 1.0/0.0)."""
-ENERGIES = ("energy_dc_J", "energy_copper_J", "energy_load_J", "energy_friction_J")
-"""Energy over the run of the switching model, J (NaN for the average model):
-from the DC link (Vdc times the sum of s_x i_x over the switch states), the
-copper loss, the work on the load and the friction loss; each the integral by
-the RK4 weights of every piece between switching instants."""
-METRICS = ("status", *INDICATORS, *EVIDENCE, *ENERGIES)
-
-_I0 = 1                                 # first indicator column
-_E0 = 1 + len(INDICATORS)               # first evidence column
-_W0 = _E0 + len(EVIDENCE)               # first energy column
-
-# -- trace columns -------------------------------------------------------------
-TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
-         "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V")
-"""Trace columns.  ``ud_V``, ``uq_V``: the controller's dq voltage command
-applied from that instant.  ``theta_m_rad``: mechanical rotor angle.
-``ia_A``: phase-a current.  ``ua_V``: phase-a
-voltage against the neutral, the command at that instant for the average
-model, the mean over the plant step that starts there for the switching
-model (its last row: the instantaneous value).  ``ua_ref_V``: the phase-a
-voltage the modulator is asked for (the command rotated to the stationary
-frame at the carrier period's centre; for the average model, at the
-instant)."""
-
-_UA = TRACE.index("ua_V")
-
-RPM_PER_RAD_S = 30.0 / math.pi
-
-
 # ---------------------------------------------------------------------------
 # controller
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max):
     """One sample of the speed PI (rad/s in, A out) with the iq_max clip.
 
@@ -173,7 +133,7 @@ def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max):
     return iq_cmd, I_w, e_w, clipped
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form, aw,
                   p, Ld_c, Lq_c, psi_c, u_max, vlim):
     """One sample of the two current PIs (A in, V out) with dq decoupling
@@ -200,7 +160,7 @@ def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, f
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _startup_update(start_entry, first_band, rise10, rise90, n_max,
                     t_prev, n_prev, t, n, lo, hi, n_ref):
     """One sample of the start-up window: start time (sustained band entry),
@@ -215,7 +175,7 @@ def _startup_update(start_entry, first_band, rise10, rise90, n_max,
     return start_entry, first_band, rise10, rise90, n_max
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _load_update(rec_entry, n_min, itae, t_prev, n_prev, t, n, lo, hi, n_ref, t_on, h):
     """One sample of the load window: sustained band entry (s; pass
     ``t_prev`` = NaN at the load step), minimum speed (r/min) and the ITAE of
@@ -227,7 +187,7 @@ def _load_update(rec_entry, n_min, itae, t_prev, n_prev, t, n, lo, hi, n_ref, t_
     return rec_entry, n_min, itae
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _iq_error_update(sq_all, sq_load, sq_steady, err0, err1, h, k, k_on, k_off, k_steady0):
     """Eq. 15 error as a time integral over one plant step (trapezoid of the
     squared error between its two ends, A^2 s; the reference is constant
@@ -242,7 +202,7 @@ def _iq_error_update(sq_all, sq_load, sq_steady, err0, err1, h, k, k_on, k_off, 
     return sq_all, sq_load, sq_steady
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _limit_seen(k, k_q0, k_on, k_q1, k_off, k_q2, seen0, seen1, seen2):
     """Record that a limit acted at step ``k``: in the last quarter of the
     start-up window [k_q0, k_on), of the load window [k_q1, k_off) or of the
@@ -256,7 +216,7 @@ def _limit_seen(k, k_q0, k_on, k_q1, k_off, k_q2, seen0, seen1, seen2):
     return seen0, seen1, seen2
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _decide_status(diverged, oscillating, short0, short1, short2, unsettled, limited):
     """The status code (module text).  ``short*``: the shortfall of each
     phase in r/min, NaN where the phase reached its reference or no limit is
@@ -276,7 +236,7 @@ def _decide_status(diverged, oscillating, short0, short1, short2, unsettled, lim
     return CODE_OK, 0.0
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _shortfall(n_end, lo, n_ref, limit_at_end):
     """n_ref - n_end (r/min) when the phase ended below the band with a limit
     acting in its last quarter, else NaN."""
@@ -285,24 +245,16 @@ def _shortfall(n_end, lo, n_ref, limit_at_end):
     return math.nan
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def _flag(b):
     """A boolean as the 1.0/0.0 of a metrics row."""
     return 1.0 if b else 0.0
 
 
-@njit(cache=True, inline="always")
-def _write_metrics(metrics, code, indicators, evidence, energies):
-    """Fill one metrics row: the status code, the indicators (NaN for an
-    unstable run), the evidence and the energies, in the order of
-    :data:`METRICS`."""
-    metrics[0] = code
-    for c in range(len(indicators)):
-        metrics[_I0 + c] = math.nan if code == CODE_UNSTABLE else indicators[c]
-    for c in range(len(evidence)):
-        metrics[_E0 + c] = evidence[c]
-    for c in range(len(energies)):
-        metrics[_W0 + c] = energies[c]
+@compiled(inline=True)
+def _indicator(code, value):
+    """An indicator as written: NaN for an unstable run."""
+    return math.nan if code == CODE_UNSTABLE else value
 
 
 # ---------------------------------------------------------------------------
@@ -310,37 +262,42 @@ def _write_metrics(metrics, code, indicators, evidence, energies):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@compiled
 def _run_one(row, cfg, opt, metrics, trace, record):
     """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
     ``record``, ``trace`` (n_steps+1, len(TRACE))."""
-    Rs, Ld, Lq, psi, J, B, p = row[0], row[1], row[2], row[3], row[4], row[5], row[6]
-    Ld_c, Lq_c, psi_c = row[8], row[9], row[10]      # row[7]: the controller's R_s (unused)
-    Kpi, Kii, Kpw, Kiw = row[11], row[12], row[13], row[14]
-    Vdc, iq_max = row[15], row[16]
-    h = cfg[0]
-    n_steps = int(cfg[1])
-    Ni = int(cfg[2])
-    Nw = int(cfg[3])
-    n_ref = cfg[4]
-    t_ramp = cfg[5]
-    T_load = cfg[6]
-    k_on = int(cfg[7])
-    k_off = int(cfg[8])
-    band = cfg[9]
-    Np = int(cfg[10])                             # plant steps per carrier period
-    t_dead = cfg[11]
-    count_rad = 2.0 * math.pi / cfg[12]           # one encoder count, rad
-    form, cdel, sdel, aw, smeas, form_w, vlim = opt[0], opt[1], opt[2], opt[3], opt[4], opt[5], opt[6]
-    switching = opt[7] == 1
-    comp = opt[8]
+    # the plant (true values) and the controller's nominal ones (its R_s, Rs_c,
+    # is not used: the current PI's zero, not the decoupling, holds it)
+    Rs, Ld, Lq, psi, J, B, p = (row[R.Rs], row[R.Ld], row[R.Lq], row[R.psi_f], row[R.J],
+                                row[R.B], row[R.p])
+    Ld_c, Lq_c, psi_c = row[R.Ld_c], row[R.Lq_c], row[R.psi_c]
+    Kpi, Kii, Kpw, Kiw = row[R.Kpi], row[R.Kii], row[R.Kpw], row[R.Kiw]
+    Vdc, iq_max = row[R.Vdc], row[R.iq_max]
+    h = cfg[C.h]
+    n_steps = int(cfg[C.n_steps])
+    Ni = int(cfg[C.steps_per_i])
+    Nw = int(cfg[C.i_per_w])
+    n_ref = cfg[C.n_ref_rpm]
+    t_ramp = cfg[C.t_ramp]
+    T_load = cfg[C.T_load]
+    k_on = int(cfg[C.k_on])
+    k_off = int(cfg[C.k_off])
+    band = cfg[C.band]
+    Np = int(cfg[C.steps_per_pwm])                # plant steps per carrier period
+    t_dead = cfg[C.t_dead]
+    count_rad = 2.0 * math.pi / cfg[C.encoder_counts]   # one encoder count, rad
+    form, form_w = opt[O.current_integrator], opt[O.speed_integrator]
+    cdel, sdel = opt[O.current_delay], opt[O.speed_delay]
+    aw, smeas, vlim = opt[O.anti_windup], opt[O.speed_measurement], opt[O.voltage_limit]
+    switching = opt[O.inverter] == InverterModel.switching
+    comp = opt[O.dead_time_comp]
 
     Tsi = Ni * h
     Tsw = Nw * Tsi
     KiT_i = Kii * Tsi
     KiT_w = Kiw * Tsw
-    u_max = Vdc / math.sqrt(3.0)                  # linear-region SVPWM
-    w_ref_final = n_ref / RPM_PER_RAD_S
+    u_max = voltage_limit(Vdc)                    # linear-region SVPWM
+    w_ref_final = rpm_to_rad_s(n_ref)
     i_div = 3.0 * iq_max                          # divergence thresholds
     w_div = 3.0 * max(w_ref_final, 1.0)
     lo = n_ref * (1.0 - band)
@@ -357,8 +314,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     k_last0 = k_obs0 + (OSC_WINDOWS - 1) * win_len  # first sample of the last window
     delta_n = (OSC_FLOOR_SWITCHING_OF_BAND if switching else OSC_FLOOR_OF_BAND) \
         * band * n_ref                            # r/min
-    if smeas == 2:                                # the encoder's dither is not an oscillation
-        delta_n = max(delta_n, OSC_ENCODER_STEPS * count_rad / Tsw * RPM_PER_RAD_S)
+    if smeas == SpeedMeasurement.encoder:         # the encoder's dither is not an oscillation
+        delta_n = max(delta_n, rad_s_to_rpm(OSC_ENCODER_STEPS * count_rad / Tsw))
     delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
 
     # plant state
@@ -436,12 +393,12 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             if w_count == 0:
                 w_count = Nw
                 # speed loop, every Tsw
-                if smeas == 0:
+                if smeas == SpeedMeasurement.sample:
                     w_meas = w
                 else:
                     # position difference over Tsw; the encoder's angle is
                     # quantised to whole counts (floor: the last edge passed)
-                    theta_read = theta if smeas == 1 else \
+                    theta_read = theta if smeas == SpeedMeasurement.average else \
                         math.floor(theta / count_rad) * count_rad
                     w_meas = (theta_read - theta_last) / Tsw if k > 0 else 0.0
                     theta_last = theta_read
@@ -494,7 +451,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         T_L = T_load if (k >= k_on and k < k_off) else 0.0
 
         # ---------------- metrics at t_k --------------------------------
-        n = w * RPM_PER_RAD_S
+        n = rad_s_to_rpm(w)
         err_iq = i_q - iq_ref          # at t_k, with the reference held over [t_k, t_k+1)
         a_iq = abs(i_q)
         if a_iq > iq_peak:
@@ -526,19 +483,24 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         n_prev = n
 
         if record:                                      # one row of TRACE
-            th_e = p * theta
-            i_a, i_b, i_c = phase_currents(i_d, i_q, th_e)
-            if switching:                               # instantaneous; the step's mean below
+            trace[k, T.t_s] = t
+            trace[k, T.n_rpm] = n
+            trace[k, T.n_ref_rpm] = n_ref * min(t / t_ramp, 1.0)
+            trace[k, T.id_A] = i_d
+            trace[k, T.iq_A] = i_q
+            trace[k, T.iq_ref_A] = iq_ref
+            trace[k, T.Te_Nm] = torque(i_d, i_q, psi, Ld, Lq, p)
+            trace[k, T.ud_V] = u_d
+            trace[k, T.uq_V] = u_q
+            trace[k, T.omega_m] = w
+            trace[k, T.T_L_Nm] = T_L
+            trace[k, T.theta_m_rad] = theta
+            if switching:                               # u_a instantaneous; the step's mean below
+                i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
                 s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)
-                ua_k = alpha_beta(s_a, s_b, s_c, Vdc)[2]
-            else:
-                ua_k = u_d * math.cos(th_e) - u_q * math.sin(th_e)
-                ua_ref = ua_k
-            row_k = (t, n, n_ref * min(t / t_ramp, 1.0), i_d, i_q, iq_ref,
-                     torque(i_d, i_q, psi, Ld, Lq, p), u_d, u_q, w, T_L, theta, i_a, ua_k,
-                     ua_ref)
-            for c in range(len(row_k)):
-                trace[k, c] = row_k[c]
+                trace[k, T.ia_A] = i_a
+                trace[k, T.ua_V] = alpha_beta(s_a, s_b, s_c, Vdc)[0]
+                trace[k, T.ua_ref_V] = ua_ref
 
         if k == n_steps:
             break
@@ -554,7 +516,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             e_load += T_L * (theta - theta0)
             e_fric += B * q_w2
             if record:
-                trace[k, _UA] = ua_mean
+                trace[k, T.ua_V] = ua_mean
         else:
             i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
                                           Rs, Ld, Lq, psi, J, B, p, h)
@@ -598,19 +560,36 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         _shortfall(n_end2, lo, n_ref, lim2),
         unsettled, n_v_limited > 0 or n_i_limited > 0)
 
-    _write_metrics(
-        metrics, code,
-        (start_time, (n_max - n_ref) / n_ref * 100.0, n_ref - n_min, recovery_time,
-         math.sqrt(sq_all / (n_steps * h)),                      # Eq. 15, whole run
-         math.sqrt(sq_load / ((k_off - k_on) * h)),              # ... load window
-         math.sqrt(sq_steady / ((k_on - k_steady0) * h)),        # ... before the load
-         rise90 - rise10, first_band, iq_peak, u_peak, itae, shortfall),
-        (n_v_limited * Tsi, n_i_limited * Tsw, swing_n, swing_i, _flag(diverged),
-         _flag(oscillating), _flag(lim2), _flag(out_final), _flag(times_defined)),
-        (e_dc, e_cu, e_load, e_fric) if switching else (math.nan, math.nan, math.nan, math.nan))
+    metrics[M.status] = code
+    metrics[M.start_time_s] = _indicator(code, start_time)
+    metrics[M.overshoot_pct] = _indicator(code, (n_max - n_ref) / n_ref * 100.0)
+    metrics[M.load_drop_rpm] = _indicator(code, n_ref - n_min)
+    metrics[M.recovery_time_s] = _indicator(code, recovery_time)
+    metrics[M.iq_error_A] = _indicator(code, math.sqrt(sq_all / (n_steps * h)))   # Eq. 15, run
+    metrics[M.iq_error_load_A] = _indicator(code, math.sqrt(sq_load / ((k_off - k_on) * h)))
+    metrics[M.iq_error_steady_A] = _indicator(code, math.sqrt(sq_steady / ((k_on - k_steady0) * h)))
+    metrics[M.rise_time_s] = _indicator(code, rise90 - rise10)
+    metrics[M.t_first_band_s] = _indicator(code, first_band)
+    metrics[M.iq_peak_A] = _indicator(code, iq_peak)
+    metrics[M.u_peak_V] = _indicator(code, u_peak)
+    metrics[M.itae_load] = _indicator(code, itae)
+    metrics[M.shortfall_rpm] = _indicator(code, shortfall)
+    metrics[M.v_limit_time_s] = n_v_limited * Tsi
+    metrics[M.i_limit_time_s] = n_i_limited * Tsw
+    metrics[M.osc_speed_pp_rpm] = swing_n
+    metrics[M.osc_iq_pp_A] = swing_i
+    metrics[M.diverged] = _flag(diverged)
+    metrics[M.oscillating] = _flag(oscillating)
+    metrics[M.limit_in_final_quarter] = _flag(lim2)
+    metrics[M.out_of_band_in_final_quarter] = _flag(out_final)
+    metrics[M.start_and_recovery_defined] = _flag(times_defined)
+    metrics[M.energy_dc_J] = e_dc if switching else math.nan
+    metrics[M.energy_copper_J] = e_cu if switching else math.nan
+    metrics[M.energy_load_J] = e_load if switching else math.nan
+    metrics[M.energy_friction_J] = e_fric if switching else math.nan
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def run_batch(rows, cfg, opt, metrics, trace, n_record):
     """Simulate every row of ``rows`` (shape (n, len(ROW))).
 

@@ -37,12 +37,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from spmsm.model.jit import compiled
 
 NAN = math.nan
 
 
-@njit(cache=True)
+@compiled
 def band_entry_update(entry: float, t_prev: float, x_prev: float,
                       t: float, x: float, lo: float, hi: float) -> float:
     """One sample of a sustained-band tracker.
@@ -64,7 +64,7 @@ def band_entry_update(entry: float, t_prev: float, x_prev: float,
     return t_prev + (edge - x_prev) / dx * (t - t_prev)
 
 
-@njit(cache=True)
+@compiled
 def level_crossing_update(crossed: float, t_prev: float, x_prev: float,
                           t: float, x: float, level: float) -> float:
     """First upward crossing of ``level`` (interpolated), NaN until it happens."""

@@ -78,7 +78,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from spmsm.model.jit import compiled
 
 OSC_WINDOWS = 4
 OSC_MIN_REVERSALS = 2
@@ -89,7 +89,7 @@ OSC_FLOOR_SWITCHING_OF_BAND = 0.05
 OSC_ENCODER_STEPS = 2.0
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def osc_start(x):
     """A fresh swing tracker at the sample ``x`` (module text, *Oscillation
     test*).  Its state is a tuple of 13 floats:
@@ -105,7 +105,7 @@ def osc_start(x):
     return (0.0, x, x, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf)
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def osc_sample(st, x, delta):
     """Follow ``x`` with the hysteresis ``delta``: a reversal is counted when
     ``x`` has come back by more than ``delta`` from its last extreme, with
@@ -139,7 +139,7 @@ def osc_sample(st, x, delta):
     return (d, ext, turn, n_rev, total, smallest) + st[6:]
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def osc_close_window(st, j):
     """End window ``j`` (0 to OSC_WINDOWS-1) and open the next; the tracker
     itself runs on across the boundary."""
@@ -155,7 +155,7 @@ def osc_close_window(st, j):
             s1, n1, s2, n2, st[12], smallest)
 
 
-@njit(cache=True, inline="always")
+@compiled(inline=True)
 def osc_verdict(st):
     """After the last window is closed.  Returns ``(repeated, by_halves,
     mean_swing, by_last, last_smallest)``: every window reversed at least

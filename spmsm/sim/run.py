@@ -18,18 +18,19 @@ project's earlier, coarser rule would have said.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from spmsm.sim import kernel, status
-from spmsm.control.pi import ANTI_WINDUP_CODES, INTEGRATOR_CODES, VOLTAGE_LIMIT_CODES
-from spmsm.sim.metrics import cost_F
-from spmsm.model.parameters import (DEAD_TIME_COMPENSATIONS, INVERTER_MODELS, PAPER,
-                                    SPEED_MEASUREMENTS, ParameterError, Parameters)
 from spmsm.control.tuning import Gains
+from spmsm.model import options
+from spmsm.model.frames import dq_to_abc, inverse_park
+from spmsm.model.parameters import PAPER, ParameterError, Parameters
+from spmsm.sim import kernel, layout, status
+from spmsm.sim.metrics import cost_F
 
 PLANT_NAMES = ("Rs", "Ld", "Lq", "psi_f", "J", "B")
 """Motor values a perturbation may scale."""
@@ -90,30 +91,33 @@ def check_gains(gains: Gains) -> Gains:
 
 def scenario_row(params: Parameters, gains: Gains,
                  perturb: Perturbation | None = None) -> np.ndarray:
-    """The kernel's input row (see :data:`spmsm.sim.kernel.ROW`)."""
+    """The kernel's input row, built by name (:data:`spmsm.sim.layout.ROW`):
+    the plant's motor values times ``perturb``, the controller's nominal
+    ones, the gains, the limits."""
     m = params.motor
     f = check_perturbation(perturb)
-    plant = [getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES]
-    return np.array(plant + [m.p, m.Rs, m.Ld, m.Lq, m.psi_f,
-                             *check_gains(gains).as_tuple(), m.Vdc, m.iq_max],
-                    dtype=np.float64)
+    values = {n: getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES}
+    values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
+                  iq_max=m.iq_max, **check_gains(gains).as_dict())
+    return layout.pack(layout.ROW, values)
 
 
 def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
-    """The kernel's shared configuration and option arrays."""
+    """The kernel's shared configuration and option arrays, built by name
+    (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
+    option as its code (:mod:`spmsm.model.options`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
-    cfg = np.array([t.h, params.n_steps, params.steps_per_current_sample,
-                    params.current_samples_per_speed_sample, s.n_ref, s.t_ramp,
-                    s.T_load, round(s.t_load_on / t.h), round(s.t_load_off / t.h),
-                    s.band, params.steps_per_carrier if inv.switching else 0,
-                    inv.t_dead, r.encoder_counts], dtype=np.float64)
-    opt = np.array([INTEGRATOR_CODES[r.current_integrator], r.current_delay,
-                    r.speed_delay, ANTI_WINDUP_CODES[r.anti_windup],
-                    SPEED_MEASUREMENTS.index(r.speed_measurement),
-                    INTEGRATOR_CODES[r.speed_integrator],
-                    VOLTAGE_LIMIT_CODES[r.voltage_limit],
-                    INVERTER_MODELS.index(inv.inverter),
-                    DEAD_TIME_COMPENSATIONS.index(inv.dead_time_comp)], dtype=np.int64)
+    cfg = layout.pack(layout.CFG, {
+        "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
+        "i_per_w": params.current_samples_per_speed_sample, "n_ref_rpm": s.n_ref,
+        "t_ramp": s.t_ramp, "T_load": s.T_load, "k_on": round(s.t_load_on / t.h),
+        "k_off": round(s.t_load_off / t.h), "band": s.band,
+        "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
+        "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts})
+    flat = params.flat()
+    opt = layout.pack(layout.OPT, {
+        name: options.code(name, flat[name]) if name in options.OPTIONS else flat[name]
+        for name in layout.OPT}, dtype=np.int64)
     return cfg, opt
 
 
@@ -130,20 +134,20 @@ def limit_name(v_limit_time_s, i_limit_time_s):
 
 
 def _metrics_frame(raw: np.ndarray) -> pd.DataFrame:
-    """The kernel's metrics rows (n, len(kernel.METRICS)) as a frame: status
+    """The kernel's metrics rows (n, len(layout.METRICS)) as a frame: status
     name, the indicators with F (Eq. 14) before ``shortfall_rpm``, the name
     of the limit that acted and the status evidence (see
     :mod:`spmsm.sim.kernel`).  Built from one float block, which is what
     keeps a single run's Python overhead small."""
-    n_ind = len(kernel.INDICATORS)                  # raw: status, indicators, evidence, energies
-    col = kernel.METRICS.index
+    n_ind = len(layout.INDICATORS)                  # raw: status, indicators, evidence, energies
+    col = layout.METRICS.index
     block = np.empty((raw.shape[0], raw.shape[1]))  # indicators + F + evidence
     block[:, :n_ind - 1] = raw[:, 1:n_ind]
     block[:, n_ind - 1] = cost_F(raw[:, col("overshoot_pct")], raw[:, col("load_drop_rpm")],
                                  raw[:, col("recovery_time_s")], raw[:, col("iq_error_A")])
     block[:, n_ind:] = raw[:, n_ind:]
-    df = pd.DataFrame(block, columns=[*kernel.INDICATORS[:-1], "F", kernel.INDICATORS[-1],
-                                      *kernel.EVIDENCE, *kernel.ENERGIES])
+    df = pd.DataFrame(block, columns=[*layout.INDICATORS[:-1], "F", layout.INDICATORS[-1],
+                                      *layout.EVIDENCE, *layout.ENERGIES])
     df.insert(0, "status", _STATUS_NAMES[raw[:, 0].astype(np.int64)])
     df.insert(n_ind + 2, "limit", limit_name(raw[:, col("v_limit_time_s")],
                                              raw[:, col("i_limit_time_s")]))
@@ -173,12 +177,19 @@ def previous_rule_status(metrics):
 class Run:
     """One simulated scenario.
 
-    ``trace``: one row per plant step (columns :data:`spmsm.sim.kernel.TRACE`:
-    t_s, n_rpm, n_ref_rpm, id_A, iq_A, iq_ref_A, Te_Nm, ud_V, uq_V and also
-    omega_m in rad/s and the load T_L_Nm); the voltages of a row are those
-    applied from that instant to the next.  ``metrics``: the indicators
-    (NaN where undefined), ``status``, ``limit`` and the status evidence
-    (columns of :func:`run_rows`).
+    ``trace``: one row per plant step (columns :data:`spmsm.sim.layout.TRACE`:
+    t_s, n_rpm, n_ref_rpm, id_A, iq_A, iq_ref_A, Te_Nm, ud_V, uq_V, omega_m
+    in rad/s, the load T_L_Nm, the rotor angle theta_m_rad and the phase-a
+    columns ia_A, ua_V, ua_ref_V); the voltages of a row are those applied
+    from that instant to the next.  ``metrics``: the indicators (NaN where
+    undefined), ``status``, ``limit`` and the status evidence (columns of
+    :func:`run_rows`).
+
+    Whether a run "worked" has two answers: :attr:`bounded` (it neither
+    diverged nor oscillated, so the loop is stable, though the drive may
+    still miss its reference: ``not_settled``, ``not_reached``) and
+    :attr:`valid` (``ok`` or ``limited``: it settled, and every metric is
+    defined).
     """
 
     params: Parameters
@@ -193,24 +204,39 @@ class Run:
         return self.metrics["status"]
 
     @property
-    def stable(self) -> bool:
-        """Neither diverged nor oscillating."""
+    def bounded(self) -> bool:
+        """Neither diverged nor oscillating (status is not ``unstable``).  True
+        also for a ``not_settled`` or ``not_reached`` run: see :attr:`valid`."""
         return self.metrics["status"] != status.UNSTABLE
+
+    @property
+    def valid(self) -> bool:
+        """``ok`` or ``limited``: bounded, settled, every metric defined."""
+        return status.is_valid(self.metrics["status"])
+
+    @property
+    def stable(self) -> bool:
+        """Former name of :attr:`bounded`, which is true for a ``not_reached``
+        run too; it warns so.  Use :attr:`bounded` or :attr:`valid`."""
+        warnings.warn("Run.stable is true for not_settled and not_reached runs too; "
+                      "use Run.bounded (not unstable) or Run.valid (ok or limited)",
+                      DeprecationWarning, stacklevel=2)
+        return self.bounded
 
 
 def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0
              ) -> tuple[pd.DataFrame, np.ndarray]:
-    """Low level: simulate kernel rows (n, len(kernel.ROW)).
+    """Low level: simulate kernel rows (n, len(layout.ROW)).
 
     Returns the metrics frame (one row per scenario: ``status``, the
-    indicators of :data:`spmsm.sim.kernel.INDICATORS` with ``F`` before
-    ``shortfall_rpm``, ``limit`` and :data:`spmsm.sim.kernel.EVIDENCE`) and
-    the traces, shape (max(n_record, 1), n_steps+1 or 1, len(kernel.TRACE)).
+    indicators of :data:`spmsm.sim.layout.INDICATORS` with ``F`` before
+    ``shortfall_rpm``, ``limit`` and :data:`spmsm.sim.layout.EVIDENCE`) and
+    the traces, shape (max(n_record, 1), n_steps+1 or 1, len(layout.TRACE)).
     """
     cfg, opt = kernel_config(params)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
-    metrics = np.zeros((rows.shape[0], len(kernel.METRICS)))
-    shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(kernel.TRACE))
+    metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
+    shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
     kernel.run_batch(rows, cfg, opt, metrics, trace, n_record)
     return _metrics_frame(metrics), trace
@@ -226,10 +252,27 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
     gains = matched(params) if gains is None else gains
     row = scenario_row(params, gains, perturb)[None, :]
     frame, trace = run_rows(params, row, n_record=1)
-    tr = pd.DataFrame(trace[0], columns=list(kernel.TRACE))
+    tr = trace[0]
+    if not params.inverter.switching:
+        add_stationary_columns(tr, params.motor.p)
+    tr = pd.DataFrame(tr, columns=list(layout.TRACE))
     if frame.loc[0, "status"] == status.UNSTABLE:
         tr = tr.dropna()
     return Run(params, gains, check_perturbation(perturb), tr, frame.iloc[0].to_dict())
+
+
+def add_stationary_columns(trace: np.ndarray, p: int) -> None:
+    """Fill the phase-a columns (:data:`spmsm.sim.layout.STATIONARY_TRACE`)
+    of an average-inverter trace (shape (n, len(TRACE))) in place, from its dq
+    columns at the electrical angle p theta_m: i_a and u_a by the inverse
+    Park and Clarke transforms, and u_a* = u_a (the average inverter applies
+    its command).  Vectorised over the run; the switching kernel writes these
+    columns itself."""
+    T = layout.T
+    theta_e = p * trace[:, T.theta_m_rad]
+    trace[:, T.ia_A] = dq_to_abc(trace[:, T.id_A], trace[:, T.iq_A], theta_e)[0]
+    trace[:, T.ua_V] = inverse_park(trace[:, T.ud_V], trace[:, T.uq_V], theta_e)[0]
+    trace[:, T.ua_ref_V] = trace[:, T.ua_V]
 
 
 def scenario_rows(params: Parameters, gains: Sequence[Gains],
@@ -240,4 +283,4 @@ def scenario_rows(params: Parameters, gains: Sequence[Gains],
     if len(perturbs) != len(gains):
         raise ValueError("gains and perturbs must have the same length")
     rows = np.array([scenario_row(params, g, p) for g, p in zip(gains, perturbs)])
-    return rows.reshape(len(gains), len(kernel.ROW))
+    return rows.reshape(len(gains), len(layout.ROW))

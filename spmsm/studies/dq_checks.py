@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, voltage_limit
 from spmsm.model.parameters import Motor
 from spmsm.model.plant import rk4_run, steady_state, torque
 from spmsm.model.rated import torque_constant
@@ -23,9 +24,9 @@ def steady_state_table(motor: Motor, points: dict[str, tuple[float, float, float
     speed (N m).
     """
     rows = []
-    u_max = motor.Vdc / math.sqrt(3.0)
+    u_max = voltage_limit(motor.Vdc)
     for label, (n, i_d, i_q) in points.items():
-        ss = steady_state(motor, n * math.pi / 30.0, i_d, i_q)
+        ss = steady_state(motor, rpm_to_rad_s(n), i_d, i_q)
         u = math.hypot(ss.u_d, ss.u_q)
         rows.append({"operating point": label, "n_rpm": n, "i_d_A": i_d, "i_q_A": i_q,
                      "u_d_V": ss.u_d, "u_q_V": ss.u_q, "u_abs_V": u,
@@ -75,7 +76,7 @@ def back_emf(motor: Motor, n_rpm: np.ndarray) -> pd.DataFrame:
     sqrt(3) times the phase RMS.
     """
     n = np.asarray(n_rpm, dtype=float)
-    w_e = motor.p * n * math.pi / 30.0
+    w_e = motor.p * rpm_to_rad_s(n)
     e_pk = w_e * motor.psi_f                                   # Eq. 6, Eq. 3
     return pd.DataFrame({"n_rpm": n, "omega_e_rad_s": w_e, "E_phase_peak_V": e_pk,
                          "E_phase_rms_V": e_pk / math.sqrt(2.0),
@@ -85,7 +86,7 @@ def back_emf(motor: Motor, n_rpm: np.ndarray) -> pd.DataFrame:
 def emf_limit_speed_rpm(motor: Motor) -> float:
     """Speed at which the no-load EMF peak reaches the linear SVPWM limit
     Vdc/sqrt(3), r/min."""
-    return motor.Vdc / math.sqrt(3.0) / (motor.p * motor.psi_f) * 30.0 / math.pi
+    return rad_s_to_rpm(voltage_limit(motor.Vdc) / (motor.p * motor.psi_f))
 
 
 def locked_rotor_step_analytic(motor: Motor, u_q: float, t: np.ndarray) -> np.ndarray:
@@ -116,6 +117,6 @@ def open_loop_run(motor: Motor, u_d: float, u_q: float, T_L: float = 0.0,
                 float(h), n)
     df = pd.DataFrame({"t_s": np.arange(n + 1) * h, "id_A": x[:, 0], "iq_A": x[:, 1],
                        "omega_m": x[:, 2]})
-    df["n_rpm"] = df["omega_m"] * 30.0 / math.pi
+    df["n_rpm"] = rad_s_to_rpm(df["omega_m"].to_numpy())
     df["Te_Nm"] = torque(x[:, 0], x[:, 1], m.psi_f, m.Ld, m.Lq, m.p)          # Eq. 7
     return df

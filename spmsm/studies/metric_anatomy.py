@@ -31,13 +31,13 @@ import math
 import numpy as np
 import pandas as pd
 
+from spmsm.model.frames import rad_s_to_rpm
 from spmsm.model.parameters import Parameters
 from spmsm.paper import inputs
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import Run, simulate
 from spmsm.studies import schemes
 
-RPM_PER_RAD_S = 30.0 / math.pi
 
 SETTLE_FRACTION = 0.05
 """The continuous recovery time: |n_ref - n| stays below this fraction of
@@ -59,7 +59,7 @@ def free_fall_drop_rpm(params: Parameters) -> float:
     T_L (t_w - t_load_on) / J (Eq. 8 with the torque still at its no-load
     value, which balances friction)."""
     s, m = params.scenario, params.motor
-    return s.T_load * free_fall_window_s(params) / m.J * RPM_PER_RAD_S
+    return rad_s_to_rpm(s.T_load * free_fall_window_s(params) / m.J)
 
 
 def drop_decomposition(params: Parameters) -> pd.DataFrame:

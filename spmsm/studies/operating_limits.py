@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
+from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, voltage_limit
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 
@@ -56,27 +57,27 @@ def steady_voltage(params: Parameters, w_m: float, T_L: float) -> float:
 def max_speed_rpm(params: Parameters, T_L: float) -> float:
     """Highest steady speed (r/min) with i_d = 0 whose voltage stays within
     Vdc/sqrt(3) under load ``T_L``; 0 if even standstill needs more."""
-    u_max = params.motor.Vdc / math.sqrt(3.0)
+    u_max = voltage_limit(params.motor.Vdc)
     f = lambda w: steady_voltage(params, w, T_L) - u_max
     if f(0.0) >= 0.0:
         return 0.0
     hi = 1.0
     while f(hi) < 0.0:
         hi *= 2.0
-    return brentq(f, 0.0, hi, xtol=1e-9) * 30.0 / math.pi
+    return rad_s_to_rpm(brentq(f, 0.0, hi, xtol=1e-9))
 
 
 def operating_limits(params: Parameters) -> OperatingLimits:
     """The :class:`OperatingLimits` of ``params``."""
     m, s = params.motor, params.scenario
-    w_ref = s.n_ref * math.pi / 30.0
+    w_ref = rpm_to_rad_s(s.n_ref)
     return OperatingLimits(
         iq_load_A=(s.T_load + m.B * w_ref) / torque_constant(m),
         iq_max_A=m.iq_max,
         n_max_load_rpm=max_speed_rpm(params, s.T_load),
         n_max_noload_rpm=max_speed_rpm(params, 0.0),
         n_ref_rpm=s.n_ref,
-        u_max_V=m.Vdc / math.sqrt(3.0))
+        u_max_V=voltage_limit(m.Vdc))
 
 
 def limit_warnings(params: Parameters) -> list[str]:

@@ -21,6 +21,7 @@ from typing import Mapping
 
 import pandas as pd
 
+from spmsm.model.frames import SQRT3, voltage_limit
 from spmsm.model.parameters import Parameters
 from spmsm.model.plant import steady_state
 from spmsm.model.rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,
@@ -29,7 +30,7 @@ from spmsm.paper.inputs import MAXWELL_RATIO
 from spmsm.paper.compare import deviation_pct
 from spmsm.paper.printed import RATED_POINT
 
-SQRT2, SQRT3 = math.sqrt(2.0), math.sqrt(3.0)
+SQRT2 = math.sqrt(2.0)
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ def rated_point(params: Parameters) -> RatedPoint:
     w_m = rated_speed_rad_s(m)
     ss = steady_state(m, w_m, 0.0, i_q)                      # Eq. 5-7, d/dt = 0
     U_pk = math.hypot(ss.u_d, ss.u_q)
-    U_max = m.Vdc / SQRT3                                    # linear SVPWM
+    U_max = voltage_limit(m.Vdc)                             # linear SVPWM
     P_in = 1.5 * ss.u_q * i_q                                # i_d = 0
     P_out = ss.T_L * w_m
     return RatedPoint(

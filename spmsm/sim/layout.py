@@ -1,0 +1,115 @@
+"""What the compiled kernel reads and writes, by name.
+
+The kernel (:mod:`spmsm.sim.kernel`) takes plain float and integer arrays,
+since numba compiles those best.  Their layout is given here once, as tuples
+of names, and everything else is derived from the names:
+
+* :data:`ROW` -- one float row per scenario (plant, controller, gains, limits);
+* :data:`CFG` -- the configuration shared by a batch (steps, scenario);
+* :data:`OPT` -- the integer options (codes of :mod:`spmsm.model.options`,
+  and the delays in samples);
+* :data:`METRICS` -- one float row out per scenario; :data:`TRACE` -- the
+  columns of a recorded run.
+
+For each tuple an index (a namedtuple of the positions, :data:`R`,
+:data:`C`, :data:`O`, :data:`M`, :data:`T`) lets the kernel write
+``row[R.Kpi]`` and ``metrics[M.load_drop_rpm]``: numba reads a global
+namedtuple as a constant, so this costs nothing at run time.  The arrays are
+built by name with :func:`pack`, which refuses a missing or an unknown name,
+so the order on both sides cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import Any, Mapping
+
+import numpy as np
+
+# -- inputs -----------------------------------------------------------------
+ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
+       "Rs_c", "Ld_c", "Lq_c", "psi_c",                 # controller's nominal values
+       "Kpi", "Kii", "Kpw", "Kiw",                      # PI gains
+       "Vdc", "iq_max")                                 # limits
+"""The scenario row: the plant's (possibly perturbed) motor values in SI
+(``p`` pole pairs), the controller's nominal ones (``_c``; the controller's
+R_s is carried but not used), the gains (V/A, V/(A s), A s/rad, A/rad), the DC
+link (V) and the current limit (A)."""
+
+CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
+       "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts")
+"""The shared configuration: plant step h (s), plant steps in the run, plant
+steps per current sample, current samples per speed sample, the speed
+reference (r/min), the end of its ramp (s), the load step (N m), the plant
+steps at which the load is applied and removed, the band (fraction of
+n_ref), plant steps per carrier period (0 for the average inverter), the dead
+time (s), the encoder's counts per revolution."""
+
+OPT = ("current_integrator", "current_delay", "speed_delay", "anti_windup",
+       "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
+       "dead_time_comp")
+"""The options: codes of :mod:`spmsm.model.options` for the named ones, and
+the computation delays of the two loops in samples."""
+
+# -- outputs ------------------------------------------------------------------
+INDICATORS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
+              "recovery_time_s", "iq_error_A", "iq_error_load_A",
+              "iq_error_steady_A", "rise_time_s", "t_first_band_s",
+              "iq_peak_A", "u_peak_V", "itae_load", "shortfall_rpm")
+"""Indicators of the run (NaN when the run is unstable)."""
+EVIDENCE = ("v_limit_time_s", "i_limit_time_s", "osc_speed_pp_rpm", "osc_iq_pp_A",
+            "diverged", "oscillating", "limit_in_final_quarter",
+            "out_of_band_in_final_quarter", "start_and_recovery_defined")
+"""What the status was decided on (written for every run; flags are 1.0/0.0)."""
+ENERGIES = ("energy_dc_J", "energy_copper_J", "energy_load_J", "energy_friction_J")
+"""Energy over the run of the switching model, J (NaN for the average model):
+from the DC link (Vdc times the sum of s_x i_x over the switch states), the
+copper loss, the work on the load and the friction loss; each the integral by
+the RK4 weights of every piece between switching instants."""
+METRICS = ("status", *INDICATORS, *EVIDENCE, *ENERGIES)
+"""One metrics row: the status code (:mod:`spmsm.sim.status`), then the above."""
+
+TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
+         "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V")
+"""Trace columns.  ``ud_V``, ``uq_V``: the controller's dq voltage command
+applied from that instant.  ``theta_m_rad``: mechanical rotor angle.
+``ia_A``: phase-a current.  ``ua_V``: phase-a voltage against the neutral,
+the command at that instant for the average model, the mean over the plant
+step that starts there for the switching model (its last row: the
+instantaneous value).  ``ua_ref_V``: the phase-a voltage the modulator is
+asked for (the command rotated to the stationary frame at the carrier
+period's centre; for the average model, at the instant)."""
+
+STATIONARY_TRACE = ("ia_A", "ua_V", "ua_ref_V")
+"""The stationary-frame columns of :data:`TRACE`.  Under the average
+inverter they follow from the dq columns and the angle, and are derived
+after the run (:func:`spmsm.sim.run.add_stationary_columns`); under the
+switching inverter the kernel writes them, since only it knows the pole
+states."""
+
+
+def _index(type_name: str, names: tuple[str, ...]) -> Any:
+    """A namedtuple whose field ``x`` is the position of ``x`` in ``names``."""
+    return namedtuple(type_name, names)(*range(len(names)))
+
+
+R = _index("RowIndex", ROW)
+"""Positions in a scenario row: ``R.Kpi``."""
+C = _index("ConfigIndex", CFG)
+"""Positions in the configuration: ``C.h``."""
+O = _index("OptionIndex", OPT)  # noqa: E741 (the option index, beside R, C, M, T)
+"""Positions in the options: ``O.anti_windup``."""
+M = _index("MetricIndex", METRICS)
+"""Positions in a metrics row: ``M.load_drop_rpm``."""
+T = _index("TraceIndex", TRACE)
+"""Columns of a trace: ``T.n_rpm``."""
+
+
+def pack(names: tuple[str, ...], values: Mapping[str, Any], dtype=np.float64) -> np.ndarray:
+    """The array of ``values`` in the order of ``names``: every name exactly
+    once, no other (a ``KeyError`` naming what is missing or unknown)."""
+    missing = [n for n in names if n not in values]
+    unknown = [n for n in values if n not in names]
+    if missing or unknown:
+        raise KeyError(f"kernel input: missing {missing}, unknown {unknown}")
+    return np.array([values[n] for n in names], dtype=dtype)
