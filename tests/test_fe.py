@@ -1,7 +1,9 @@
 """Physics checks of the open finite-element model (spmsm.fe).
 
 Each tolerance is the issue's, or just above what is achieved; the achieved
-values are in the comments.  Coarse meshes where the check allows.
+values are in the comments.  Coarse meshes where the check allows: the
+default model is solved once (``default``), a check that needs only part of
+the study runs only that part.
 """
 
 from __future__ import annotations
@@ -17,25 +19,40 @@ from spmsm.fe.geometry import Radii
 from spmsm.fe.materials import check_bh
 from spmsm.fe.parameters import FEParams, fe_from_flat, inputs_from_values, read_inputs
 from spmsm.fe.solver import (build_problem, full_matrix_own, linear_stiffness_skfem, solve)
-from spmsm.fe.study import calibrate, cogging, no_load_sweep, phase_currents, run_fe
+from spmsm.fe.study import (back_emf, calibrate, cogging, no_load_sweep, phase_currents,
+                             run_fe)
 from spmsm.model.parameter_files import load_parameters
 from spmsm.model.parameters import PAPER, ParameterError
+from spmsm.model.rated import rated_torque
 
 COARSE = {"band_steps": 180}
+"""Half the default's band steps (0.5 deg), the default element sizes."""
+ROUGH = {"band_steps": 72, "mesh_scale": 2.0}
+"""The fewest band steps the sweep allows (1.25 deg) and elements twice the
+default's: for checks of identities that hold on any mesh, not of accuracy."""
 
 
 @pytest.fixture(scope="module")
 def default():
-    """The default model's full check (about 20 s)."""
+    """The default model's full check (about 10 s)."""
     return run_fe(PAPER, FEParams())
 
 
 @pytest.fixture(scope="module")
-def coarse_sector():
-    fe = FEParams(**COARSE)
-    pb = build_problem(fe, 2)
+def coarse_problem():
+    return build_problem(FEParams(**COARSE), 2)
+
+
+def no_load_results(fe: FEParams, turns: float) -> tuple[float, float]:
+    """psi_f (Wb, Eq. 3 from the back-EMF) and cogging peak-to-peak (N m)
+    of the paper's motor with ``turns`` series turns per phase: the no-load
+    part of :func:`run_fe` alone, the same steps in the same order."""
+    motor = PAPER.motor
+    pb = build_problem(fe, motor.p)
     nl = no_load_sweep(pb)
-    return pb, nl
+    cal = calibrate(pb, nl, motor.psi_f, turns)
+    return (back_emf(pb, nl, cal, motor.n_N)["psi_f_Wb"],
+            cogging(pb, nl, rated_torque(motor))["pp_Nm"])
 
 
 # -- closed form: slotless stator, radially magnetised surface magnets ---------------
@@ -106,14 +123,13 @@ def test_arkkio_matches_virtual_work_at_rated_current(default):
 
 
 # -- symmetry: the 90-degree sector against the 180-degree model ---------------------
-def test_sector_matches_half_machine(coarse_sector):
-    pb1, nl1 = coarse_sector
-    fe2 = FEParams(sector_poles=2, **COARSE)
-    pb2 = build_problem(fe2, 2)
-    nl2 = no_load_sweep(pb2)
+def test_sector_matches_half_machine():
+    pb1, pb2 = (build_problem(FEParams(sector_poles=n, **ROUGH), 2) for n in (1, 2))
+    nl1, nl2 = no_load_sweep(pb1), no_load_sweep(pb2)
     c1, c2 = calibrate(pb1, nl1, 0.32, 1.0), calibrate(pb2, nl2, 0.32, 1.0)
-    # issue: 0.5 % and 3 %; achieved 1e-14 and 4e-13: the 180-degree mesh is the same
-    # mirrored pieces, so this checks the anti-periodic constraints and the band's wrap
+    # issue: 0.5 % and 3 %; achieved 1e-14 and 5e-14 (1e-14 and 4e-13 on COARSE): the
+    # 180-degree mesh is the same mirrored pieces, so this checks the anti-periodic
+    # constraints and the band's wrap, on any mesh
     assert abs(c1.psi1_per_turn / c2.psi1_per_turn - 1) < 1e-9
     g1, g2 = cogging(pb1, nl1, 9.55), cogging(pb2, nl2, 9.55)
     assert abs(g1["pp_Nm"] / g2["pp_Nm"] - 1) < 1e-9
@@ -121,18 +137,18 @@ def test_sector_matches_half_machine(coarse_sector):
 
 # -- mesh refinement ------------------------------------------------------------------
 def test_mesh_refinement_moves_results_little(default):
-    fe = FEParams(mesh_scale=0.7)
-    r = run_fe(PAPER, fe.updated(turns_per_phase=default.scalars["turns_per_phase"],
-                                 load_positions=3, inductance_points=2))
-    # every element 0.7 x smaller (the band's node spacing stays 0.25 deg)
+    # every element 0.7 x smaller (the band's node spacing stays 0.25 deg), the default
+    # model's turns; only the no-load sweep, which is all that psi_f and cogging need
+    psi_f, cogging_pp = no_load_results(FEParams(mesh_scale=0.7),
+                                        default.scalars["turns_per_phase"])
     # issue: 0.5 % and 5 %; achieved 0.02 % and 0.5 %
-    assert abs(r.scalars["psi_f_Wb"] / default.scalars["psi_f_Wb"] - 1) < 5e-4
-    assert abs(r.scalars["cogging_pp_Nm"] / default.scalars["cogging_pp_Nm"] - 1) < 0.01
+    assert abs(psi_f / default.scalars["psi_f_Wb"] - 1) < 5e-4
+    assert abs(cogging_pp / default.scalars["cogging_pp_Nm"] - 1) < 0.01
 
 
 # -- turns and energy -------------------------------------------------------------------
-def test_flux_linkage_exactly_proportional_to_turns(coarse_sector):
-    pb, _ = coarse_sector
+def test_flux_linkage_exactly_proportional_to_turns(coarse_problem):
+    pb = coarse_problem
     i = phase_currents(0.0, 10.0, 0.3)
     s1 = solve(pb, 3, i, 100.0)
     s2 = solve(pb, 3, i / 2, 200.0)                 # same ampere-turns, same field
@@ -150,8 +166,8 @@ def test_linear_inductance_from_flux_linkage_equals_energy():
     assert abs(L_psi / L_W - 1) < 1e-9             # issue: 1 %; achieved 2e-14
 
 
-def test_own_assembly_matches_scikit_fem(coarse_sector):
-    pb, _ = coarse_sector
+def test_own_assembly_matches_scikit_fem(coarse_problem):
+    pb = coarse_problem
     nu = pb.nu_lin * (1 + np.arange(pb.mesh.n_tris) % 3)
     K1, K2 = full_matrix_own(pb, nu), linear_stiffness_skfem(pb, nu)
     assert abs(K1 - K2).max() < 1e-12 * abs(K2).max()             # achieved 3e-14
