@@ -13,8 +13,9 @@ bore where needed.  Each field's docstring gives its reason.
 
 The names are flat like the motor's (:mod:`spmsm.model.parameters`) and do
 not collide with them; a file or mapping may hold both
-(:func:`read_inputs`, :func:`inputs_from_values`).  A broken rule raises :class:`~spmsm.model.parameters.ParameterError` with one line
-naming the parameter and the rule, before anything is meshed.
+(:func:`read_inputs`, :func:`inputs_from_values`).  A broken rule raises
+:class:`~spmsm.model.parameters.ParameterError` with one line naming the
+parameter and the rule, before anything is meshed.
 """
 
 from __future__ import annotations
