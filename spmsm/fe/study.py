@@ -28,6 +28,7 @@ from spmsm.fe.solver import Problem, Solution, build_problem, element_b, solve
 from spmsm.fe.winding import resistance_estimate
 from spmsm.model.frames import abc_to_dq, dq_to_abc, rpm_to_rad_s
 from spmsm.model.parameters import ParameterError, Parameters
+from spmsm.model.plant import torque
 from spmsm.model.rated import rated_iq, rated_torque
 
 
@@ -325,7 +326,7 @@ def run_fe(params: Parameters, fe: FEParams, progress: Callable[[str], None] | N
     th_g, br_g = post.gap_radial_b(pb, nl.first)
     b1 = post.harmonic(th_g, br_g, pb.p)
     xy, tris, B = post.b_field_stator_frame(pb, nl.first)
-    T_eq7 = 1.5 * motor.p * emf["psi_f_Wb"] * i_rated               # Eq. 7 with i_d = 0
+    T_eq7 = torque(0.0, i_rated, emf["psi_f_Wb"], motor.Ld, motor.Lq, motor.p)  # i_d = 0
     Rs_est = resistance_estimate(fe, motor.p, cal.turns) if not fe.slotless else math.nan
     scalars = {
         "psi_f_Wb": emf["psi_f_Wb"], "Ld_H": Ld_r, "Lq_H": Lq_r,
