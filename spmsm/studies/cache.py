@@ -1,0 +1,270 @@
+"""Study results kept on disk, keyed on everything they depend on
+(:class:`joblib.Memory`).
+
+The book's notebooks and its key findings call the studies that take time
+through this module: ``cache.montecarlo(params, samples=2000, seed=2024)``
+is :func:`spmsm.studies.montecarlo.montecarlo` with the same arguments,
+computed the first time and loaded from disk after that, by this notebook,
+another notebook of the same build, the next build or a test.  So a study
+that two chapters show is computed once.
+
+**The key** of a cached call (:func:`call_key`) is
+
+* the study (its module and name);
+* its arguments, defaults filled in, in a canonical form
+  (:func:`canonical`): a dataclass such as
+  :class:`~spmsm.model.parameters.Parameters` by the values of its fields,
+  a set sorted, a mapping in its order, an array by its content;
+* :func:`spmsm.model.caching.package_source_hash`, the hash of every file of
+  the package: joblib sees only the arguments, not the code a study calls,
+  so the code is an argument too, and an edit of any file misses;
+* :func:`environment`: Python's and the numerical libraries' versions.
+
+Options that never change a result (:data:`RESULT_NEUTRAL`: ``workers``,
+``scheduler``, ``chunk_size``, ``progress``) are passed on but are not part
+of the key.
+
+**Where**: ``cache_root() / "results"`` (:func:`results_dir`;
+``$SPMSM_CACHE_DIR``, else ``~/.cache/spmsm``).  Deleting the folder is
+always safe.  ``SPMSM_CACHE=off`` (or ``0``, ``no``, ``false``) switches
+the cache off: every call computes.
+
+**Once per build**: while one process computes a study, another that asks
+for the same key waits for it (a lock file per key, :func:`_key_lock`)
+and then loads it, so notebooks executed side by side do not compute the
+same study twice.
+
+Everything the command line runs (``python -m spmsm montecarlo`` ...) calls
+the studies directly and is not cached; only the book uses this module.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import functools
+import importlib.metadata
+import inspect
+import os
+import platform
+import sys
+from pathlib import Path
+from typing import Any, Callable, Iterator, TypeVar
+
+import numpy as np
+from joblib import Memory
+from joblib import hash as joblib_hash
+
+from spmsm.fe import study as _fe_study
+from spmsm.model.caching import cache_root, package_source_hash
+from spmsm.studies import fe_inductance as _fe_inductance
+from spmsm.studies import montecarlo as _montecarlo
+from spmsm.studies import optimize as _optimize
+from spmsm.studies import stability_map as _stability_map
+from spmsm.studies import sweep as _sweep
+from spmsm.studies import tables as _tables
+from spmsm.studies import worst_case as _worst_case
+
+try:                                   # POSIX; elsewhere two processes may compute twice
+    import fcntl
+except ImportError:                    # pragma: no cover
+    fcntl = None  # type: ignore[assignment]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+ENV_SWITCH = "SPMSM_CACHE"
+"""Environment variable: ``off`` (``0``, ``no``, ``false``) computes every call."""
+
+OFF_VALUES = ("off", "0", "no", "false")
+
+RESULT_NEUTRAL = frozenset({"workers", "scheduler", "chunk_size", "progress"})
+"""Arguments that never change a result (how the runs are spread, a progress
+bar): passed on, not part of the key."""
+
+LIBRARIES = ("numpy", "scipy", "pandas", "numba", "control", "scikit-fem", "gmsh",
+             "matplotlib", "joblib")
+"""Libraries whose version is part of every key (:func:`environment`)."""
+
+DEFAULT = "default"
+"""``location`` of :func:`cached`: :func:`results_dir` at the time of the call."""
+
+
+# -- where and whether ---------------------------------------------------------
+
+def enabled() -> bool:
+    """False when ``$SPMSM_CACHE`` is ``off`` (or ``0``, ``no``, ``false``)."""
+    return os.environ.get(ENV_SWITCH, "on").strip().lower() not in OFF_VALUES
+
+
+def results_dir() -> Path:
+    """The folder of the cached results: ``cache_root() / "results"``."""
+    return cache_root() / "results"
+
+
+@functools.lru_cache(maxsize=None)
+def environment() -> tuple[tuple[str, str], ...]:
+    """``(name, version)`` of Python, the machine and :data:`LIBRARIES` (a
+    library that is not installed is ``-``): part of every key, so that a
+    result pickled by another pandas or computed by another numpy is not
+    reused."""
+    out = [("python", sys.version.split()[0]), ("machine", platform.machine())]
+    for name in LIBRARIES:
+        try:
+            out.append((name, importlib.metadata.version(name)))
+        except importlib.metadata.PackageNotFoundError:
+            out.append((name, "-"))
+    return tuple(out)
+
+
+# -- the key -------------------------------------------------------------------
+
+def canonical(value: Any) -> Any:
+    """``value`` in a form whose pickle depends only on its content, for the
+    key: a dataclass as its class name and ``(field, value)`` pairs (the
+    fields ``init=False`` included), a named tuple likewise, a set or
+    frozenset sorted (its iteration order changes from one process to the
+    next), a mapping as its ``(key, value)`` pairs in their order (the order
+    of Table 6's cases is the order of its rows), a list or tuple item by
+    item, a function or class by its name; arrays, numbers and strings as
+    they are (joblib hashes an array by its dtype, shape and bytes)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return (_name(type(value)),
+                tuple((f.name, canonical(getattr(value, f.name)))
+                      for f in dataclasses.fields(value)))
+    if isinstance(value, tuple) and hasattr(value, "_fields"):
+        return (_name(type(value)), tuple((k, canonical(v)) for k, v in zip(value._fields, value)))
+    if isinstance(value, (set, frozenset)):
+        return ("set", tuple(sorted((canonical(v) for v in value), key=repr)))
+    if isinstance(value, dict) or (hasattr(value, "items") and hasattr(value, "keys")
+                                   and not isinstance(value, np.ndarray)):
+        return ("mapping", tuple((canonical(k), canonical(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__, tuple(canonical(v) for v in value))
+    if inspect.isfunction(value) or inspect.isclass(value) or inspect.isbuiltin(value):
+        return ("callable", _name(value))
+    return value
+
+
+def _name(obj: Any) -> str:
+    return f"{obj.__module__}.{obj.__qualname__}"
+
+
+def _key_arguments(func: Callable, args: tuple, kwargs: dict) -> tuple[dict, dict]:
+    """``(keyed, neutral)``: the call's arguments by name with the defaults
+    filled in, and the :data:`RESULT_NEUTRAL` ones (``**scale`` included)."""
+    bound = inspect.signature(func).bind(*args, **kwargs)
+    bound.apply_defaults()
+    keyed, neutral = {}, {}
+    for name, value in bound.arguments.items():
+        kind = bound.signature.parameters[name].kind
+        if kind is inspect.Parameter.VAR_KEYWORD:
+            for k, v in value.items():
+                (neutral if k in RESULT_NEUTRAL else keyed)[k] = v
+        elif name in RESULT_NEUTRAL:
+            neutral[name] = value
+        else:
+            keyed[name] = value
+    return keyed, neutral
+
+
+def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
+    """What identifies a call of ``func`` (see the module text): the study's
+    name, the package's source hash, :func:`environment` and the
+    :func:`canonical` arguments.  Two calls with the same key compute the same
+    result."""
+    return _key(func, _key_arguments(func, args, kwargs)[0])
+
+
+def _key(func: Callable, keyed: dict) -> tuple:
+    return (_name(func), package_source_hash(), environment(),
+            tuple((k, canonical(v)) for k, v in sorted(keyed.items())))
+
+
+# -- the cached call -------------------------------------------------------------
+
+def _keyed_compute(func: Callable) -> Callable:
+    """The function joblib memoises for ``func``: its first argument is the
+    key (hashed), the others are the arguments themselves and the neutral
+    options (not hashed: ``ignore``).  It carries ``func``'s module and name,
+    so that each study has its own folder in the cache."""
+    def compute(key: tuple, arguments: dict, neutral: dict) -> Any:
+        return func(**arguments, **neutral)
+
+    compute.__module__ = func.__module__
+    compute.__name__ = func.__name__
+    compute.__qualname__ = func.__qualname__
+    compute.__doc__ = func.__doc__
+    return compute
+
+
+@functools.lru_cache(maxsize=None)
+def _memorized(func: Callable, location: str) -> Any:
+    return Memory(location, verbose=0).cache(_keyed_compute(func),
+                                             ignore=["arguments", "neutral"])
+
+
+@contextlib.contextmanager
+def _key_lock(location: str, key: tuple) -> Iterator[None]:
+    """Hold an exclusive lock on the key while its result is looked up or
+    computed: a second process asking for the same key waits, then finds
+    the result stored."""
+    if fcntl is None:                  # pragma: no cover
+        yield
+        return
+    folder = Path(location) / "locks"
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / f"{joblib_hash(key)}.lock", "a+b") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
+    """``func`` with its results kept on disk under its :func:`call_key`.
+
+    ``location``: the folder (:data:`DEFAULT`: :func:`results_dir` at the
+    time of each call); ``None`` computes every time, as
+    ``SPMSM_CACHE=off`` does.  The result is the one ``func`` returns, or
+    the one it returned for the same key before, loaded from disk (a new
+    object: changing it changes nothing stored)."""
+    if any(p.kind is inspect.Parameter.VAR_POSITIONAL
+           for p in inspect.signature(func).parameters.values()):
+        raise TypeError(f"cannot cache {_name(func)}: it takes *args")
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        where = results_dir() if location == DEFAULT else location
+        if where is None or not enabled():
+            return func(*args, **kwargs)
+        keyed, neutral = _key_arguments(func, args, kwargs)
+        key = _key(func, keyed)
+        where = str(where)
+        with _key_lock(where, key):
+            return _memorized(func, where)(key, keyed, neutral)
+
+    wrapper.uncached = func  # type: ignore[attr-defined]
+    return wrapper  # type: ignore[return-value]
+
+
+# -- the studies the book caches ----------------------------------------------------
+# Each is the study of the same name, cached; see that function for its
+# arguments and result.
+
+table4 = cached(_tables.table4)
+table5 = cached(_tables.table5)
+table6 = cached(_tables.table6)
+schemes_metrics = cached(_tables.schemes_metrics)
+combined_cases = cached(_tables.combined_cases)
+readings = cached(_tables.readings)
+start_time_readings = cached(_tables.start_time_readings)
+iq_error_readings = cached(_tables.iq_error_readings)
+sweep = cached(_sweep.sweep)
+stability_map = cached(_stability_map.stability_map)
+optimize = cached(_optimize.optimize)
+worst_cases = cached(_worst_case.worst_cases)
+montecarlo = cached(_montecarlo.montecarlo)
+fe_inductance_study = cached(_fe_inductance.fe_inductance_study)
+run_fe = cached(_fe_study.run_fe)
+fe_sensitivity = cached(_fe_study.sensitivity)
