@@ -1,7 +1,9 @@
-"""The key findings of the book's first page, computed when the book is built.
+"""The key findings of the book's first page, in words.
 
-Nothing here is typed in: every number comes from :mod:`spmsm.studies` and
-:mod:`spmsm.paper.printed` at the time the intro notebook runs.  The
+Nothing here is typed in or computed: every number comes from
+:mod:`spmsm.studies.key_findings` (which shares the cached studies of the
+chapters) and :mod:`spmsm.paper.printed` at the time the intro notebook
+runs; this module words them, formats them and draws the figure.  The
 functions return Markdown, frames and a figure; they print nothing.
 
 * :func:`printed_audit` -- every number of Tables 4-6 beside ours;
@@ -22,19 +24,15 @@ from matplotlib.figure import Figure
 
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.paper import printed as reference
-from spmsm.paper.compare import deviation_pct
 from spmsm.report import figures as plots
 from spmsm.report.format import SCHEME_LABELS, deviation_text, label
+from spmsm.studies import cache
+from spmsm.studies import key_findings as numbers
+from spmsm.studies.budget import FULL, StudyBudget
 
 THRESHOLD_PCT = 3.0
 """A printed number is reproduced when ours is within this many % of it
 (the threshold of the Reproduction audit chapter)."""
-
-MC_SAMPLES = 2000
-"""Random plants per scheme of the Monte Carlo finding (as in the chapter
-"Beyond the paper's grid")."""
-MC_SEED = 2024
-"""Seed of the Monte Carlo finding (as in that chapter)."""
 
 _SCHEME_SHORT = {"manual": "manual", "matched": "matched", "optimized": "optimised"}
 
@@ -46,8 +44,7 @@ def printed_audit(params: Parameters = PAPER, threshold_pct: float = THRESHOLD_P
     "Table 4", "Table 5: <quantity>" or "Table 6"."""
     from spmsm.studies import tables as studies
 
-    ours = {"Table 4": studies.table4(params), "Table 5": studies.table5(params),
-            "Table 6": studies.table6(params)}
+    ours = numbers.paper_tables(params)
     printed = {"Table 4": reference.TABLE4, "Table 5": reference.TABLE5,
                "Table 6": reference.TABLE6}
     audit = plots.audit_table(ours, printed, studies.compare, threshold_pct)
@@ -85,10 +82,7 @@ def _pct(x: float) -> str:
     return f"{abs(x):.2f} %"
 
 
-def _what_reproduces(params: Parameters, audit: pd.DataFrame, t5: pd.DataFrame,
-                     threshold_pct: float) -> list[str]:
-    from spmsm.studies import tables as studies
-
+def _what_reproduces(params: Parameters, audit: pd.DataFrame, threshold_pct: float) -> list[str]:
     lines = []
     ok = audit[~audit["outside"]]
     lines.append(f"**{len(ok)} of the {len(audit)} numbers** the paper prints in Tables 4–6 are "
@@ -112,23 +106,20 @@ def _what_reproduces(params: Parameters, audit: pd.DataFrame, t5: pd.DataFrame,
                  f"±{threshold_pct:g} %, the largest deviation {_pct(big6['deviation_pct'])} "
                  f"({label(big6['quantity']).split(' (')[0]}, case {big6['row']}).")
     # the paper's comparative conclusions
-    m, c, o = (t5.loc[s] for s in ("manual", "matched", "optimized"))
-    red = {q: (1 - c[q] / m[q]) * 100 for q in ("load_drop_rpm", "recovery_time_s")}
-    red_o = {q: (1 - o[q] / c[q]) * 100 for q in ("load_drop_rpm", "recovery_time_s")}
-    holds = all(c[q] < m[q] and o[q] < c[q] for q in red)
+    c = numbers.conclusions(params)
+    red, red_o = c.matched_vs_manual_pct, c.optimized_vs_matched_pct
     lines.append(
-        ("The paper's conclusion holds: " if holds else "The paper's conclusion does not hold: ")
+        ("The paper's conclusion holds: " if c.holds else "The paper's conclusion does not hold: ")
         + f"the parameter-matched PI has a {red['load_drop_rpm']:.1f} % smaller load drop and a "
         f"{red['recovery_time_s']:.1f} % shorter recovery than the manual PI, and the locally "
         f"optimised gains take off a further {red_o['load_drop_rpm']:.1f} % and "
         f"{red_o['recovery_time_s']:.1f} %.")
-    sw = studies.sweep(params)
-    best = studies.sweep_best(sw)
-    at = (float(best["speed_scale"]), float(best["current_scale"]))
+    sw = numbers.sweep_findings(params)
+    at = (float(sw.grid_best["speed_scale"]), float(sw.grid_best["current_scale"]))
     paper_at = (reference.SWEEP_BEST["speed_scale"], reference.SWEEP_BEST["current_scale"])
     same = np.allclose(at, paper_at)
     lines.append(f"**The local sweep** (Eq. 14, Figure 11): the lowest score F on the paper's "
-                 f"{sw['speed_scale'].nunique()} × {sw['current_scale'].nunique()} grid is at "
+                 f"{sw.grid_shape[0]} × {sw.grid_shape[1]} grid is at "
                  f"speed-loop scale {at[0]:g} and current-loop scale {at[1]:g}, "
                  + ("the paper's choice." if same else
                     f"not the paper's choice ({paper_at[0]:g}, {paper_at[1]:g})."))
@@ -136,39 +127,29 @@ def _what_reproduces(params: Parameters, audit: pd.DataFrame, t5: pd.DataFrame,
 
 
 def _what_does_not(params: Parameters, audit: pd.DataFrame) -> list[str]:
-    from spmsm.studies import tables as studies
-
     lines = []
     st_rows = audit[(audit["table"] == "Table 5") & (audit["quantity"] == "start_time_s")]
-    st = studies.start_time_readings(params)
-    cols = [c for c in st.columns if c != "paper"]
-    st_dev = deviation_pct(st[cols], st[["paper"]].to_numpy())
-    fit = st_dev.abs().max()
-    best = fit.idxmin()
+    st = numbers.start_time_fit(params)
     lines.append(
         f"**Start time** (Table 5): ours is {st_rows['deviation_pct'].min():.1f} % to "
         f"{st_rows['deviation_pct'].max():.1f} % later than the paper's, for the definition the "
-        f"paper states (within the ±2 % speed band to stay). Of the readings tried, `{best}` "
-        f"matches all three printed values within {fit[best]:.3f} %"
+        f"paper states (within the ±2 % speed band to stay). Of the readings tried, `{st.best}` "
+        f"matches all three printed values within {st.best_max_abs_pct:.3f} %"
         + (": the paper evidently measured from t = 0.02 s, which its text does not say."
-           if best == "sustained_band_minus_20ms" else ".")
+           if st.best == "sustained_band_minus_20ms" else ".")
         + " See {doc}`audit`.")
     iq_rows = audit[(audit["table"] == "Table 5") & (audit["quantity"] == "iq_error_A")]
-    iq = studies.iq_error_readings(params)
-    iq_cols = [c for c in iq.columns if c != "paper"]
-    iq_dev = deviation_pct(iq[iq_cols], iq[["paper"]].to_numpy())
-    closest = iq_dev.abs().max().idxmin()
-    between = bool(((iq["steady_before_load"] < iq["paper"]) & (iq["paper"] < iq["whole_run"])).all())
+    iq = numbers.iq_error_fit(params)
     lines.append(
         f"**$i_q$ tracking error** (Table 5, Eq. 15): ours is "
         f"{deviation_text(iq_rows['deviation_pct'].min()).lstrip('×')} to "
         f"{deviation_text(iq_rows['deviation_pct'].max()).lstrip('×')} times the paper's. "
         f"Eq. 15 gives no time "
-        f"window, and none of the {len(iq_cols)} windows tried matches (the closest, "
-        f"`{closest}`, is up to {deviation_text(iq_dev[closest].abs().max())} off)"
+        f"window, and none of the {len(iq.readings)} windows tried matches (the closest, "
+        f"`{iq.best}`, is up to {deviation_text(iq.best_max_abs_pct)} off)"
         + ("; the paper's values lie between the steady state before the load and the whole "
-           "run." if between else ".")
-        + f" It enters F with weight 2, so it moves F by at most {2 * iq[iq_cols].max().max():.2f}.")
+           "run." if iq.between else ".")
+        + f" It enters F with weight 2, so it moves F by at most {iq.max_F_shift:.2f}.")
     others = audit[audit["outside"] & ~audit["quantity"].isin(["start_time_s", "iq_error_A"])]
     lines.append("No other printed number is outside the threshold." if others.empty else
                  f"{len(others)} other printed numbers are outside the threshold: "
@@ -177,50 +158,35 @@ def _what_does_not(params: Parameters, audit: pd.DataFrame) -> list[str]:
     return lines
 
 
-def _beyond(params: Parameters, mc_samples: int, mc_seed: int, paper: bool) -> list[str]:
-    from spmsm.studies import robustness
-    from spmsm.studies import tables as studies
-
+def _beyond(params: Parameters, budget: StudyBudget, paper: bool) -> list[str]:
     lines = []
-    grid = studies.sweep(params)
-    gbest = studies.sweep_best(grid)
-    wide = studies.sweep(params, speed_scales=np.round(np.arange(0.6, 3.0001, 0.1), 2),
-                         current_scales=np.round(np.arange(0.8, 4.4001, 0.2), 2))
-    wbest = studies.sweep_best(wide)
-    corner = (np.isclose(gbest["speed_scale"], grid["speed_scale"].max())
-              and np.isclose(gbest["current_scale"], grid["current_scale"].max()))
+    sw = numbers.sweep_findings(params)
+    gbest, wbest = sw.grid_best, sw.wide_best
     lines.append(
         ("The best point of the paper's grid is its corner (the largest scales of both loops): "
-         if corner else "The best point of the paper's grid is inside it; ")
+         if sw.at_corner else "The best point of the paper's grid is inside it; ")
         + f"on a wider grid the lowest F is {wbest['F']:.3f} at scales "
         f"({wbest['speed_scale']:g}, {wbest['current_scale']:g}), "
-        f"{(1 - wbest['F'] / gbest['F']) * 100:.1f} % below the grid's {gbest['F']:.3f} "
+        f"{sw.wide_below_grid_pct:.1f} % below the grid's {gbest['F']:.3f} "
         "({doc}`06_sweep`).")
-    fe = robustness.fe_inductance_study(params)
-    checks = robustness.fe_findings(fe)
-    t5 = fe.table5
-    change = [(t5.loc[(v, s), "load_drop_rpm"] / t5.loc[("paper", s), "load_drop_rpm"] - 1) * 100
-              for v in ("fe_plant", "fe_retuned") for s in ("manual", "matched", "optimized")]
-    failed = [k for k, v in checks.items() if not v]
+    fe = numbers.fe_findings(params)
+    change = fe.load_drop_change_pct
+    failed = [k for k, v in fe.claims.items() if not v]
     lines.append(
         ("**Finite-element inductances** (Table 3: " if paper else
          "**Finite-element inductances** (the paper's Maxwell-to-Table-1 ratios applied to "
          "this motor: ")
         + f"$L_d$ = {fe.Ld * 1e3:.2f} mH, $L_q$ = {fe.Lq * 1e3:.2f} mH instead of "
         f"{params.motor.Lq * 1e3:g} mH): "
-        + (f"all {len(checks)} ordering claims of Tables 5 and 6 still hold"
-           if not failed else f"{len(failed)} of {len(checks)} ordering claims fail")
+        + (f"all {len(fe.claims)} ordering claims of Tables 5 and 6 still hold"
+           if not failed else f"{len(failed)} of {len(fe.claims)} ordering claims fail")
         + f"; the load drops move by {min(change):+.1f} % to {max(change):+.1f} %.")
-    mc = robustness.montecarlo(params, samples=mc_samples, seed=mc_seed)
-    f = mc.frame
-    wide_mc = {m: f.pivot(index="sample", columns="scheme", values=m)
-               for m in ("load_drop_rpm", "recovery_time_s")}
-    share = {m: float((w["matched"] < w["manual"]).mean()) * 100 for m, w in wide_mc.items()}
-    p95 = mc.summary["schemes"]["matched"]["load_drop_rpm"]["p95"]
-    p5_manual = mc.summary["schemes"]["manual"]["load_drop_rpm"]["p5"]
+    mc = numbers.montecarlo_findings(params, budget)
+    share = mc.matched_better_pct
+    p95, p5_manual = mc.matched_p95_drop_rpm, mc.manual_p5_drop_rpm
     lines.append(
-        f"**Monte Carlo** ({mc_samples} random plants of the paper's perturbation box, seed "
-        f"{mc_seed}): the matched PI has the smaller load drop on {share['load_drop_rpm']:.1f} % "
+        f"**Monte Carlo** ({mc.samples} random plants of the paper's perturbation box, seed "
+        f"{mc.seed}): the matched PI has the smaller load drop on {share['load_drop_rpm']:.1f} % "
         f"of the plants and the shorter recovery on {share['recovery_time_s']:.1f} %; its 95th "
         f"percentile load drop, {p95:.1f} r/min, is "
         + ("below" if p95 < p5_manual else "not below")
@@ -232,33 +198,29 @@ def _beyond(params: Parameters, mc_samples: int, mc_seed: int, paper: bool) -> l
 
 
 def key_findings(params: Parameters = PAPER, paper: bool = True,
-                 threshold_pct: float = THRESHOLD_PCT, mc_samples: int = MC_SAMPLES,
-                 mc_seed: int = MC_SEED) -> dict[str, Any]:
+                 threshold_pct: float = THRESHOLD_PCT, budget: StudyBudget = FULL
+                 ) -> dict[str, Any]:
     """The key findings as Markdown bullet lists: ``reproduces``,
     ``does_not`` (both empty when ``paper`` is false: the printed tables
-    describe the paper's motor only), ``beyond``; and ``audit`` and
-    ``summary`` (frames of :func:`printed_audit` and
-    :func:`reproduction_summary`, ``None`` when ``paper`` is false)."""
-    from spmsm.studies import tables as studies
-
+    describe the paper's motor only), ``beyond`` (its Monte Carlo at
+    ``budget``, chapter 07's); and ``audit`` and ``summary`` (frames of
+    :func:`printed_audit` and :func:`reproduction_summary`, ``None`` when
+    ``paper`` is false)."""
     out: dict[str, Any] = {"reproduces": "", "does_not": "", "audit": None, "summary": None}
     if paper:
         audit = printed_audit(params, threshold_pct)
-        t5 = studies.table5(params)
         out["audit"] = audit
         out["summary"] = reproduction_summary(audit, threshold_pct)
-        out["reproduces"] = _bullets(_what_reproduces(params, audit, t5, threshold_pct))
+        out["reproduces"] = _bullets(_what_reproduces(params, audit, threshold_pct))
         out["does_not"] = _bullets(_what_does_not(params, audit))
-    out["beyond"] = _bullets(_beyond(params, mc_samples, mc_seed, paper))
+    out["beyond"] = _bullets(_beyond(params, budget, paper))
     return out
 
 
 def motor_summary(params: Parameters) -> str:
     """For a motor that is not the paper's: what the nominal test gives
     (Markdown), from :func:`spmsm.studies.tables.table5`."""
-    from spmsm.studies import tables as studies
-
-    t5 = studies.table5(params)
+    t5 = cache.table5(params)
     parts = []
     for s in ("manual", "matched", "optimized"):
         r = t5.loc[s]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import numpy as np
 import pandas as pd
 
 from spmsm.control import tuning
@@ -16,6 +17,11 @@ from spmsm.sim.batch import simulate_batch
 SWEEP_COLUMNS = ("speed_scale", "current_scale", "Kpi", "Kii", "Kpw", "Kiw",
                  "overshoot_pct", "load_drop_rpm", "recovery_time_s",
                  "iq_error_A", "F")
+
+WIDE_SPEED_SCALES: tuple[float, ...] = tuple(float(a) for a in np.round(np.arange(0.6, 3.0001, 0.1), 2))
+"""Speed-loop scales of the wider sweep (chapter 06, the key findings): 0.6-3.0 by 0.1."""
+WIDE_CURRENT_SCALES: tuple[float, ...] = tuple(float(b) for b in np.round(np.arange(0.8, 4.4001, 0.2), 2))
+"""Current-loop scales of the wider sweep: 0.8-4.4 by 0.2."""
 
 
 def sweep(params: Parameters = PAPER,

@@ -1,0 +1,99 @@
+"""How large the book's searches are: the study budget.
+
+Chapter 07 ("Beyond the paper's grid") and the key findings of the intro run
+a stability map, an optimiser, worst-case searches and a Monte Carlo whose
+sizes are a choice, not a result.  :data:`FULL` is the book's; :data:`REDUCED`
+is a quick look (a user's first run of the book with another motor, the
+tests), and a chapter computed with it says so on its page.  The notebooks
+take the budget by name from their parameter ``study_budget``
+(``python -m spmsm book --budget reduced``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from spmsm.model.parameters import ParameterError
+
+
+@dataclass(frozen=True)
+class StudyBudget:
+    """Sizes of the searches of chapter 07 and the key findings (counts)."""
+
+    name: str
+    map_speed_points: int = 50
+    """Speed-loop scales of the stability map, 0.2-4 evenly spaced."""
+    map_current_points: int = 40
+    """Current-loop scales of the stability map, 0.4-3 evenly spaced."""
+    opt_popsize: int = 5
+    """Differential evolution: population, members per variable."""
+    opt_maxiter: int = 8
+    """Differential evolution: generations at most."""
+    opt_polish_evals: int = 60
+    """Nelder-Mead polish: simulations at most."""
+    opt_coarse_speed: int = 8
+    """Coarse start map of the optimiser: speed scales."""
+    opt_coarse_current: int = 6
+    """Coarse start map of the optimiser: current scales."""
+    opt_seed: int = 1
+    """Seed of the optimiser."""
+    worst_points: int = 5
+    """Worst-case search: grid points per axis of the perturbation box."""
+    worst_starts: int = 3
+    """Worst-case search: refinements started from the worst grid points."""
+    worst_rounds: int = 4
+    """Worst-case search: refinement rounds."""
+    mc_samples: int = 2000
+    """Monte Carlo: random plants per scheme."""
+    mc_seed: int = 2024
+    """Monte Carlo: seed of the draw."""
+
+    @property
+    def reduced(self) -> bool:
+        """True for any budget but the book's own (:data:`FULL`)."""
+        return self != FULL
+
+    def optimizer(self) -> dict:
+        """The keyword arguments of :func:`spmsm.studies.optimize.optimize`."""
+        return dict(seed=self.opt_seed, popsize=self.opt_popsize, maxiter=self.opt_maxiter,
+                    polish_evals=self.opt_polish_evals,
+                    coarse=(self.opt_coarse_speed, self.opt_coarse_current))
+
+    def worst_case(self) -> dict:
+        """The keyword arguments of :func:`spmsm.studies.worst_case.worst_cases`."""
+        return dict(points=self.worst_points, starts=self.worst_starts,
+                    rounds=self.worst_rounds)
+
+    def describe(self) -> str:
+        """The sizes in words, for the note on a page computed with it."""
+        return (f"a stability map of {self.map_speed_points} × {self.map_current_points} "
+                f"points, differential evolution with {self.opt_popsize} members per "
+                f"variable for at most {self.opt_maxiter} generations and "
+                f"{self.opt_polish_evals} polishing simulations, worst-case grids of "
+                f"{self.worst_points} points per axis refined {self.worst_rounds} times, "
+                f"and {self.mc_samples} Monte Carlo plants")
+
+
+FULL = StudyBudget("full")
+"""The book's budget: the numbers of the committed chapters."""
+
+REDUCED = StudyBudget("reduced", map_speed_points=12, map_current_points=10,
+                      opt_popsize=3, opt_maxiter=2, opt_polish_evals=10,
+                      opt_coarse_speed=4, opt_coarse_current=3,
+                      worst_points=3, worst_starts=1, worst_rounds=1, mc_samples=200)
+"""A quick look, about a tenth of the work: coarser map, shorter searches,
+fewer random plants.  Its numbers are those of smaller searches, not the
+book's."""
+
+BUDGETS = {b.name: b for b in (FULL, REDUCED)}
+"""The budgets by name."""
+
+
+def budget(name: str) -> StudyBudget:
+    """The budget called ``name`` (:data:`BUDGETS`); a one-line
+    :class:`~spmsm.model.parameters.ParameterError` for another name."""
+    try:
+        return BUDGETS[name]
+    except (KeyError, TypeError):
+        raise ParameterError(f"parameter 'study_budget' must be one of "
+                             f"{', '.join(BUDGETS)} (got {name!r})") from None
