@@ -94,8 +94,17 @@ def compiled_modules(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     end (a compiled function inlines functions and freezes constants of any
     module it reaches).  Sorted by name."""
     known = _modules(package_dir)
-    graph = {name: _imports(path, known) for name, path in known.items()}
-    roots = [name for name, deps in graph.items() if COMPILER_MODULE in deps]
+    graph: dict[str, set[str]] = {}
+
+    def imports(name: str) -> set[str]:
+        if name not in graph:
+            graph[name] = _imports(known[name], known)
+        return graph[name]
+
+    # parse only the files that name the compiler module, and what they reach
+    roots = [name for name, path in known.items()
+             if COMPILER_MODULE in path.read_text(encoding="utf-8")
+             and COMPILER_MODULE in imports(name)]
     seen: set[str] = set()
     todo = list(roots)
     while todo:
@@ -103,7 +112,7 @@ def compiled_modules(package_dir: Path = PACKAGE_DIR) -> list[Path]:
         if name in seen:
             continue
         seen.add(name)
-        todo.extend(graph[name] - seen)
+        todo.extend(imports(name) - seen)
     return [known[n] for n in sorted(seen)]
 
 

@@ -1,0 +1,112 @@
+"""The compiled kernel's cache cannot go stale (spmsm.model.jit).
+
+numba keys a cached function on its own source file only; the kernel inlines
+the plant, the PI, the inverter and more.  Here a temporary copy of the
+package is run in a fresh process three times: unchanged (it must load the
+machine code the checkout compiled: same content, same key), with one
+constant of ``model/plant.py`` edited and ``sim/kernel.py`` untouched (it
+must compile anew and give another result), and restored (the first result
+again, from the cache).  Cost: one cold compile of the kernel, about 35 s
+of one core.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from spmsm.model import caching
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PROBE = """
+import json
+from spmsm.model.jit import kernel_cache_dir
+from spmsm.model.parameters import PAPER
+from spmsm.sim import kernel
+from spmsm.sim.run import simulate
+run = simulate(PAPER)
+stats = kernel.run_batch.stats
+print(json.dumps({"load_drop_rpm": run.metrics["load_drop_rpm"],
+                  "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values()),
+                  "cache_dir": str(kernel_cache_dir())}))
+"""
+
+TORQUE = "return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)"
+"""The line of Eq. 7 in model/plant.py that the test edits."""
+
+
+def _probe(root: Path) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = str(root)
+    out = subprocess.run([sys.executable, "-c", PROBE], cwd=root, env=env, text=True,
+                         capture_output=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def package_copy(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("copy")
+    shutil.copytree(ROOT / "spmsm", root / "spmsm",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    return root
+
+
+def test_an_edit_of_the_plant_recompiles_the_kernel(package_copy: Path) -> None:
+    from spmsm.model.parameters import PAPER
+    from spmsm.sim.run import simulate
+    here = simulate(PAPER).metrics["load_drop_rpm"]        # the checkout's kernel is compiled
+
+    same = _probe(package_copy)
+    assert same["load_drop_rpm"] == here
+    assert same["hits"] >= 1 and same["misses"] == 0        # the checkout's machine code
+
+    plant = package_copy / "spmsm" / "model" / "plant.py"
+    text = plant.read_text(encoding="utf-8")
+    assert text.count(TORQUE) == 1
+    plant.write_text(text.replace(TORQUE, TORQUE.replace("1.5 *", "1.25 *")), encoding="utf-8")
+    kernel = (package_copy / "spmsm" / "sim" / "kernel.py").read_bytes()
+    try:
+        edited = _probe(package_copy)
+    finally:
+        plant.write_text(text, encoding="utf-8")
+    assert kernel == (ROOT / "spmsm" / "sim" / "kernel.py").read_bytes()   # not touched
+    assert edited["misses"] >= 1 and edited["hits"] == 0     # compiled anew
+    assert edited["cache_dir"] != same["cache_dir"]
+    # 5/6 of the torque per ampere: the load drop grows (by about 20 %)
+    assert edited["load_drop_rpm"] > 1.1 * here
+
+    restored = _probe(package_copy)
+    assert restored["load_drop_rpm"] == here and restored["misses"] == 0
+    shutil.rmtree(edited["cache_dir"], ignore_errors=True)  # the edited kernel is nobody's
+
+
+def test_the_key_covers_every_module_compiled_code_reaches() -> None:
+    """The hashed modules are the kernel's whole import closure (so the
+    plant, the PI, the inverter, the metrics, the oscillation test, the
+    statuses, the frames and the option tables), and nothing of the layers
+    above (a change there must not cost a recompile)."""
+    names = {str(p.relative_to(caching.PACKAGE_DIR)) for p in caching.compiled_modules()}
+    for module in ("sim/kernel.py", "model/plant.py", "control/pi.py", "sim/inverter.py",
+                   "sim/metrics.py", "sim/oscillation.py", "sim/status.py", "model/frames.py",
+                   "model/options.py", "sim/layout.py", "model/jit.py"):
+        assert module in names, module
+    assert not {n for n in names if n.startswith(("studies/", "report/", "cli/", "fe/"))}
+    assert "sim/run.py" not in names and "__init__.py" not in names
+    import spmsm.sim.kernel as kernel
+    reached = {Path(m.__file__).resolve().relative_to(caching.PACKAGE_DIR).as_posix()
+               for m in map(sys.modules.get, sorted(sys.modules))
+               if m is not None and getattr(m, "__file__", None)
+               and m.__name__.startswith("spmsm.")
+               and any(getattr(kernel, n, None) is m or getattr(getattr(kernel, n, None),
+                                                                "__module__", None) == m.__name__
+                       for n in dir(kernel))}
+    assert reached <= names, reached - names
