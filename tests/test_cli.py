@@ -109,7 +109,7 @@ def test_unstable_gains_are_marked_in_every_output(tmp_path):
 
 
 def test_bench_prints_json():
-    r = spmsm("bench", "--batch", "20", "--repeats", "2")
+    r = spmsm("bench", "--batch", "20", "--repeats", "2", "--no-compile-times")
     assert r.returncode == 0, r.stderr
     b = json.loads(r.stdout.splitlines()[-1])
     assert b["batch_scenarios"] == 20 and b["single_run_s"] > 0 and b["steps_per_run"] == 30000

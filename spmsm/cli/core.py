@@ -4,26 +4,30 @@ from __future__ import annotations
 
 import argparse
 import math
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
                               mark_undefined, output_path, params_from_args, scale_from_args,
                               scales, to_json, whole_number, write_all)
-from spmsm.control.tuning import Gains
 from spmsm.model.parameter_files import parse_assignment
-from spmsm.model.parameters import Parameters
-from spmsm.paper import inputs
-from spmsm.sim import status
-from spmsm.sim.run import JSON_METRICS, TABLE5_METRICS, TRACE_COLUMNS, check_perturbation, simulate
-from spmsm.studies import schemes
-from spmsm.studies import tables as studies
+from spmsm.paper.inputs import SCHEMES
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from spmsm.control.tuning import Gains
+    from spmsm.model.parameters import Parameters
+
+# the simulation and study layers (numba, pandas, scipy) are imported inside
+# the commands, so that the command line starts without them
 
 SWEEP_MARGINS = ("pm_current_deg", "pm_speed_deg", "gm_current_dB", "gm_speed_dB")
 """Discrete-time margins of both loops that ``sweep`` adds to each point."""
 
 
 def _gains(args, params: Parameters) -> Gains:
+    from spmsm.control.tuning import Gains
+    from spmsm.studies import schemes
     if args.gains is None:
         return schemes.scheme(args.scheme, params)
     parts = args.gains.split(",")
@@ -46,12 +50,15 @@ def _gains(args, params: Parameters) -> Gains:
 
 def metrics_json(metrics: dict) -> str:
     """The JSON line of ``simulate``: :data:`spmsm.sim.run.JSON_METRICS` and ``stable``."""
+    from spmsm.sim import status
+    from spmsm.sim.run import JSON_METRICS
     out = {k: metrics[k] for k in JSON_METRICS}
     out["stable"] = metrics["status"] != status.UNSTABLE
     return to_json(out)
 
 
 def sweep_csv(sw: pd.DataFrame, extra=()) -> pd.DataFrame:
+    from spmsm.studies import tables as studies
     metric_cols = ["overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F"]
     out = mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable",
                                                          "status", *extra]]
@@ -64,6 +71,8 @@ def sweep_csv(sw: pd.DataFrame, extra=()) -> pd.DataFrame:
 def cmd_tables(args) -> int:
     out = output_path(args.out, kind="dir")
     params = params_from_args(args)
+    from spmsm.sim.run import TABLE5_METRICS
+    from spmsm.studies import tables as studies
     t4 = studies.table4(params)
     t5 = studies.table5(params)
     t5_csv = mark_undefined(t5, TABLE5_METRICS, t5["status"])[list(TABLE5_METRICS)]
@@ -81,6 +90,7 @@ def cmd_tables(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from spmsm.paper import inputs
     out = output_path(args.out)
     speed = scales(args.speed_scales, "--speed-scales") if args.speed_scales else \
         inputs.SWEEP_SPEED_SCALES
@@ -88,6 +98,10 @@ def cmd_sweep(args) -> int:
         inputs.SWEEP_CURRENT_SCALES
     scale = scale_from_args(args)
     params = params_from_args(args)
+    import pandas as pd
+
+    from spmsm.sim import status
+    from spmsm.studies import tables as studies
     sw = studies.sweep(params, speed, current, **scale)
     from spmsm.studies.stability_map import margin_map
     margins = margin_map(params, speed, current)      # discrete-time loop margins
@@ -107,6 +121,7 @@ def cmd_sweep(args) -> int:
 def cmd_simulate(args) -> int:
     out = output_path(args.out)
     params = params_from_args(args)
+    from spmsm.sim.run import TRACE_COLUMNS, check_perturbation, simulate
     gains = _gains(args, params)
     perturb = check_perturbation(dict(parse_assignment(s) for s in args.perturb))
     run = simulate(params, gains, perturb)
@@ -119,7 +134,7 @@ def cmd_bench(args) -> int:
     from spmsm.sim.bench import run_benchmark
     batch = whole_number(args.batch, "--batch", 1)
     repeats = whole_number(args.repeats, "--repeats", 1)
-    print(to_json(run_benchmark(n_batch=batch, repeats=repeats)))
+    print(to_json(run_benchmark(n_batch=batch, repeats=repeats, compile=args.compile_times)))
     return 0
 
 
@@ -132,7 +147,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("simulate", help="one run: time series CSV, metrics as JSON")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--scheme", choices=schemes.SCHEMES)
+    g.add_argument("--scheme", choices=SCHEMES)
     g.add_argument("--gains", metavar="Kpi,Kii,Kpw,Kiw")
     add_params_args(p)
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=FACTOR",
@@ -153,4 +168,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="speed of one run and of a batch, as JSON")
     p.add_argument("--batch", default="1000", metavar="N", help="scenarios in the batch (1000)")
     p.add_argument("--repeats", default="20", metavar="N", help="timed single runs (20)")
+    p.add_argument("--compile-times", action=argparse.BooleanOptionalAction, default=True,
+                   help="also time the kernel's cold compile and warm load in fresh "
+                        "processes (about 40 s; default: yes)")
     p.set_defaults(func=cmd_bench)

@@ -5,15 +5,23 @@ kernel is compiled and warm (median of ``repeats``), with and without the
 time series kept, and the throughput of a batch of ``n_batch`` scenarios
 (gain sets of the paper's sweep times plant perturbations) in
 scenario-steps per second; then the same for the switching inverter, with
-the ratios to the average model measured in the same run.  Numbers only: the project never enforces them in
-a test, since these machines are shared and their timings noisy.
+the ratios to the average model measured in the same run.  And, in fresh
+processes (:func:`compile_times`), what the compiled cache
+(:mod:`spmsm.model.jit`) saves: the first run of a process with an empty
+cache (numba compiles the kernel) against the first run with the cache
+(numba loads it).  Numbers only: the project never enforces them in a test,
+since these machines are shared and their timings noisy.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -54,10 +62,47 @@ def _batch_time(params, rows) -> float:
     return time.perf_counter() - t0
 
 
-def run_benchmark(n_batch: int = 1000, repeats: int = 20) -> dict:
+_FIRST_RUN = """
+import json, time
+t0 = time.perf_counter()
+from spmsm.model.parameters import PAPER
+from spmsm.sim.run import simulate
+t1 = time.perf_counter()
+simulate(PAPER)
+t2 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1}))
+"""
+
+
+def _first_run(cache_dir: str) -> dict:
+    """Import time and first nominal run of a fresh process whose spmsm
+    cache folder is ``cache_dir``."""
+    env = dict(os.environ, SPMSM_CACHE_DIR=cache_dir)
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", _FIRST_RUN], env=env, capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compile_times() -> dict:
+    """The first run of a fresh process with an empty cache folder (numba
+    compiles the kernel: ``kernel_cold_compile_s``) and then with that
+    folder filled (numba loads the machine code: ``kernel_warm_load_s``),
+    each without the imports (``import_s``, from the warm process)."""
+    with tempfile.TemporaryDirectory(prefix="spmsm-bench-") as folder:
+        cold = _first_run(folder)
+        warm = _first_run(folder)
+    return {"kernel_cold_compile_s": cold["first_run_s"],
+            "kernel_warm_load_s": warm["first_run_s"],
+            "import_s": warm["import_s"]}
+
+
+def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) -> dict:
     """Times of the average model (the paper's), then of the switching
     inverter (``inverter=switching``, 10 kHz, 2 us dead time) on a quarter of
-    the batch, and their ratios measured in this one run."""
+    the batch, and their ratios measured in this one run; with ``compile``,
+    the cold compile and warm load of :func:`compile_times` too (about 40 s
+    more)."""
     params = PAPER
     gains = tuning.matched(params)
     simulate(params, gains)                                   # compile / load cache
@@ -79,7 +124,7 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20) -> dict:
     t_sw_batch = _batch_time(sw, _batch_rows(sw, gains, n_sw))
     throughput = n_batch * steps / t_batch
     sw_throughput = n_sw * steps / t_sw_batch
-    return {
+    out = {
         "single_run_s": single,
         "single_run_metrics_only_s": metrics_only,
         "steps_per_run": steps,
@@ -96,3 +141,6 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20) -> dict:
         "threads": int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)),
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
+    if compile:
+        out.update(compile_times())
+    return out
