@@ -27,16 +27,24 @@ The package is layered, each layer importing only those below it:
 * :mod:`spmsm.cli` — ``python -m spmsm``.
 """
 
-from spmsm.control.tuning import Gains, manual, matched
-from spmsm.model.parameter_files import load_parameters
-from spmsm.model.parameters import (PAPER, Inverter, ManualGains, Motor, ParameterError,
-                                    Parameters, Reading, Scenario, Timing)
-from spmsm.sim.batch import simulate_batch
-from spmsm.sim.run import Run, simulate
-from spmsm.sim.status import STATUSES
-from spmsm.studies.schemes import SCHEMES, optimized, scheme, schemes
-from spmsm.studies.sweep import sweep, sweep_best
-from spmsm.studies.tables import table4, table5, table6
+import importlib
+from typing import Any
+
+_API: dict[str, str] = {
+    **dict.fromkeys(("Motor", "Timing", "Scenario", "Reading", "ManualGains", "Inverter",
+                     "Parameters", "PAPER", "ParameterError"), "spmsm.model.parameters"),
+    "load_parameters": "spmsm.model.parameter_files",
+    **dict.fromkeys(("Gains", "matched", "manual"), "spmsm.control.tuning"),
+    **dict.fromkeys(("optimized", "scheme", "schemes", "SCHEMES"), "spmsm.studies.schemes"),
+    **dict.fromkeys(("simulate", "Run"), "spmsm.sim.run"),
+    "simulate_batch": "spmsm.sim.batch",
+    "STATUSES": "spmsm.sim.status",
+    **dict.fromkeys(("sweep", "sweep_best"), "spmsm.studies.sweep"),
+    **dict.fromkeys(("table4", "table5", "table6"), "spmsm.studies.tables"),
+}
+"""Each public name and the module it comes from.  They are imported on
+first use (PEP 562), so that ``python -m spmsm --help`` or a one-line
+parameter error does not wait for numba, pandas and scipy."""
 
 __version__ = "0.1.0"
 
@@ -47,3 +55,15 @@ __all__ = [
     "simulate", "simulate_batch", "Run", "STATUSES",
     "sweep", "sweep_best", "table4", "table5", "table6",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'spmsm' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

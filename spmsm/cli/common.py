@@ -17,15 +17,20 @@ import os
 import socket
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 from urllib.parse import urlsplit
 
-import numpy as np
-import pandas as pd
-
 from spmsm.model.parameter_files import load_parameters, parse_assignment
-from spmsm.model.parameters import Parameters
-from spmsm.sim import status
+
+if TYPE_CHECKING:
+    import numpy as np
+    import pandas as pd
+
+    from spmsm.model.parameters import Parameters
+
+# numpy, pandas and the simulation layers are imported inside the functions
+# that use them: every command module imports this one, and the command line
+# must start (``--help``, a one-line error) without loading them.
 
 
 class UsageError(Exception):
@@ -121,6 +126,7 @@ def whole_number(text: str, option: str, minimum: int) -> int:
 
 def scales(text: str, option: str) -> np.ndarray:
     """``START:STOP:N`` as N evenly spaced positive scales."""
+    import numpy as np
     parts = text.split(":")
     try:
         if len(parts) != 3:
@@ -207,6 +213,7 @@ def json_writer(doc: Any) -> Callable[[Path], None]:
 def json_ready(value: Any) -> Any:
     """JSON-safe copy: NaN and inf become None, numpy scalars plain numbers,
     recursively through dicts, lists and tuples."""
+    import numpy as np
     if isinstance(value, dict):
         return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -227,6 +234,7 @@ def mark_undefined(df: pd.DataFrame, columns: Sequence[str], statuses: pd.Series
     """Metric cells that are undefined (NaN) carry the run's status instead
     (``unstable``, ``not_settled``, ``not_reached``), so that no table holds a
     bare NaN; an undefined cell of a valid run says ``undefined``."""
+    from spmsm.sim import status
     out = df.copy()
     for col in columns:
         mask = out[col].isna()

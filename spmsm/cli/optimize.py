@@ -27,13 +27,12 @@ from __future__ import annotations
 
 import time
 
-import pandas as pd
-
 from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_writer,
                               json_writer, mark_undefined, output_path, params_from_args,
                               scale_from_args, scales, to_json, whole_number, write_all)
-from spmsm.sim import status
-from spmsm.studies.sweep import SWEEP_COLUMNS
+
+# the study layers (numba, python-control, scipy, pandas) are imported inside
+# the commands, so that the command line starts without them
 
 DEFAULT_SPEED_SCALES = "0.2:4:50"
 DEFAULT_CURRENT_SCALES = "0.4:3:40"
@@ -46,6 +45,7 @@ def map_columns() -> tuple[tuple[str, ...], tuple[str, ...]]:
     (The study modules load python-control and scipy: imported on use, so
     that the other commands start quickly.)"""
     from spmsm.studies.stability_map import EXTRA_METRICS, MARGIN_COLUMNS
+    from spmsm.studies.sweep import SWEEP_COLUMNS
     columns = (*SWEEP_COLUMNS, "stable", "status", *EXTRA_METRICS, *MARGIN_COLUMNS)
     undefined = ("overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F",
                  *EXTRA_METRICS, "pm_current_deg", "wc_current_rad_s", "pm_speed_deg",
@@ -54,15 +54,16 @@ def map_columns() -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 
 def cmd_map(args) -> int:
-    from spmsm.studies import optimize as opt
-    from spmsm.studies.stability_map import stability_map, summary
-    columns, undefined = map_columns()
     out = output_path(args.out)
     pareto_out = output_path(args.pareto, "--pareto") if args.pareto else None
     speed = scales(args.speed_scales, "--speed-scales")
     current = scales(args.current_scales, "--current-scales")
     scale = scale_from_args(args)
     params = params_from_args(args)
+    from spmsm.sim import status
+    from spmsm.studies import optimize as opt
+    from spmsm.studies.stability_map import stability_map, summary
+    columns, undefined = map_columns()
     t0 = time.perf_counter()
     df = stability_map(params, speed, current, **scale)
     seconds = time.perf_counter() - t0
@@ -82,8 +83,11 @@ def cmd_map(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    from spmsm.studies import optimize as opt
     out = output_path(args.out)
+    params = params_from_args(args)
+    import pandas as pd
+
+    from spmsm.studies import optimize as opt
     try:
         opt.check_objective(args.objective)
     except ValueError as exc:
@@ -94,7 +98,6 @@ def cmd_optimize(args) -> int:
     seed = whole_number(args.seed, "--seed", 0)
     constraints = constraints_from_args(args)
     scale = scale_from_args(args)
-    params = params_from_args(args)
     result = opt.optimize(params, args.objective, seed=seed, popsize=popsize, maxiter=maxiter,
                           polish_evals=polish, constraints=constraints, **scale)
     rep = opt.report(result, params)

@@ -11,11 +11,13 @@ from __future__ import annotations
 import argparse
 import time
 
-from spmsm.studies import robustness, schemes
 from spmsm.cli.common import (add_params_args, add_scale_args, csv_writer, json_writer,
                               mark_undefined, output_path, params_from_args, scale_from_args,
                               to_json, whole_number, write_all)
-from spmsm.sim.run import TABLE5_METRICS
+from spmsm.paper.inputs import SCHEMES
+
+# the study layers are imported inside the commands, so that the command line
+# starts without numba, scipy and pandas
 
 
 # -- commands ------------------------------------------------------------------------
@@ -23,6 +25,7 @@ def cmd_worst_case(args) -> int:
     out = output_path(args.out)
     scale = scale_from_args(args)
     params = params_from_args(args)
+    from spmsm.studies import robustness, schemes
     found = robustness.worst_cases(params, args.scheme, robustness.OBJECTIVES, **scale)
     first = next(iter(found.values()))
     doc = {
@@ -42,8 +45,11 @@ def cmd_worst_case(args) -> int:
     return 0
 
 
-MC_COLUMNS = ("sample", "scheme", *robustness.PAPER_BOX.names, "status",
-              *robustness.METRIC_COLUMNS)
+def mc_columns() -> tuple[str, ...]:
+    """The columns of the Monte Carlo CSV."""
+    from spmsm.studies import robustness
+    return ("sample", "scheme", *robustness.PAPER_BOX.names, "status",
+            *robustness.METRIC_COLUMNS)
 
 
 def cmd_montecarlo(args) -> int:
@@ -52,11 +58,12 @@ def cmd_montecarlo(args) -> int:
     seed = whole_number(args.seed, "--seed", 0)
     scale = scale_from_args(args)
     params = params_from_args(args)
+    from spmsm.studies import robustness
     t0 = time.perf_counter()
     mc = robustness.montecarlo(params, samples, seed, **scale)
     wall = time.perf_counter() - t0
     frame = mark_undefined(mc.frame, robustness.METRIC_COLUMNS, mc.frame["status"])
-    write_all({out: csv_writer(frame[list(MC_COLUMNS)], index=False)})
+    write_all({out: csv_writer(frame[list(mc_columns())], index=False)})
     summary = dict(mc.summary)
     summary["wall_time_s"] = round(wall, 3)
     print(to_json(summary))
@@ -66,6 +73,8 @@ def cmd_montecarlo(args) -> int:
 def cmd_fe_inductance(args) -> int:
     out = output_path(args.out, kind="dir")
     params = params_from_args(args)
+    from spmsm.sim.run import TABLE5_METRICS
+    from spmsm.studies import robustness
     study = robustness.fe_inductance_study(params)
     files = {}
     for variant in robustness.FE_VARIANTS:
@@ -92,7 +101,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the three commands to ``python -m spmsm``."""
     p = subparsers.add_parser(
         "worst-case", help="worst plant in the paper's perturbation box, for one scheme (JSON)")
-    p.add_argument("--scheme", required=True, choices=schemes.SCHEMES)
+    p.add_argument("--scheme", required=True, choices=SCHEMES)
     add_params_args(p)
     add_scale_args(p)
     p.add_argument("--out", required=True, metavar="worst.json")

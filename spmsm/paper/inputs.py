@@ -9,6 +9,10 @@ Plain numbers only: the layers above turn them into their own types.
 
 from __future__ import annotations
 
+SCHEMES: tuple[str, ...] = ("manual", "matched", "optimized")
+"""The three PI schemes of Table 4: the manual baseline, parameter matching
+(Eq. 13 and the speed rule), and matching with the local optimisation."""
+
 MANUAL_GAINS: dict[str, float] = {"Kpi": 20.0, "Kii": 6000.0, "Kpw": 0.35, "Kiw": 60.0}
 """Table 4's manual baseline for the paper's motor, "empirical gains for
 stable operation": Kpi V/A, Kii V/(A s), Kpw A s/rad, Kiw A/rad."""

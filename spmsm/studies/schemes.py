@@ -25,7 +25,7 @@ from spmsm.paper import inputs
 from spmsm.sim import status
 from spmsm.studies.sweep import sweep, sweep_best
 
-SCHEMES: tuple[str, ...] = ("manual", "matched", "optimized")
+SCHEMES: tuple[str, ...] = inputs.SCHEMES
 """The schemes of Table 4, in its order."""
 
 
