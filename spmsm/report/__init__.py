@@ -1,1 +1,9 @@
-"""report"""
+"""The report: what the book shows and how it is built.  Nothing here
+computes a study; it formats what :mod:`spmsm.studies` returns.
+
+* :mod:`~spmsm.report.format` -- labels, rounding, the tables as shown;
+* :mod:`~spmsm.report.figures` -- the book's figure style, and the figures of
+  each chapter (``figures_*``);
+* :mod:`~spmsm.report.findings` -- the wording of the intro's key findings;
+* :mod:`~spmsm.report.book` -- executing the notebooks and building the HTML.
+"""
