@@ -1,4 +1,11 @@
-"""The command line, as a user runs it: outputs, and every bad-input rule."""
+"""The command line, as a user runs it: outputs, and every bad-input rule.
+
+The commands run in this process (:func:`conftest.run_cli`: the same parser,
+checks, exit status and files); the tests marked "a new process" start
+``python -m spmsm`` as a user does, for what only a process shows: the exit
+status and the one line on the real stderr, and the import of the package
+from its entry point.
+"""
 
 import json
 import os
@@ -9,10 +16,18 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from conftest import run_cli
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def spmsm(*args, cwd=None):
+    """``python -m spmsm *args`` in this process."""
+    return run_cli(*args, cwd=cwd or ROOT)
+
+
+def spmsm_process(*args, cwd=None):
+    """``python -m spmsm *args`` in a new process."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "spmsm", *args], capture_output=True,
                           text=True, cwd=cwd or ROOT, env=env, timeout=300)
@@ -47,9 +62,10 @@ def test_tables_files_and_columns(tables):
     assert len(pd.read_csv(tables / "sweep.csv")) == 45
 
 
-def test_simulate_writes_the_trace_and_prints_metrics(tmp_path):
+@pytest.mark.parametrize("runner", [spmsm, spmsm_process], ids=["in process", "a new process"])
+def test_simulate_writes_the_trace_and_prints_metrics(tmp_path, runner):
     out = tmp_path / "run.csv"
-    r = spmsm("simulate", "--scheme", "matched", "--out", str(out))
+    r = runner("simulate", "--scheme", "matched", "--out", str(out))
     assert r.returncode == 0, r.stderr
     metrics = json.loads(r.stdout.strip().splitlines()[-1])
     # the matched scheme touches the voltage limit for one current sample at the load step
@@ -150,6 +166,31 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, extra, message):
     assert len(lines) == 1 and message in lines[0], r.stderr
     assert "Traceback" not in r.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+PROCESS_BAD = [(["simulate", "--scheme", "matched", "--set", "Rs=-1", "--out", "X"],
+                "'Rs' must be positive"),
+               (["simulate", "--gains", "1,2,3", "--out", "X"], "four numbers"),
+               (["tables", "-f", "twice.yaml", "--out", "D"], "parameter 'Rs' is set twice"),
+               (["frobnicate"], "invalid choice")]
+"""Bad input as a user meets it, in a new process: a parameter, an option,
+a parameter file, a command (each rule is checked in this process below and
+in test_parameters.py)."""
+
+
+@pytest.mark.parametrize("args, message", PROCESS_BAD, ids=[a[0] + " " + m for a, m in PROCESS_BAD])
+def test_bad_input_in_a_new_process_is_one_line_and_exit_2(tmp_path, args, message):
+    (tmp_path / "twice.yaml").write_text("Rs: 1\nRs: 2\n")
+    r = spmsm_process(*args, cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["twice.yaml"]
+
+
+def test_help_in_a_new_process():
+    r = spmsm_process("--help")
+    assert r.returncode == 0 and "simulate" in r.stdout and r.stderr == ""
 
 
 @pytest.mark.parametrize("args, message", [

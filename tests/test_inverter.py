@@ -3,8 +3,6 @@ checks against the definitions of PWM, dead time and the energy balance, and
 its convergence to the paper's average model."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -173,12 +171,10 @@ def test_switching_model_converges_to_the_average_model():
     ("t_dead=-1e-6", "t_dead"),
     ("dead_time_comp=full", "dead_time_comp"),
 ])
-def test_bad_inverter_settings_exit_2_with_one_line(tmp_path, setting, fragment):
+def test_bad_inverter_settings_exit_2_with_one_line(tmp_path, cli, setting, fragment):
     out = tmp_path / "run.csv"
-    proc = subprocess.run([sys.executable, "-m", "spmsm", "simulate", "--scheme", "matched",
-                           "--set", "inverter=switching",
-                           "--set", setting, "--out", str(out)],
-                          capture_output=True, text=True, cwd=tmp_path)
+    proc = cli("simulate", "--scheme", "matched", "--set", "inverter=switching",
+               "--set", setting, "--out", str(out), cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0]

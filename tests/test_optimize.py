@@ -5,14 +5,13 @@ from __future__ import annotations
 import functools
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+
+from conftest import run_cli
 
 from spmsm.paper import inputs
 from spmsm.control import loops
@@ -31,9 +30,8 @@ CURRENT = (0.4, 1.0, 2.0, 3.0)
 
 
 def spmsm(*args):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "spmsm", *args], capture_output=True,
-                          text=True, cwd=ROOT, env=env, timeout=300)
+    """``python -m spmsm *args``, in this process (:func:`conftest.run_cli`)."""
+    return run_cli(*args, cwd=ROOT)
 
 
 @functools.lru_cache(maxsize=None)

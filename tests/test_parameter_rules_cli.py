@@ -1,23 +1,20 @@
 """The parameter rules through the command line: exit status 2, one line on
-stderr naming the parameter, no output file.  (Few cases: each costs a
-Python start-up; the rules themselves are covered in test_parameters.py.)"""
+stderr naming the parameter, no output file.  (The commands run in this
+process, :func:`conftest.run_cli`; tests/test_cli.py runs a few in a new
+process.  The rules themselves are covered in test_parameters.py.)"""
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def simulate(tmp_path, *args):
     out = tmp_path / "run.csv"
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    r = subprocess.run([sys.executable, "-m", "spmsm", "simulate", "--scheme", "matched",
-                        *args, "--out", str(out)],
-                       capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    r = run_cli("simulate", "--scheme", "matched", *args, "--out", str(out), cwd=ROOT)
     return r, out
 
 

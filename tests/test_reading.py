@@ -1,8 +1,6 @@
 """The named readings (reading = paper | practice) and the encoder speed
 measurement."""
 
-import subprocess
-import sys
 
 import pytest
 
@@ -52,10 +50,9 @@ def test_encoder_dither_is_not_called_an_oscillation():
                                            ("encoder_counts=0", "encoder_counts"),
                                            ("encoder_counts=10.5", "encoder_counts"),
                                            ("speed_measurement=hall", "speed_measurement")])
-def test_bad_reading_settings_exit_2(tmp_path, setting, name):
+def test_bad_reading_settings_exit_2(tmp_path, cli, setting, name):
     out = tmp_path / "run.csv"
-    r = subprocess.run([sys.executable, "-m", "spmsm", "simulate", "--scheme", "matched",
-                        "--set", setting, "--out", str(out)], capture_output=True, text=True)
+    r = cli("simulate", "--scheme", "matched", "--set", setting, "--out", str(out))
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and name in lines[0]

@@ -14,6 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import run_cli
+
 from spmsm.cli.common import to_json
 from spmsm.studies import robustness
 from spmsm.studies import tables as studies
@@ -32,6 +34,12 @@ samples (the standard error of a median there is below 0.3 %)."""
 
 
 def spmsm(*args, cwd=None):
+    """``python -m spmsm *args``, in this process (:func:`conftest.run_cli`)."""
+    return run_cli(*args, cwd=cwd or ROOT)
+
+
+def spmsm_process(*args, cwd=None):
+    """``python -m spmsm *args`` in a new process."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "spmsm", *args], capture_output=True,
                           text=True, cwd=cwd or ROOT, env=env, timeout=300)
@@ -305,9 +313,10 @@ BAD_INPUT = [
 ]
 """Every bad-input rule of the three commands, with the option the message names."""
 
-SUBPROCESS_BAD = (0, 1, 3, 6, 9, 10, 14)
-"""The subset also run as a user would, in a new process (each start of
-``python -m spmsm`` costs about 1.5 s here, so not all of them)."""
+SUBPROCESS_BAD = (3, 6)
+"""The subset also run as a user would, in a new process: a bad option
+value and an unreachable scheduler (every case runs in this process
+above; tests/test_cli.py runs more in new processes)."""
 
 
 @pytest.mark.parametrize("args,option", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
@@ -325,7 +334,7 @@ def test_cli_bad_input(tmp_path, capsys, args, option):
                          ids=[" ".join(BAD_INPUT[i][0]) for i in SUBPROCESS_BAD])
 def test_cli_bad_input_subprocess(tmp_path, args, option):
     out = tmp_path / "out.file"
-    r = spmsm(*args, "--out", str(out))
+    r = spmsm_process(*args, "--out", str(out))
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and option in lines[0], r.stderr
