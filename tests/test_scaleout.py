@@ -52,6 +52,8 @@ def test_dask_local_cluster_gives_identical_results():
     pd.testing.assert_frame_equal(remote, local)
 
 
-def test_unreachable_scheduler_is_a_clear_error():
+def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
+    from spmsm.sim import scaleout
+    monkeypatch.setattr(scaleout, "CONNECT_TIMEOUT_S", 1.0)   # a refused port waits it out
     with pytest.raises(ValueError, match="cannot reach"):
         run_rows_chunked(PAPER, _rows(2), scheduler="tcp://127.0.0.1:9", progress=False)

@@ -96,6 +96,10 @@ def run_rows_chunked(params: Parameters, rows: np.ndarray, *, workers: int | Non
     return pd.concat(frames, ignore_index=True)
 
 
+CONNECT_TIMEOUT_S = 10.0
+"""How long to wait for a Dask scheduler to answer before the one-line error."""
+
+
 def _run_on_dask(params: Parameters, chunks: list[np.ndarray], address: str,
                  on_done: Callable[[int], None]) -> list[pd.DataFrame]:
     try:
@@ -103,7 +107,7 @@ def _run_on_dask(params: Parameters, chunks: list[np.ndarray], address: str,
     except ImportError:                                   # pragma: no cover
         raise ValueError("option '--scheduler' needs dask.distributed installed") from None
     try:
-        client = Client(address, timeout=10, set_as_default=False)
+        client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"option '--scheduler': cannot reach '{address}' ({exc})") from None
     try:
