@@ -228,7 +228,9 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
     time of each call); ``None`` computes every time, as
     ``SPMSM_CACHE=off`` does.  The result is the one ``func`` returns, or
     the one it returned for the same key before, loaded from disk (a new
-    object: changing it changes nothing stored)."""
+    object: changing it changes nothing stored).  The cached function has
+    ``in_cache(*args, **kwargs)`` (is that call's result stored?) and
+    ``uncached`` (``func`` itself)."""
     if any(p.kind is inspect.Parameter.VAR_POSITIONAL
            for p in inspect.signature(func).parameters.values()):
         raise TypeError(f"cannot cache {_name(func)}: it takes *args")
@@ -244,6 +246,16 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
         with _key_lock(where, key):
             return _memorized(func, where)(key, keyed, neutral)
 
+    def in_cache(*args: Any, **kwargs: Any) -> bool:
+        """Whether the result of this call is stored (it would be loaded)."""
+        where = results_dir() if location == DEFAULT else location
+        if where is None or not enabled():
+            return False
+        keyed, neutral = _key_arguments(func, args, kwargs)
+        return bool(_memorized(func, str(where)).check_call_in_cache(
+            _key(func, keyed), keyed, neutral))
+
+    wrapper.in_cache = in_cache  # type: ignore[attr-defined]
     wrapper.uncached = func  # type: ignore[attr-defined]
     return wrapper  # type: ignore[return-value]
 

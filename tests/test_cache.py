@@ -1,0 +1,192 @@
+"""The results cache of the book (spmsm.studies.cache): a call with the same
+key is loaded, not computed; a changed argument, a changed parameter or a
+changed source file of the package is computed anew; the key is the same in
+every process; two processes asking for one key compute it once."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from spmsm.model import caching
+from spmsm.model.parameters import PAPER, Parameters
+from spmsm.studies import cache
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _counted(log: Path):
+    """A tiny study that notes each time it really computes."""
+    def study(params: Parameters, factor: float = 2.0, workers: int | None = None) -> float:
+        with open(log, "a", encoding="utf-8") as fh:
+            fh.write("computed\n")
+        return params.motor.Rs * factor
+    study.__module__ = "tests.test_cache"
+    study.__qualname__ = study.__name__ = f"study_{log.stem}"
+    return study
+
+
+def _computations(log: Path) -> int:
+    return len(log.read_text(encoding="utf-8").splitlines()) if log.exists() else 0
+
+
+def test_same_call_hits_changed_argument_or_parameter_misses(tmp_path: Path) -> None:
+    log = tmp_path / "a.log"
+    study = cache.cached(_counted(log), location=tmp_path / "results")
+    assert study(PAPER) == pytest.approx(2 * 2.85)
+    assert _computations(log) == 1
+    # the same call, positional or by keyword, defaults filled in, and an option
+    # that never changes a result: loaded
+    assert study(PAPER, 2.0) == study(params=PAPER, factor=2.0, workers=1) == pytest.approx(5.7)
+    assert study.in_cache(PAPER)
+    assert _computations(log) == 1
+    # an equal Parameters built another way is the same key
+    assert study(PAPER.updated({"Rs": 2.85})) == pytest.approx(5.7)
+    assert _computations(log) == 1
+    # a changed argument and a changed parameter: computed
+    assert study(PAPER, 3.0) == pytest.approx(3 * 2.85)
+    assert _computations(log) == 2
+    changed = PAPER.updated({"Rs": 3.0})
+    assert not study.in_cache(changed)
+    assert study(changed) == pytest.approx(6.0)
+    assert _computations(log) == 3
+    # a parameter that does not enter this study still changes the key: the
+    # cache does not know what a study reads
+    study(PAPER.updated({"J": 0.0024}))
+    assert _computations(log) == 4
+
+
+def test_changed_package_source_misses(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    log = tmp_path / "b.log"
+    study = cache.cached(_counted(log), location=tmp_path / "results")
+    study(PAPER)
+    study(PAPER)
+    assert _computations(log) == 1
+    # the key holds the hash of every file of the package: another hash is
+    # another key, the old one still hits
+    original = caching.package_source_hash()
+    monkeypatch.setattr(cache, "package_source_hash", lambda: "0" * 64)
+    study(PAPER)
+    assert _computations(log) == 2
+    monkeypatch.setattr(cache, "package_source_hash", lambda: original)
+    study(PAPER)
+    assert _computations(log) == 2
+    # and the library versions are part of it too
+    monkeypatch.setattr(cache, "environment", lambda: (("numpy", "0.0"),))
+    study(PAPER)
+    assert _computations(log) == 3
+
+
+def test_an_edited_file_changes_the_package_hash(tmp_path: Path) -> None:
+    """What the key holds: an unchanged copy of the package has the
+    checkout's hash (a wheel, a temporary copy find the same results), an
+    edit of any one file, code or data, gives another."""
+    copy = tmp_path / "spmsm"
+    shutil.copytree(caching.PACKAGE_DIR, copy,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    # lru-cached per folder: call the undecorated function
+    hash_of = caching.package_source_hash.__wrapped__
+    assert hash_of(copy) == hash_of(caching.PACKAGE_DIR)
+    report = copy / "report" / "format.py"
+    report.write_text(report.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    edited = hash_of(copy)
+    assert edited != hash_of(caching.PACKAGE_DIR)
+    data = next((copy / "fe" / "data").glob("*.csv"))
+    data.write_bytes(data.read_bytes() + b"\n")
+    assert hash_of(copy) not in (edited, hash_of(caching.PACKAGE_DIR))
+
+
+def test_switched_off_computes_every_time(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    log = tmp_path / "c.log"
+    study = cache.cached(_counted(log), location=tmp_path / "results")
+    monkeypatch.setenv(cache.ENV_SWITCH, "off")
+    study(PAPER)
+    study(PAPER)
+    assert _computations(log) == 2
+    assert not (tmp_path / "results").exists()
+    assert not study.in_cache(PAPER)
+    nowhere = cache.cached(_counted(log), location=None)
+    monkeypatch.delenv(cache.ENV_SWITCH)
+    nowhere(PAPER)
+    nowhere(PAPER)
+    assert _computations(log) == 4
+
+
+def test_a_cached_study_is_the_study(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Loaded from disk, a study's result equals the one computed, and is a
+    new object each time."""
+    from spmsm.studies import tables
+
+    monkeypatch.setattr(cache, "results_dir", lambda: tmp_path / "results")
+    cases = {"Rs x1.2": {"Rs": 1.2}, "J x1.5": {"J": 1.5}}
+    first = cache.table6(PAPER, cases)
+    again = cache.table6(PAPER, cases)
+    assert cache.table6.in_cache(PAPER, cases)
+    assert first.equals(tables.table6(PAPER, cases)) and again.equals(first)
+    assert again is not first
+    # the order of Table 6's cases is the order of its rows: another order is another key
+    swapped = dict(reversed(list(cases.items())))
+    assert not cache.table6.in_cache(PAPER, swapped)
+    assert list(cache.table6(PAPER, swapped).index) == list(swapped)
+
+
+KEY_SCRIPT = """
+import joblib
+from spmsm.model.parameters import PAPER
+from spmsm.studies import cache, tables
+p = PAPER.updated({"reading": "practice", "J": 0.0015})
+print(joblib.hash(cache.call_key(tables.table6, p, {"a": {"Rs": 1.2}})))
+"""
+
+
+def test_the_key_is_the_same_in_every_process() -> None:
+    """A Parameters holds a frozenset (the names derived from the motor),
+    whose order changes with the string hash seed; the key does not."""
+    keys = set()
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed, PYTHONPATH=str(ROOT))
+        out = subprocess.run([sys.executable, "-c", KEY_SCRIPT], env=env, capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        keys.add(out.stdout.strip())
+    assert len(keys) == 1
+
+
+SLOW_MODULE = """
+import time
+from spmsm.model.parameters import PAPER
+from spmsm.studies import cache
+
+def slow(x, log):
+    with open(log, "a") as fh:
+        fh.write("computed\\n")
+    time.sleep(1.0)
+    return x * 2
+
+if __name__ == "__main__":
+    import sys
+    f = cache.cached(slow, location=sys.argv[1])
+    print(f(21, sys.argv[2]))
+"""
+
+
+def test_two_processes_compute_one_key_once(tmp_path: Path) -> None:
+    """Notebooks executed side by side ask for the same study: the second
+    waits for the first and loads its result."""
+    script = tmp_path / "slowstudy.py"
+    script.write_text(textwrap.dedent(SLOW_MODULE), encoding="utf-8")
+    log = tmp_path / "slow.log"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join((str(ROOT), str(tmp_path))))
+    procs = [subprocess.Popen([sys.executable, str(script), str(tmp_path / "results"), str(log)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1] for o in outs]
+    assert [o[0].strip() for o in outs] == ["42", "42"]
+    assert _computations(log) == 1
