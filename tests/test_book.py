@@ -194,7 +194,13 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
     It runs on a copy of book/, so that what the notebooks write (tables/)
     does not touch the working tree; nbval starts each kernel in the
     notebook's folder, as the runner does, and finds ``spmsm`` through
-    PYTHONPATH.
+    PYTHONPATH.  The notebooks are shared out over the cores, one nbval
+    process per notebook, in the build's order
+    (:func:`spmsm.report.book.execution_order`).  Their kernels use the
+    results cache (``spmsm.studies.cache``) of the build and of the other
+    tests: it is keyed on the study, its arguments and the package's source,
+    so a hit is the same computation, and a study two chapters share is
+    computed once.
     """
     if not golden_notebooks():
         pytest.skip("no executed notebooks in book/ yet (run `make book`)")
@@ -204,12 +210,31 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
     cmd = [sys.executable, "-m", "pytest", "--nbval", "--nbval-current-env",
            "--nbval-sanitize-with", str(SANITIZE), "-p", "no:cacheprovider",
-           "-q", "--rootdir", str(tmp_path), "-c", os.devnull,
-           *sorted(p.name for p in copy.glob("*.ipynb"))]
-    result = subprocess.run(cmd, cwd=copy, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, timeout=600)
-    tail = "\n".join(result.stdout.splitlines()[-60:])
-    assert result.returncode == 0, f"nbval failed (exit {result.returncode}):\n{tail}"
+           "-q", "--rootdir", str(tmp_path), "-c", os.devnull]
+    queue = [p.name for p in spbook.execution_order(sorted(copy.glob("*.ipynb")))]
+    lock = threading.Lock()
+    failures: list[str] = []
+
+    def worker() -> None:
+        while True:
+            with lock:
+                if not queue:
+                    return
+                name = queue.pop(0)
+            result = subprocess.run([*cmd, name], cwd=copy, env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, timeout=900)
+            if result.returncode != 0:
+                tail = "\n".join(result.stdout.splitlines()[-60:])
+                with lock:
+                    failures.append(f"{name}: nbval failed (exit {result.returncode}):\n{tail}")
+
+    threads = [threading.Thread(target=worker) for _ in range(min(spbook.default_jobs(),
+                                                                   len(queue)))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not failures, "\n".join(failures)
 
 
 # -- HTML build --------------------------------------------------------------

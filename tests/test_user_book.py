@@ -1,11 +1,19 @@
 """A user's re-run of the book with another motor: the book's tables follow
-the user's parameter file and agree with the command line's tables."""
+the user's parameter file and agree with the command line's tables.
+
+The book is built at the reduced study budget (``--budget reduced``:
+smaller map, optimiser, worst-case and Monte Carlo searches), which the
+pages computed with it state; Tables 4-6 have no budget and are the
+book's own.  Study results and executed notebooks come from the results
+cache where their key (content) is unchanged.
+"""
 
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import nbformat
 import pandas as pd
 import pytest
 
@@ -25,7 +33,7 @@ def _run(*args, cwd=ROOT):
 def user_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("user")
     golden_before = {p.name: p.read_bytes() for p in (ROOT / "book").glob("*.ipynb")}
-    r = _run("book", "-f", str(EXAMPLE), "--out", str(out / "book_run"))
+    r = _run("book", "-f", str(EXAMPLE), "--out", str(out / "book_run"), "--budget", "reduced")
     assert r.returncode == 0, r.stdout + r.stderr
     t = _run("tables", "-f", str(EXAMPLE), "--out", str(out / "tables"))
     assert t.returncode == 0, t.stderr
@@ -37,6 +45,25 @@ def test_user_book_is_built_and_golden_files_untouched(user_run):
     out, before, after = user_run
     assert (out / "book_run" / "_build" / "html" / "index.html").exists()
     assert before == after and before
+
+
+def _markdown_outputs(path: Path) -> str:
+    nb = nbformat.read(path, as_version=4)
+    return "\n".join("".join(o.get("data", {}).get("text/markdown", ""))
+                     for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+
+
+@pytest.mark.parametrize("chapter", ["07_beyond", "intro"])
+def test_a_reduced_budget_is_stated_on_its_pages(user_run, chapter):
+    """The chapters whose searches have a size say that they were computed at
+    the reduced budget, with its sizes (and the golden ones do not)."""
+    from spmsm.studies.budget import REDUCED
+
+    shown = _markdown_outputs(user_run[0] / "book_run" / "book" / f"{chapter}.ipynb")
+    assert "Reduced study budget" in shown and REDUCED.describe() in shown
+    assert "Reduced study budget" not in _markdown_outputs(ROOT / "book" / f"{chapter}.ipynb")
+    html = (user_run[0] / "book_run" / "_build" / "html" / "book" / f"{chapter}.html")
+    assert "Reduced study budget" in html.read_text(encoding="utf-8")
 
 
 @pytest.mark.parametrize("book_csv, cli_csv, pairs", [

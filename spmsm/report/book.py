@@ -1,39 +1,44 @@
 """Execute the book's notebooks with papermill and build the HTML book.
 
-Three ways to run it (``python -m spmsm book``), from the book's root (the
-folder of ``_config.yml``) or with ``--root DIR``:
+The functions of the build; the ``book`` command (:mod:`spmsm.cli.book`)
+calls :func:`build`.  Two kinds of run, from the book's root (the folder of
+``_config.yml``):
 
-``--golden``
+golden
     Execute every ``notebooks/*.ipynb`` with the paper's parameters into
     ``book/`` (the committed, executed copies that nbval checks), then build
-    the HTML in ``_build/html``.  This regenerates the golden files on
-    purpose, so it takes no parameter file.
+    the HTML in ``_build/html``.
 
-``-f my_motor.yaml [--out DIR]``
-    A user's run: copy the book's own pages (``_config.yml``, ``_toc.yml``,
-    ``book/`` without its notebooks) into ``DIR`` (default ``_build/user``),
-    execute the notebooks with the parameters of the file into ``DIR/book/``
-    and build the HTML in ``DIR/_build/html``.  The committed notebooks in
-    ``book/`` are never written.  Without ``-f`` the paper's values are used.
+a user's run
+    Copy the book's own pages (``_config.yml``, ``_toc.yml``, ``book/``
+    without its notebooks) into an output folder, execute the notebooks with
+    the parameters of a file into ``OUT/book/`` and build the HTML in
+    ``OUT/_build/html``.  The committed notebooks in ``book/`` are never
+    written.
 
-``--html-only``
-    Build the HTML from the notebooks already in place (``book/``, or
-    ``DIR/book`` with ``--out``) without executing anything.
+The notebooks run side by side (``jobs`` at a time, every core by default;
+the order of :func:`execution_order` puts first the chapters that compute
+what others reuse).  Each one executes in a folder of its own and is kept
+in the results cache (:mod:`spmsm.studies.cache`) keyed on its source, its
+parameters, the package's source and the tools' versions: a notebook whose
+key has not changed is not executed again (:func:`executed_notebook`).
+The studies the notebooks call are cached the same way, so a study that two
+chapters show is computed once.
 
 Notebooks are executed into a temporary folder and moved into place only
 when every one of them succeeded; the HTML is built into a temporary folder
 and moved into place only when the build succeeded.  A failure therefore
-leaves the previous notebooks and the previous HTML as they were.
-
-Exit status: 0 on success, 1 when a notebook or the HTML build fails,
-2 for a bad parameter file or bad options.  Every error is one line.
+leaves the previous notebooks and the previous HTML as they were.  Every
+failure is a :class:`BookError` of one line.
 """
 
 from __future__ import annotations
 
-import argparse
+import concurrent.futures
 import contextlib
+import importlib.metadata
 import logging
+import multiprocessing
 import os
 import re
 import shutil
@@ -41,18 +46,15 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
-
-import yaml
 
 
 #: Folder of the parameterised source notebooks, relative to the root.
 SOURCE_DIR = "notebooks"
 #: Folder of the book's pages and executed notebooks, relative to the root.
 BOOK_DIR = "book"
-#: Default output folder of a user's run, relative to the root.
-USER_OUT = Path("_build") / "user"
 #: Files at the root that make up the book besides ``book/``.
 BOOK_FILES = ("_config.yml", "_toc.yml")
 
@@ -64,6 +66,15 @@ HIDE_TAG = "remove-cell"
 KERNEL = "python3"
 #: Terminal colour codes, removed from the build log.
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+EXECUTE_FIRST = ("07_beyond", "fe_check")
+"""Chapters started first: the longest, and those that compute studies other
+chapters reuse (chapter 07's Monte Carlo and FE inductances, the FE model)."""
+EXECUTE_LAST = ("intro",)
+"""Chapters started last: the key findings reuse the studies of the others."""
+
+TOOLS = ("papermill", "nbclient", "nbformat", "ipykernel", "ipython")
+"""Tools whose versions are part of an executed notebook's cache key."""
 
 
 class BookError(Exception):
@@ -78,116 +89,75 @@ class BookError(Exception):
         self.status = status
 
 
-# -- command line ------------------------------------------------------------
+# -- the whole build -----------------------------------------------------------
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of the ``book`` command to ``parser``."""
-    parser.add_argument(
-        "-f", "--params", metavar="FILE.yaml", default=None,
-        help="flat YAML file of parameters (names of spmsm.parameters); "
-             "the paper's values where a name is not given")
-    parser.add_argument(
-        "--out", metavar="DIR", default=None,
-        help=f"output folder of a user's run (default: {USER_OUT}); the "
-             "HTML goes to DIR/_build/html")
-    parser.add_argument(
-        "--golden", action="store_true",
-        help="execute with the paper's values into book/ (regenerates the "
-             "committed notebooks) and build _build/html")
-    parser.add_argument(
-        "--html-only", action="store_true",
-        help="build the HTML from the notebooks already executed, "
-             "without running them")
-    parser.add_argument(
-        "--no-html", action="store_true",
-        help="execute the notebooks but do not build the HTML")
-    parser.add_argument(
-        "--sync-parameters", action="store_true",
-        help="rewrite the parameters cell of every source notebook from the "
-             "parameter definitions, then stop")
-    parser.add_argument(
-        "--root", metavar="DIR", default=".",
-        help="the book's root: the folder holding notebooks/, book/ and "
-             "_config.yml (default: the current folder)")
+def build(root: Path, book_root: Path, parameters: dict[str, Any], *,
+          execute: bool = True, html: bool = True, jobs: int | None = None) -> Path | None:
+    """Build the book of ``root`` into ``book_root``.
 
-
-def run(args: argparse.Namespace) -> int:
-    """Run the ``book`` command; return the exit status."""
-    try:
-        _run(args)
-    except BookError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return exc.status
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    return 0
-
-
-def _run(args: argparse.Namespace) -> None:
-    root = Path(args.root).resolve()
-    if not (root / "_config.yml").is_file():
-        raise BookError(f"no _config.yml in '{root}': not the book's root", 2)
-    if args.sync_parameters:
-        changed = sync_parameter_cells(root)
-        print(f"parameters cell rewritten in {len(changed)} notebook(s)")
-        return
-    if args.html_only and args.no_html:
-        raise BookError("--html-only and --no-html exclude each other", 2)
-    if args.golden and args.params is not None:
-        raise BookError("--golden executes with the paper's values: it takes "
-                        "no parameter file (use -f FILE --out DIR for a run "
-                        "of your own)", 2)
-    if args.golden and args.out is not None:
-        raise BookError("--golden writes into book/: it takes no --out", 2)
-
-    if args.golden:
-        book_root = root
-        parameters: dict[str, Any] = {}
-    else:
-        parameters = read_parameters(args.params) if args.params else {}
-        out = Path(args.out) if args.out is not None else root / USER_OUT
-        book_root = out.resolve()
-        if book_root == root:
-            raise BookError("--out must not be the repository root (that is "
-                            "what --golden is for)", 2)
-        if not args.html_only:
-            copy_book_sources(root, book_root)
-
-    if not args.html_only:
-        notebooks = source_notebooks(root)
-        execute_all(notebooks, book_root / BOOK_DIR, parameters, root)
-    if not args.no_html:
-        html = build_html(book_root, book_root / "_build" / "html")
-        print(f"HTML book: {html / 'index.html'}")
+    ``book_root`` is ``root`` itself for the golden run (the notebooks go
+    into ``root/book``), another folder for a user's run (the book's pages
+    are copied there first).  ``parameters`` (flat names and values) are
+    injected into every notebook.  ``execute``: run the notebooks (else
+    build the HTML from those in place); ``html``: build the HTML.  Returns
+    the HTML folder, or ``None`` without ``html``."""
+    if book_root != root and execute:
+        copy_book_sources(root, book_root)
+    if execute:
+        execute_all(source_notebooks(root), book_root / BOOK_DIR, parameters, root, jobs=jobs)
+    if not html:
+        return None
+    return build_html(book_root, book_root / "_build" / "html")
 
 
 def read_parameters(path: str | Path) -> dict[str, Any]:
     """Check the parameter file and return the values to inject.
 
-    The file is read with the safe loader of
-    :func:`spmsm.model.parameter_files.load_yaml` and validated like the
-    ``fe`` command's: the motor names by :func:`spmsm.model.parameters.from_flat`,
-    the finite-element names by :func:`spmsm.fe.parameters.fe_from_flat`, so a wrong
-    name or value raises a one-line :class:`BookError` (status 2).  The
-    names are those of the file (read with ``yaml.safe_load``); each value is
-    the checked, converted one (``8e-3`` is a string to YAML's 1.1 rules, a
-    float to the package), so the notebooks receive numbers.
+    The file is read once, with the safe loader of
+    :func:`spmsm.model.parameter_files.load_yaml`.  A file that gives
+    finite-element names is checked by
+    :func:`spmsm.fe.parameters.inputs_from_values` (the motor's names, the
+    FE model's, and the FE model's rules for this motor's poles); a file of
+    motor names only by the motor's rules alone (the FE chapter then shows
+    the paper's motor, whose FE model the defaults describe, so the default
+    FE model need not fit this motor).  A wrong name or value raises a
+    one-line :class:`BookError` (status 2).  The names are those of the
+    file; each value is the checked, converted one (``8e-3`` is a string to
+    YAML's 1.1 rules, a float to the package), so the notebooks receive
+    numbers.
     """
     from dataclasses import asdict
 
-    from spmsm.fe.parameters import fe_from_flat, split_flat
+    from spmsm.fe.parameters import FEParams, inputs_from_values, split_flat
     from spmsm.model.parameter_files import load_yaml
     from spmsm.model.parameters import ParameterError, from_flat
 
     try:
-        motor, fe = split_flat(load_yaml(path))
-        checked = {**from_flat(motor).flat(), **asdict(fe_from_flat(fe))}
+        values = load_yaml(path)
+        motor_values, fe_values = split_flat(values)
+        if fe_values:
+            params, fe = inputs_from_values(values)
+        else:
+            params, fe = from_flat(motor_values), FEParams()
     except ParameterError as exc:
         raise BookError(str(exc), 2) from None
-    with open(path, encoding="utf-8") as fh:
-        raw = yaml.safe_load(fh) or {}
-    return {str(name): checked[str(name)] for name in raw}
+    checked = {**params.flat(), **asdict(fe)}
+    return {str(name): checked[str(name)] for name in values}
+
+
+def budget_parameters(name: str) -> dict[str, Any]:
+    """What to inject for the study budget ``name``
+    (:mod:`spmsm.studies.budget`): nothing for the book's own, else
+    ``study_budget``.  A one-line :class:`BookError` (status 2) for an
+    unknown name."""
+    from spmsm.model.parameters import ParameterError
+    from spmsm.studies.budget import FULL, budget
+
+    try:
+        chosen = budget(name)
+    except ParameterError as exc:
+        raise BookError(str(exc), 2) from None
+    return {} if chosen == FULL else {BUDGET_NAME: chosen.name}
 
 
 PARAMETERS_TAG = "parameters"
@@ -197,6 +167,13 @@ PARAMETERS_TAG = "parameters"
 FE_NOTEBOOKS = ("fe_check",)
 """Chapters whose parameters cell also holds the finite-element model's names
 (:data:`spmsm.fe.parameters.FE_NAMES`)."""
+
+BUDGET_NOTEBOOKS = ("07_beyond", "intro")
+"""Chapters whose parameters cell also holds :data:`BUDGET_NAME`: their
+searches have a size (:mod:`spmsm.studies.budget`)."""
+
+BUDGET_NAME = "study_budget"
+"""The notebook parameter that names the study budget."""
 
 
 def _parameter_line(name: str, default: Any, unit: str, meaning: str) -> str:
@@ -211,7 +188,8 @@ def parameters_cell_source(notebook: str | None = None) -> str:
     :data:`~spmsm.model.parameters.DESCRIPTIONS`): one line per name with the
     paper's value, its unit and meaning.  ``None`` follows the motor.  For
     the chapters of :data:`FE_NOTEBOOKS` (by file stem) the finite-element
-    model's names follow (:mod:`spmsm.fe.parameters`)."""
+    model's names follow (:mod:`spmsm.fe.parameters`), for those of
+    :data:`BUDGET_NOTEBOOKS` the study budget's name."""
     from spmsm.model import parameters as spar
 
     groups = {"motor": "Motor and inverter (Table 1)", "timing": "Timing (Section 4)",
@@ -231,6 +209,12 @@ def parameters_cell_source(notebook: str | None = None) -> str:
         for name in fepar.FE_NAMES:
             lines.append(_parameter_line(name, fepar.FE_DEFAULTS[name],
                                          *fepar.FE_DESCRIPTIONS[name]))
+    if notebook in BUDGET_NOTEBOOKS:
+        from spmsm.studies import budget
+        lines.append("# Size of the searches behind this page (spmsm.studies.budget)")
+        lines.append(_parameter_line(BUDGET_NAME, budget.FULL.name, "",
+                                     " or ".join(budget.BUDGETS)
+                                     + " (a quick look, stated on the page)"))
     return "\n".join(lines)
 
 
@@ -282,13 +266,36 @@ def copy_book_sources(root: Path, dest: Path) -> None:
 
 # -- execution ---------------------------------------------------------------
 
-def execute_all(notebooks: Sequence[Path], dest: Path,
-                parameters: dict[str, Any], root: Path) -> list[Path]:
+def default_jobs() -> int:
+    """Notebooks executed at a time by default: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:             # pragma: no cover (not Linux)
+        return max(1, os.cpu_count() or 1)
+
+
+def execution_order(notebooks: Sequence[Path]) -> list[Path]:
+    """``notebooks`` in the order they are started: :data:`EXECUTE_FIRST`,
+    then the others by name, then :data:`EXECUTE_LAST`.  Only the time the
+    build takes depends on it, never a result."""
+    def rank(nb: Path) -> tuple[int, int, str]:
+        if nb.stem in EXECUTE_FIRST:
+            return (0, EXECUTE_FIRST.index(nb.stem), nb.name)
+        if nb.stem in EXECUTE_LAST:
+            return (2, EXECUTE_LAST.index(nb.stem), nb.name)
+        return (1, 0, nb.name)
+    return sorted(notebooks, key=rank)
+
+
+def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any],
+                root: Path, jobs: int | None = None) -> list[Path]:
     """Execute ``notebooks`` into the folder ``dest``, all or nothing.
 
-    The notebooks run one after the other in a temporary folder inside
-    ``dest``, which is also their working directory: the files they write
-    by relative path (``tables/x.csv``) land beside the executed notebook,
+    ``jobs`` notebooks run at a time (:func:`default_jobs`), started in the
+    order of :func:`execution_order`.  Each runs in a folder of its own
+    (:func:`executed_notebook`); the executed notebook and the files it
+    wrote by relative path (``tables/x.csv``) are gathered in a temporary
+    folder inside ``dest``, so that they land beside the executed notebook,
     where the book's links to them resolve, and where nbval, which runs a
     notebook in its own folder, finds the same paths.  ``import spmsm``
     works through ``PYTHONPATH=root``.  Only when every notebook succeeded
@@ -299,6 +306,9 @@ def execute_all(notebooks: Sequence[Path], dest: Path,
     ``_build/book-execute.log`` beside ``dest``.  Returns the notebooks
     written.
     """
+    jobs = default_jobs() if jobs is None else jobs
+    if jobs < 1:
+        raise BookError(f"option '--jobs' must be at least 1 (got {jobs})", 2)
     dest.mkdir(parents=True, exist_ok=True)
     log = dest.parent / "_build" / "book-execute.log"
     log.parent.mkdir(parents=True, exist_ok=True)
@@ -307,17 +317,31 @@ def execute_all(notebooks: Sequence[Path], dest: Path,
     os.environ["PYTHONPATH"] = os.pathsep.join(
         p for p in (str(root), env_path) if p)
     staging = Path(tempfile.mkdtemp(prefix=".executing-", dir=dest))
+    order = execution_order(notebooks)
+    jobs = min(jobs, len(order))
+    start = time.perf_counter()
+    print(f"executing {len(order)} notebooks, {jobs} at a time", flush=True)
     try:
-        for nb in notebooks:
-            start = time.perf_counter()
-            print(f"executing {_show(nb, root)} ...", end=" ", flush=True)
-            try:
-                with _stderr_to(log):
-                    execute_one(nb, staging / nb.name, parameters, staging, root)
-            except BookError:
-                print("failed", flush=True)
-                raise
-            print(f"{time.perf_counter() - start:.1f} s", flush=True)
+        if jobs == 1:
+            with _stderr_to(log):
+                outcomes = (_execute_job(nb, staging, parameters, root) for nb in order)
+                failure = _report(zip(order, outcomes), root)
+        else:
+            context = multiprocessing.get_context("spawn")
+            with concurrent.futures.ProcessPoolExecutor(
+                    jobs, mp_context=context, initializer=_send_stderr_to,
+                    initargs=(str(log),)) as pool:
+                futures = {pool.submit(_execute_job, nb, staging, parameters, root): nb
+                           for nb in order}
+                done = ((futures[f], f.result())
+                        for f in concurrent.futures.as_completed(futures))
+                failure = _report(done, root)
+                if failure:
+                    for f in futures:
+                        f.cancel()
+        if failure:
+            raise BookError(failure)
+        print(f"notebooks executed in {time.perf_counter() - start:.1f} s", flush=True)
         for item in sorted(staging.iterdir()):
             target = dest / item.name
             if target.is_dir() and not target.is_symlink():
@@ -330,6 +354,27 @@ def execute_all(notebooks: Sequence[Path], dest: Path,
             os.environ.pop("PYTHONPATH", None)
         else:
             os.environ["PYTHONPATH"] = env_path
+
+
+def _report(outcomes: Iterator[tuple[Path, tuple[str | None, float, bool]]],
+            root: Path) -> str | None:
+    """Print one line per finished notebook; return the first failure's
+    message (the others are not waited for), or ``None``."""
+    for nb, (error, seconds, reused) in outcomes:
+        if error is not None:
+            print(f"  {_show(nb, root)}: failed", flush=True)
+            return error
+        how = "unchanged, reused" if reused else f"{seconds:.1f} s"
+        print(f"  {_show(nb, root)}: {how}", flush=True)
+    return None
+
+
+def _send_stderr_to(path: str) -> None:
+    """In a worker process: file descriptor 2 (inherited by the kernels) to
+    ``path``, for good."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+    os.dup2(fd, 2)
+    os.close(fd)
 
 
 @contextlib.contextmanager
@@ -347,23 +392,95 @@ def _stderr_to(path: Path) -> Iterator[None]:
         os.close(saved)
 
 
-def execute_one(source: Path, output: Path, parameters: dict[str, Any],
-                cwd: Path, root: Path) -> None:
-    """Execute one notebook with papermill (working directory ``cwd``) and
-    tidy the result.  ``root`` only shortens the paths in messages.
+def _execute_job(source: Path, staging: Path, parameters: dict[str, Any],
+                 root: Path) -> tuple[str | None, float, bool]:
+    """:func:`execute_one` as a job: ``(error message or None, seconds,
+    reused)``."""
+    start = time.perf_counter()
+    try:
+        reused = execute_one(source, staging, parameters, root)
+    except BookError as exc:
+        return str(exc), time.perf_counter() - start, False
+    return None, time.perf_counter() - start, reused
 
-    Raises :class:`BookError` naming the notebook and the failing cell.
-    """
+
+@dataclass
+class Executed:
+    """An executed notebook: its JSON text, and the files it wrote by
+    relative path (``tables/x.csv``) with their bytes."""
+
+    notebook: str
+    files: dict[str, bytes]
+
+
+def run_notebook(source_text: str, name: str, parameters: dict[str, Any],
+                 kernel: str, tools: tuple[tuple[str, str], ...]) -> Executed:
+    """Execute the notebook whose JSON text is ``source_text`` (file name
+    ``name``) with papermill, in a fresh temporary folder that is its working
+    directory, with ``parameters`` injected; return it and what it wrote.
+    ``tools``: the versions of :data:`TOOLS` (part of the cache key only).
+    Raises papermill's exceptions."""
     import papermill as pm
-    from papermill.exceptions import PapermillExecutionError
 
     # papermill logs every unknown parameter and its own progress at INFO
     logging.getLogger("papermill").setLevel(logging.ERROR)
-    try:
+    with tempfile.TemporaryDirectory(prefix="spmsm-notebook-") as tmp:
+        source = Path(tmp) / "source" / name
+        source.parent.mkdir()
+        source.write_text(source_text, encoding="utf-8")
+        work = Path(tmp) / "run"
+        work.mkdir()
+        output = work / name
         pm.execute_notebook(
-            str(source), str(output), parameters=parameters,
-            kernel_name=KERNEL, cwd=str(cwd), progress_bar=False,
-            log_output=False, report_mode=False)
+            str(source), str(output), parameters=parameters, kernel_name=kernel,
+            cwd=str(work), progress_bar=False, log_output=False, report_mode=False,
+            request_save_on_cell_execute=False)
+        files = {str(p.relative_to(work)): p.read_bytes() for p in sorted(work.rglob("*"))
+                 if p.is_file() and p != output}
+        return Executed(output.read_text(encoding="utf-8"), files)
+
+
+def tool_versions() -> tuple[tuple[str, str], ...]:
+    """``(name, version)`` of each of :data:`TOOLS` (``-`` when missing)."""
+    out = []
+    for name in TOOLS:
+        try:
+            out.append((name, importlib.metadata.version(name)))
+        except importlib.metadata.PackageNotFoundError:
+            out.append((name, "-"))
+    return tuple(out)
+
+
+def executed_notebook(source_text: str, name: str, parameters: dict[str, Any]
+                      ) -> tuple[Executed, bool]:
+    """:func:`run_notebook` through the results cache
+    (:func:`spmsm.studies.cache.cached`): keyed on the notebook's text, its
+    name, the parameters, the kernel, :func:`tool_versions`, the package's
+    source and the libraries' versions.  Returns it and whether it was
+    reused (an unchanged notebook of an unchanged package is not executed
+    again; its outputs would be the same)."""
+    from spmsm.studies.cache import cached
+
+    run = cached(run_notebook)
+    args = (source_text, name, parameters, KERNEL, tool_versions())
+    reused = run.in_cache(*args)
+    return run(*args), reused
+
+
+def execute_one(source: Path, staging: Path, parameters: dict[str, Any],
+                root: Path) -> bool:
+    """Execute one notebook (:func:`executed_notebook`) and write it, tidied
+    (:func:`tidy`), and the files it wrote into ``staging``.  ``root`` only
+    shortens the paths in messages.  Returns whether it was reused.
+
+    Raises :class:`BookError` naming the notebook and the failing cell, or
+    a file that another notebook wrote too.
+    """
+    from papermill.exceptions import PapermillExecutionError
+
+    try:
+        result, reused = executed_notebook(source.read_text(encoding="utf-8"), source.name,
+                                           parameters)
     except PapermillExecutionError as exc:
         cell = _source_cell_number(source, exc.source, exc.cell_index)
         value = " ".join(str(exc.evalue).split())
@@ -372,7 +489,19 @@ def execute_one(source: Path, output: Path, parameters: dict[str, Any],
     except Exception as exc:  # kernel death, timeout, bad notebook file...
         text = " ".join(str(exc).split()) or type(exc).__name__
         raise BookError(f"{_show(source, root)}: {type(exc).__name__}: {text}") from None
+    for rel, data in result.files.items():
+        target = staging / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with open(target, "xb") as fh:    # "x": a file two notebooks write is an error
+                fh.write(data)
+        except FileExistsError:
+            raise BookError(f"{_show(source, root)} writes {rel}, which another notebook "
+                            "writes too") from None
+    output = staging / source.name
+    output.write_text(result.notebook, encoding="utf-8")
     tidy(output)
+    return reused
 
 
 def _source_cell_number(source: Path, cell_source: str, index: int) -> int:

@@ -10,7 +10,8 @@ functions return Markdown, frames and a figure; they print nothing.
 * :func:`reproduction_summary` -- the same, one row per group of numbers;
 * :func:`key_findings` -- what reproduces and how closely, what does not
   and why, and what lies beyond the paper (Markdown);
-* :func:`deviation_figure` -- |deviation| of every printed number.
+* :func:`deviation_figure` -- |deviation| of every printed number;
+* :func:`budget_note` -- what a page computed at a reduced study budget says.
 """
 
 from __future__ import annotations
@@ -215,6 +216,15 @@ def key_findings(params: Parameters = PAPER, paper: bool = True,
         out["does_not"] = _bullets(_what_does_not(params, audit))
     out["beyond"] = _bullets(_beyond(params, budget, paper))
     return out
+
+
+def budget_note(budget: StudyBudget) -> str:
+    """The note a page computed at a reduced study budget shows (Markdown):
+    its sizes beside the book's (:mod:`spmsm.studies.budget`)."""
+    return (f"> **Reduced study budget** (`study_budget = \"{budget.name}\"`): this page was "
+            f"computed with {budget.describe()}, where the book has {FULL.describe()}. "
+            "It is a quick look: the numbers of its searches are those of smaller searches, "
+            "not the book's.")
 
 
 def motor_summary(params: Parameters) -> str:

@@ -70,8 +70,9 @@ class StudyBudget:
                 f"points, differential evolution with {self.opt_popsize} members per "
                 f"variable for at most {self.opt_maxiter} generations and "
                 f"{self.opt_polish_evals} polishing simulations, worst-case grids of "
-                f"{self.worst_points} points per axis refined {self.worst_rounds} times, "
-                f"and {self.mc_samples} Monte Carlo plants")
+                f"{self.worst_points} points per axis with {self.worst_rounds} refinement "
+                f"round{'' if self.worst_rounds == 1 else 's'}, and {self.mc_samples} "
+                f"Monte Carlo plants")
 
 
 FULL = StudyBudget("full")
