@@ -43,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import importlib
 import importlib.metadata
 import inspect
 import os
@@ -55,15 +56,7 @@ import numpy as np
 from joblib import Memory
 from joblib import hash as joblib_hash
 
-from spmsm.fe import study as _fe_study
 from spmsm.model.caching import cache_root, package_source_hash
-from spmsm.studies import fe_inductance as _fe_inductance
-from spmsm.studies import montecarlo as _montecarlo
-from spmsm.studies import optimize as _optimize
-from spmsm.studies import stability_map as _stability_map
-from spmsm.studies import sweep as _sweep
-from spmsm.studies import tables as _tables
-from spmsm.studies import worst_case as _worst_case
 
 try:                                   # POSIX; elsewhere two processes may compute twice
     import fcntl
@@ -261,22 +254,34 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
 
 
 # -- the studies the book caches ----------------------------------------------------
-# Each is the study of the same name, cached; see that function for its
-# arguments and result.
 
-table4 = cached(_tables.table4)
-table5 = cached(_tables.table5)
-table6 = cached(_tables.table6)
-schemes_metrics = cached(_tables.schemes_metrics)
-combined_cases = cached(_tables.combined_cases)
-readings = cached(_tables.readings)
-start_time_readings = cached(_tables.start_time_readings)
-iq_error_readings = cached(_tables.iq_error_readings)
-sweep = cached(_sweep.sweep)
-stability_map = cached(_stability_map.stability_map)
-optimize = cached(_optimize.optimize)
-worst_cases = cached(_worst_case.worst_cases)
-montecarlo = cached(_montecarlo.montecarlo)
-fe_inductance_study = cached(_fe_inductance.fe_inductance_study)
-run_fe = cached(_fe_study.run_fe)
-fe_sensitivity = cached(_fe_study.sensitivity)
+STUDIES: dict[str, tuple[str, str]] = {
+    **{name: ("spmsm.studies.tables", name)
+       for name in ("table4", "table5", "table6", "schemes_metrics", "combined_cases",
+                    "readings", "start_time_readings", "iq_error_readings")},
+    "sweep": ("spmsm.studies.sweep", "sweep"),
+    "stability_map": ("spmsm.studies.stability_map", "stability_map"),
+    "optimize": ("spmsm.studies.optimize", "optimize"),
+    "worst_cases": ("spmsm.studies.worst_case", "worst_cases"),
+    "montecarlo": ("spmsm.studies.montecarlo", "montecarlo"),
+    "fe_inductance_study": ("spmsm.studies.fe_inductance", "fe_inductance_study"),
+    "run_fe": ("spmsm.fe.study", "run_fe"),
+    "fe_sensitivity": ("spmsm.fe.study", "sensitivity"),
+}
+"""The studies the book caches: ``cache.NAME`` is the study ``module.function``
+of ``STUDIES[NAME]``, :func:`cached` (see that function for its arguments and
+result).  Each is imported on first use, so that a notebook importing this
+module does not load the optimiser or the FE model it does not use."""
+
+
+def __getattr__(name: str) -> Any:
+    if name in STUDIES:
+        module, function = STUDIES[name]
+        study = cached(getattr(importlib.import_module(module), function))
+        globals()[name] = study
+        return study
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(STUDIES))
