@@ -9,9 +9,12 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: test book bench clean-venv
 
-# make book PARAMS=my_motor.yaml -- the book for your parameters, in $(BOOK_OUT)
+# make book PARAMS=my_motor.yaml [BUDGET=reduced] -- the book for your parameters,
+# in $(BOOK_OUT); BUDGET=reduced: smaller searches in chapter 07 and the key
+# findings, a quick look that the pages state
 PARAMS   ?=
 BOOK_OUT ?= _build/user
+BUDGET   ?= full
 
 $(STAMP): requirements.txt pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,12 +29,15 @@ test: $(STAMP)
 
 # Without PARAMS: re-execute the committed notebooks in book/ with the paper's
 # values and build _build/html.  With PARAMS: execute into $(BOOK_OUT)/book
-# and build $(BOOK_OUT)/_build/html; book/ is left as it is.
+# and build $(BOOK_OUT)/_build/html; book/ is left as it is.  The notebooks
+# run on every core; study results and unchanged notebooks come from the
+# results cache (~/.cache/spmsm/results, keyed on content; SPMSM_CACHE=off
+# computes everything).
 book: $(STAMP)
 ifeq ($(strip $(PARAMS)),)
 	$(PY) -m spmsm book --golden
 else
-	$(PY) -m spmsm book -f $(PARAMS) --out $(BOOK_OUT)
+	$(PY) -m spmsm book -f $(PARAMS) --out $(BOOK_OUT) --budget $(BUDGET)
 endif
 
 bench: $(STAMP)
