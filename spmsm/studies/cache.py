@@ -49,10 +49,10 @@ import inspect
 import os
 import platform
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable, Iterator, TypeVar
 
-import numpy as np
 from joblib import Memory
 from joblib import hash as joblib_hash
 
@@ -128,8 +128,7 @@ def canonical(value: Any) -> Any:
         return (_name(type(value)), tuple((k, canonical(v)) for k, v in zip(value._fields, value)))
     if isinstance(value, (set, frozenset)):
         return ("set", tuple(sorted((canonical(v) for v in value), key=repr)))
-    if isinstance(value, dict) or (hasattr(value, "items") and hasattr(value, "keys")
-                                   and not isinstance(value, np.ndarray)):
+    if isinstance(value, Mapping):
         return ("mapping", tuple((canonical(k), canonical(v)) for k, v in value.items()))
     if isinstance(value, (list, tuple)):
         return (type(value).__name__, tuple(canonical(v) for v in value))
