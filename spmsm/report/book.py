@@ -99,12 +99,16 @@ def build(root: Path, book_root: Path, parameters: dict[str, Any], *,
     into ``root/book``), another folder for a user's run (the book's pages
     are copied there first).  ``parameters`` (flat names and values) are
     injected into every notebook.  ``execute``: run the notebooks (else
-    build the HTML from those in place); ``html``: build the HTML.  Returns
-    the HTML folder, or ``None`` without ``html``."""
+    build the HTML from those in place), then keep the results cache within
+    its size (:func:`spmsm.studies.cache.trim`); ``html``: build the HTML.
+    Returns the HTML folder, or ``None`` without ``html``."""
     if book_root != root and execute:
         copy_book_sources(root, book_root)
     if execute:
+        from spmsm.studies import cache
+
         execute_all(source_notebooks(root), book_root / BOOK_DIR, parameters, root, jobs=jobs)
+        cache.trim()
     if not html:
         return None
     return build_html(book_root, book_root / "_build" / "html")

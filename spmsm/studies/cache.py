@@ -25,8 +25,9 @@ Options that never change a result (:data:`RESULT_NEUTRAL`: ``workers``,
 of the key.
 
 **Where**: ``cache_root() / "results"`` (:func:`results_dir`;
-``$SPMSM_CACHE_DIR``, else ``~/.cache/spmsm``).  Deleting the folder is
-always safe.  ``SPMSM_CACHE=off`` (or ``0``, ``no``, ``false``) switches
+``$SPMSM_CACHE_DIR``, else ``~/.cache/spmsm``), kept below
+:data:`SIZE_LIMIT` by :func:`trim` after each book build.  Deleting the
+folder is always safe.  ``SPMSM_CACHE=off`` (or ``0``, ``no``, ``false``) switches
 the cache off: every call computes.
 
 **Once per build**: while one process computes a study, another that asks
@@ -81,6 +82,11 @@ LIBRARIES = ("numpy", "scipy", "pandas", "numba", "control", "scikit-fem", "gmsh
 DEFAULT = "default"
 """``location`` of :func:`cached`: :func:`results_dir` at the time of the call."""
 
+SIZE_LIMIT = "2G"
+""":func:`trim` keeps the results cache below this size (each edit of the
+package makes new entries; the old ones are only ever used again if the
+edit is undone)."""
+
 
 # -- where and whether ---------------------------------------------------------
 
@@ -107,6 +113,15 @@ def environment() -> tuple[tuple[str, str], ...]:
         except importlib.metadata.PackageNotFoundError:
             out.append((name, "-"))
     return tuple(out)
+
+
+def trim(bytes_limit: int | str = SIZE_LIMIT) -> None:
+    """Cut the results cache to ``bytes_limit`` (bytes, or ``"2G"``, ``"500M"``),
+    deleting the entries used least recently first (the book build calls it
+    when it is done)."""
+    where = results_dir()
+    if enabled() and where.is_dir():
+        Memory(str(where), verbose=0).reduce_size(bytes_limit=bytes_limit)
 
 
 # -- the key -------------------------------------------------------------------
