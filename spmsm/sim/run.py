@@ -27,7 +27,7 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
-from spmsm.model.frames import dq_to_abc, inverse_park
+from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.sim import kernel, layout, status
 from spmsm.sim.metrics import cost_F
@@ -255,7 +255,7 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
     tr = trace[0]
     if not params.inverter.switching:
         add_stationary_columns(tr, params.motor.p)
-    tr = pd.DataFrame(tr, columns=list(layout.TRACE))
+    tr = pd.DataFrame(tr, columns=list(layout.TRACE), copy=False)   # the frame owns it
     if frame.loc[0, "status"] == status.UNSTABLE:
         tr = tr.dropna()
     return Run(params, gains, check_perturbation(perturb), tr, frame.iloc[0].to_dict())
@@ -270,8 +270,10 @@ def add_stationary_columns(trace: np.ndarray, p: int) -> None:
     columns itself."""
     T = layout.T
     theta_e = p * trace[:, T.theta_m_rad]
-    trace[:, T.ia_A] = dq_to_abc(trace[:, T.id_A], trace[:, T.iq_A], theta_e)[0]
-    trace[:, T.ua_V] = inverse_park(trace[:, T.ud_V], trace[:, T.uq_V], theta_e)[0]
+    cos_th, sin_th = np.cos(theta_e), np.sin(theta_e)        # once for both vectors
+    # phase a is alpha (inverse Clarke of a zero-sequence-free set)
+    trace[:, T.ia_A] = inverse_park_cs(trace[:, T.id_A], trace[:, T.iq_A], cos_th, sin_th)[0]
+    trace[:, T.ua_V] = inverse_park_cs(trace[:, T.ud_V], trace[:, T.uq_V], cos_th, sin_th)[0]
     trace[:, T.ua_ref_V] = trace[:, T.ua_V]
 
 
