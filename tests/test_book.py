@@ -44,6 +44,7 @@ INJECTED = "injected-parameters"
 
 sys.path.insert(0, str(ROOT))
 from spmsm.report import book as spbook  # noqa: E402
+from spmsm.report import notebooks as spnotebooks  # noqa: E402
 
 
 # -- helpers -----------------------------------------------------------------
@@ -109,7 +110,7 @@ def test_source_notebook_is_clean(path: Path) -> None:
               if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1, f"{path.name}: {len(tagged)} cells tagged 'parameters' (need 1)"
     assert nb.cells[tagged[0]].cell_type == "code", f"{path.name}: the parameters cell is not code"
-    assert nb.cells[tagged[0]].source == spbook.parameters_cell_source(path.stem), (
+    assert nb.cells[tagged[0]].source == spnotebooks.parameters_cell_source(path.stem), (
         f"{path.name}: the parameters cell is not the one generated from the parameter "
         "definitions; run `python -m spmsm book --sync-parameters`")
 
@@ -137,7 +138,7 @@ def test_the_generated_parameters_cell_defines_every_name_with_the_papers_value(
     the parameters they make are the paper's."""
     from spmsm.model.parameters import NAMES, PAPER, from_namespace
     namespace: dict[str, Any] = {}
-    exec(spbook.parameters_cell_source(), {}, namespace)
+    exec(spnotebooks.parameters_cell_source(), {}, namespace)
     assert sorted(namespace) == sorted(NAMES)
     assert from_namespace(namespace) == PAPER
 
@@ -196,7 +197,7 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
     notebook's folder, as the runner does, and finds ``spmsm`` through
     PYTHONPATH.  The notebooks are shared out over the cores, one nbval
     process per notebook, in the build's order
-    (:func:`spmsm.report.book.execution_order`).  Their kernels use the
+    (:func:`spmsm.report.notebooks.execution_order`).  Their kernels use the
     results cache (``spmsm.studies.cache``) of the build and of the other
     tests: it is keyed on the study, its arguments and the package's source,
     so a hit is the same computation, and a study two chapters share is
@@ -211,7 +212,7 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "pytest", "--nbval", "--nbval-current-env",
            "--nbval-sanitize-with", str(SANITIZE), "-p", "no:cacheprovider",
            "-q", "--rootdir", str(tmp_path), "-c", os.devnull]
-    queue = [p.name for p in spbook.execution_order(sorted(copy.glob("*.ipynb")))]
+    queue = [p.name for p in spnotebooks.execution_order(sorted(copy.glob("*.ipynb")))]
     lock = threading.Lock()
     failures: list[str] = []
 
@@ -228,7 +229,7 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
                 with lock:
                     failures.append(f"{name}: nbval failed (exit {result.returncode}):\n{tail}")
 
-    threads = [threading.Thread(target=worker) for _ in range(min(spbook.default_jobs(),
+    threads = [threading.Thread(target=worker) for _ in range(min(spnotebooks.default_jobs(),
                                                                    len(queue)))]
     for t in threads:
         t.start()

@@ -5,5 +5,7 @@ computes a study; it formats what :mod:`spmsm.studies` returns.
 * :mod:`~spmsm.report.figures` -- the book's figure style, and the figures of
   each chapter (``figures_*``);
 * :mod:`~spmsm.report.findings` -- the wording of the intro's key findings;
-* :mod:`~spmsm.report.book` -- executing the notebooks and building the HTML.
+* :mod:`~spmsm.report.notebooks` -- the notebooks' generated parameters cell and
+  their execution (side by side, cached by content);
+* :mod:`~spmsm.report.book` -- the build: the book's pages, the notebooks, the HTML.
 """
