@@ -26,7 +26,6 @@ import math
 import sys
 from pathlib import Path
 
-import pytest
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "golden_tables.json"
 RTOL = 1e-9

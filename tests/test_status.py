@@ -15,7 +15,7 @@ import pytest
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER
 from spmsm.sim import status
-from spmsm.sim.kernel import INDICATORS
+from spmsm.sim.layout import INDICATORS
 from spmsm.sim.run import TABLE5_METRICS, previous_rule_status, simulate
 from spmsm.studies import schemes
 

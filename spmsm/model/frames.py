@@ -45,7 +45,7 @@ def rad_s_to_rpm(omega):
 
 
 @compiled(inline=True)
-def voltage_limit(Vdc):
+def u_max(Vdc):
     """The linear-region SVPWM limit Vdc/sqrt(3), V (phase peak, the radius
     of the circle the dq voltage vector must stay in)."""
     return Vdc / SQRT3

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from spmsm.model.frames import voltage_limit
+from spmsm.model.frames import u_max
 from spmsm.model.parameters import Parameters
 from spmsm.report.figures import FIGURE_WIDTH_IN
 from spmsm.report.format import SCHEME_COLORS, SCHEME_LABELS
@@ -27,7 +27,7 @@ def voltage_figure(runs: Mapping[str, Run], params: Parameters,
     """|u| = sqrt(u_d^2 + u_q^2) the current controller applies (V), over
     the whole run (top) and around the load step (bottom), for each scheme,
     against the linear-range limit Vdc/sqrt(3)."""
-    limit = voltage_limit(params.motor.Vdc)
+    limit = u_max(params.motor.Vdc)
     t_on = params.scenario.t_load_on
     fig, (ax, ax_z) = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 5.4), layout="constrained")
     for name, run in runs.items():

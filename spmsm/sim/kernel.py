@@ -85,8 +85,8 @@ of the unloaded end (``limit_in_final_quarter``) or when the speed left the
 band there (``out_of_band_in_final_quarter``); else not settled when a start
 or recovery time was undefined (``start_and_recovery_defined`` = 0).
 
-Which metrics are written: the evidence (:data:`EVIDENCE`) always, for an
-unstable run up to its stop; the indicators (:data:`INDICATORS`) for every
+Which metrics are written: the evidence (:data:`spmsm.sim.layout.EVIDENCE`) always, for an
+unstable run up to its stop; the indicators (:data:`~spmsm.sim.layout.INDICATORS`) for every
 status but ``unstable``, NaN where the indicator itself is undefined (a start
 or recovery time that never came).
 """
@@ -100,13 +100,12 @@ from numba import prange
 import numpy as np
 
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
-from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, voltage_limit
+from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
 from spmsm.model.options import InverterModel, SpeedMeasurement
 from spmsm.model.plant import rk4_step, torque
 from spmsm.sim.inverter import EDGES_PER_PERIOD, alpha_beta, plan_carrier, poles, switching_step
-from spmsm.sim.layout import (CFG, ENERGIES, EVIDENCE, INDICATORS, METRICS, OPT, ROW,  # noqa: F401
-                              STATIONARY_TRACE, TRACE, C, M, O, R, T)
+from spmsm.sim.layout import C, M, O, R, T
 from spmsm.sim.metrics import band_entry_update, level_crossing_update
 from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND,
                                    OSC_FLOOR_SWITCHING_OF_BAND, OSC_IQ_FLOOR_OF_MAX, OSC_WINDOWS,
@@ -135,10 +134,10 @@ def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max):
 
 @compiled(inline=True)
 def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form, aw,
-                  p, Ld_c, Lq_c, psi_c, u_max, vlim):
+                  p, Ld_c, Lq_c, psi_c, u_limit, vlim):
     """One sample of the two current PIs (A in, V out) with dq decoupling
     (the cross terms of Eq. 5-6 with the controller's nominal values) and the
-    voltage limit, i_d* = 0.
+    voltage limit ``u_limit`` (V, Vdc/sqrt(3)), i_d* = 0.
 
     Returns ``(u_d V, u_q V, I_d, I_q, e_d A, e_q A, limited)``.
     """
@@ -149,7 +148,7 @@ def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, f
     vq_unl, Iq_next = pi_step(e_q, eq_prev, I_q, Kpi, KiT_i, form)
     dec_d = -w_e * Lq_c * i_q                         # Eq. 5 cross term
     dec_q = w_e * (Ld_c * i_d + psi_c)                # Eq. 6 cross term + EMF
-    ud_c, uq_c, limited = limit_voltage(vd_unl + dec_d, vq_unl + dec_q, u_max, vlim)
+    ud_c, uq_c, limited = limit_voltage(vd_unl + dec_d, vq_unl + dec_q, u_limit, vlim)
     I_d = anti_windup(e_d, I_d, Id_next, vd_unl, ud_c - dec_d, limited, aw)
     I_q = anti_windup(e_q, I_q, Iq_next, vq_unl, uq_c - dec_q, limited, aw)
     return ud_c, uq_c, I_d, I_q, e_d, e_q, limited
@@ -296,7 +295,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     Tsw = Nw * Tsi
     KiT_i = Kii * Tsi
     KiT_w = Kiw * Tsw
-    u_max = voltage_limit(Vdc)                    # linear-region SVPWM
+    u_limit = u_max(Vdc)                  # linear-region SVPWM
     w_ref_final = rpm_to_rad_s(n_ref)
     i_div = 3.0 * iq_max                          # divergence thresholds
     w_div = 3.0 * max(w_ref_final, 1.0)
@@ -421,7 +420,7 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             # current loops, every Tsi
             ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip = _current_loop(
                 i_d, i_q, w, iq_ref, I_d, I_q, e_d_prev, e_q_prev, Kpi, KiT_i, form, aw,
-                p, Ld_c, Lq_c, psi_c, u_max, vlim)
+                p, Ld_c, Lq_c, psi_c, u_limit, vlim)
             if v_clip:
                 if k >= k_last0:
                     n_v_last += 1
@@ -591,7 +590,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
 
 @compiled(parallel=True)
 def run_batch(rows, cfg, opt, metrics, trace, n_record):
-    """Simulate every row of ``rows`` (shape (n, len(ROW))).
+    """Simulate every row of ``rows`` (shape (n, len(ROW)), the layout of
+    :mod:`spmsm.sim.layout`).
 
     ``metrics`` (n, len(METRICS)) is filled in place; the first ``n_record``
     scenarios also fill ``trace[s]`` (shape (n_steps+1, len(TRACE))).

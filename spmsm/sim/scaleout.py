@@ -75,7 +75,7 @@ def run_rows_chunked(params: Parameters, rows: np.ndarray, *, workers: int | Non
                      scheduler: str | None = None, chunk_size: int = DEFAULT_CHUNK,
                      progress: bool | None = None, label: str = "simulating"
                      ) -> pd.DataFrame:
-    """Metrics of every row of ``rows`` (shape (n, len(kernel.ROW))), in order."""
+    """Metrics of every row of ``rows`` (shape (n, len(layout.ROW)), :mod:`spmsm.sim.layout`), in order."""
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     n = rows.shape[0]
     chunks = [rows[i:i + chunk_size] for i in range(0, n, chunk_size)] or [rows]

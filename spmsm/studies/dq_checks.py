@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, voltage_limit
+from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.parameters import Motor
 from spmsm.model.plant import rk4_run, steady_state, torque
 from spmsm.model.rated import torque_constant
@@ -24,13 +24,13 @@ def steady_state_table(motor: Motor, points: dict[str, tuple[float, float, float
     speed (N m).
     """
     rows = []
-    u_max = voltage_limit(motor.Vdc)
+    u_limit = u_max(motor.Vdc)
     for label, (n, i_d, i_q) in points.items():
         ss = steady_state(motor, rpm_to_rad_s(n), i_d, i_q)
         u = math.hypot(ss.u_d, ss.u_q)
         rows.append({"operating point": label, "n_rpm": n, "i_d_A": i_d, "i_q_A": i_q,
                      "u_d_V": ss.u_d, "u_q_V": ss.u_q, "u_abs_V": u,
-                     "u_of_limit_pct": 100.0 * u / u_max, "T_e_Nm": ss.T_e, "T_L_Nm": ss.T_L})
+                     "u_of_limit_pct": 100.0 * u / u_limit, "T_e_Nm": ss.T_e, "T_L_Nm": ss.T_L})
     return pd.DataFrame(rows).set_index("operating point")
 
 
@@ -86,7 +86,7 @@ def back_emf(motor: Motor, n_rpm: np.ndarray) -> pd.DataFrame:
 def emf_limit_speed_rpm(motor: Motor) -> float:
     """Speed at which the no-load EMF peak reaches the linear SVPWM limit
     Vdc/sqrt(3), r/min."""
-    return rad_s_to_rpm(voltage_limit(motor.Vdc) / (motor.p * motor.psi_f))
+    return rad_s_to_rpm(u_max(motor.Vdc) / (motor.p * motor.psi_f))
 
 
 def locked_rotor_step_analytic(motor: Motor, u_q: float, t: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, voltage_limit
+from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 
@@ -57,8 +57,8 @@ def steady_voltage(params: Parameters, w_m: float, T_L: float) -> float:
 def max_speed_rpm(params: Parameters, T_L: float) -> float:
     """Highest steady speed (r/min) with i_d = 0 whose voltage stays within
     Vdc/sqrt(3) under load ``T_L``; 0 if even standstill needs more."""
-    u_max = voltage_limit(params.motor.Vdc)
-    f = lambda w: steady_voltage(params, w, T_L) - u_max
+    u_limit = u_max(params.motor.Vdc)
+    f = lambda w: steady_voltage(params, w, T_L) - u_limit
     if f(0.0) >= 0.0:
         return 0.0
     hi = 1.0
@@ -77,7 +77,7 @@ def operating_limits(params: Parameters) -> OperatingLimits:
         n_max_load_rpm=max_speed_rpm(params, s.T_load),
         n_max_noload_rpm=max_speed_rpm(params, 0.0),
         n_ref_rpm=s.n_ref,
-        u_max_V=voltage_limit(m.Vdc))
+        u_max_V=u_max(m.Vdc))
 
 
 def limit_warnings(params: Parameters) -> list[str]:

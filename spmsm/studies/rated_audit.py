@@ -21,7 +21,7 @@ from typing import Mapping
 
 import pandas as pd
 
-from spmsm.model.frames import SQRT3, voltage_limit
+from spmsm.model.frames import SQRT3, u_max
 from spmsm.model.parameters import Parameters
 from spmsm.model.plant import steady_state
 from spmsm.model.rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,
@@ -80,7 +80,7 @@ def rated_point(params: Parameters) -> RatedPoint:
     w_m = rated_speed_rad_s(m)
     ss = steady_state(m, w_m, 0.0, i_q)                      # Eq. 5-7, d/dt = 0
     U_pk = math.hypot(ss.u_d, ss.u_q)
-    U_max = voltage_limit(m.Vdc)                             # linear SVPWM
+    U_max = u_max(m.Vdc)                             # linear SVPWM
     P_in = 1.5 * ss.u_q * i_q                                # i_d = 0
     P_out = ss.T_L * w_m
     return RatedPoint(
