@@ -31,7 +31,7 @@ Kpw = 0.75 A s/rad and Kiw = 150 A/rad, the paper's values.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
@@ -61,7 +61,7 @@ class Gains:
         return (self.Kpi, self.Kii, self.Kpw, self.Kiw)
 
     def as_dict(self) -> dict[str, float]:
-        return asdict(self)
+        return {"Kpi": self.Kpi, "Kii": self.Kii, "Kpw": self.Kpw, "Kiw": self.Kiw}
 
 
 def current_loop_gains(params: Parameters, factor: float = CURRENT_FACTOR) -> tuple[float, float]:

@@ -108,8 +108,8 @@ T = _index("TraceIndex", TRACE)
 def pack(names: tuple[str, ...], values: Mapping[str, Any], dtype=np.float64) -> np.ndarray:
     """The array of ``values`` in the order of ``names``: every name exactly
     once, no other (a ``KeyError`` naming what is missing or unknown)."""
-    missing = [n for n in names if n not in values]
-    unknown = [n for n in values if n not in names]
-    if missing or unknown:
+    if len(values) != len(names) or not all(n in values for n in names):
+        missing = [n for n in names if n not in values]
+        unknown = [n for n in values if n not in names]
         raise KeyError(f"kernel input: missing {missing}, unknown {unknown}")
     return np.array([values[n] for n in names], dtype=dtype)

@@ -114,9 +114,9 @@ def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
         "k_off": round(s.t_load_off / t.h), "band": s.band,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts})
-    flat = params.flat()
+    words = {**vars(r), **vars(inv)}                  # the options' fields, by name
     opt = layout.pack(layout.OPT, {
-        name: options.code(name, flat[name]) if name in options.OPTIONS else flat[name]
+        name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
         for name in layout.OPT}, dtype=np.int64)
     return cfg, opt
 
