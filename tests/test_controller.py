@@ -101,7 +101,21 @@ def test_delays_and_sampling_shape_the_current_reference():
     ref = run.trace.iq_ref_A.to_numpy()
     changes = np.flatnonzero(np.diff(ref) != 0) + 1
     assert np.all(changes % 50 == 0)          # the speed loop updates only every Tsw = 50 h
-    p = PAPER.updated({"speed_delay": 1})
+    p = PAPER.updated({"speed_delay": 1})        # the former name: one speed sample
     delayed = simulate(p, tuning.matched(p)).trace.iq_ref_A.to_numpy()
     assert delayed[50:100] == pytest.approx(np.full(50, ref[0]))   # one Tsw later
     assert delayed[100] == pytest.approx(ref[50])
+
+
+@pytest.mark.parametrize("d", [0, 1, 3, 10])
+def test_a_speed_delay_of_d_current_samples_holds_each_iq_ref_that_long(d):
+    """With speed_delay_s = d Tsi the i_q* computed at a speed sample is used
+    from the current sample d later (5 plant steps each), and until then the
+    one before; d = 10 is one Tsw, as the former ``speed_delay = 1``."""
+    p = PAPER.updated({"speed_delay_s": d * PAPER.timing.Tsi})
+    ref = simulate(p, tuning.matched(p)).trace.iq_ref_A.to_numpy()
+    changes = np.flatnonzero(np.diff(ref) != 0) + 1
+    assert len(changes) > 100 and np.all((changes - 5 * d) % 50 == 0)
+    if d == 10:
+        legacy = PAPER.updated({"speed_delay": 1})
+        assert np.array_equal(ref, simulate(legacy, tuning.matched(legacy)).trace.iq_ref_A)

@@ -45,9 +45,9 @@ def test_each_option_reaches_the_kernel_as_its_code(name):
 
 
 def test_the_delays_reach_the_kernel_as_sample_counts():
-    _, opt = kernel_config(from_flat({"current_delay": 1, "speed_delay": 0}))
-    assert (opt[layout.O.current_delay], opt[layout.O.speed_delay]) == (1, 0)
-    assert set(READING_OPTIONS) <= set(layout.OPT) | {"speed_integrator"}
+    cfg, opt = kernel_config(from_flat({"current_delay": 1, "speed_delay_s": 3e-4}))
+    assert (opt[layout.O.current_delay], cfg[layout.C.speed_delay_i]) == (1, 3)
+    assert set(READING_OPTIONS) <= set(layout.OPT) | {"speed_delay_s"}
 
 
 def test_a_scenario_row_holds_each_value_at_its_named_position():

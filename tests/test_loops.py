@@ -84,9 +84,11 @@ def test_pi_transfer_function_matches_controller_code(form):
     assert np.allclose(np.ravel(resp.outputs), u_code, atol=1e-12)
 
 
-def _hybrid_speed_step(params, gains, n_speed_samples=8, sub=200):
-    """i_q* = 1 A held from t = 0: current PI (controller code) at Tsi on a
-    finely integrated continuous q axis and mechanics; omega at each Tsw."""
+def _hybrid_speed_step(params, gains, n_speed_samples=8, sub=200, iq_ref=None, delay=0):
+    """i_q* = 1 A held from t = 0 (or ``iq_ref[m]`` set at speed sample m and
+    used from ``delay`` current samples later): current PI (controller
+    code) at Tsi on a finely integrated continuous q axis and mechanics;
+    omega at each Tsw."""
     m = params.motor
     Kt = torque_constant(m)
     h = params.timing.Tsi / sub
@@ -96,7 +98,12 @@ def _hybrid_speed_step(params, gains, n_speed_samples=8, sub=200):
     for k in range(n_speed_samples * n_i):
         if k % n_i == 0:
             out.append(w)
-        e = 1.0 - i
+        if iq_ref is None:
+            ref = 1.0
+        else:
+            m_used = (k - delay) // n_i               # the speed sample whose i_q* is in use
+            ref = iq_ref[m_used] if m_used >= 0 else 0.0
+        e = ref - i
         v, integ = pi_step(e, e_prev, integ, gains.Kpi, gains.Kii * params.timing.Tsi, 0)
         e_prev = e
         for _ in range(sub):                       # RK4 of the linear plant
@@ -122,6 +129,31 @@ def test_lifted_speed_plant_matches_time_domain_simulation():
     assert complex(P(1.0)).real == pytest.approx(torque_constant(M) / M.B, rel=1e-6)
 
 
+@pytest.mark.parametrize("delay", [0, 1, 4, 10])
+def test_lifted_speed_plant_with_a_delay_in_current_samples_matches_time_domain(delay):
+    """A speed-loop delay of d current samples (speed_delay_s = d Tsi, from
+    0 to one Tsw) is represented exactly by the lifted model: its response to
+    an irregular i_q* sequence matches the hybrid simulation in which each
+    i_q* takes effect d current samples after its speed sample (achieved
+    7e-15 of the largest speed, bound 1e-12)."""
+    p = PAPER.updated({"speed_delay_s": delay * PAPER.timing.Tsi})
+    u = np.array([1.0, 0.3, -0.5, 0.8, 0.0, 1.2, 0.4, -0.2])
+    lifted = np.ravel(ct.forced_response(loops.speed_plant(p, G), T=np.arange(len(u)) * TSW,
+                                         U=u).outputs)
+    sim = _hybrid_speed_step(p, G, len(u), iq_ref=u, delay=delay)
+    assert np.max(np.abs(lifted - sim)) < 1e-12 * np.abs(sim).max()
+
+
+def test_the_speed_margin_falls_with_the_delay_in_current_samples():
+    """The phase margin falls monotonically as the delay grows from 0 to one
+    Tsw, by omega_c times the delay to first order."""
+    pms = [loops.speed_margins(PAPER.updated({"speed_delay_s": d * PAPER.timing.Tsi}),
+                               G).phase_margin_deg for d in range(0, 11)]
+    assert all(a > b for a, b in zip(pms, pms[1:]))
+    w_c = loops.speed_margins(PAPER, G).crossover_rad_s
+    assert pms[0] - pms[1] == pytest.approx(math.degrees(w_c * PAPER.timing.Tsi), rel=0.2)
+
+
 def test_speed_loop_matched_design_and_margins():
     m = loops.speed_margins(PAPER, G)
     assert m.design_crossover_rad_s == pytest.approx(600.0)
@@ -133,7 +165,7 @@ def test_speed_loop_matched_design_and_margins():
 
 def test_speed_delay_erodes_phase_margin():
     m0 = loops.speed_margins(PAPER, G)
-    m1 = loops.speed_margins(PAPER.updated({"speed_delay": 1}), G)
+    m1 = loops.speed_margins(PAPER.updated({"speed_delay_s": TSW}), G)
     # one Tsw of delay costs omega_c Tsw rad, about 39 deg at 675 rad/s
     lost = m0.phase_margin_deg - m1.phase_margin_deg
     assert lost == pytest.approx(math.degrees(m0.crossover_rad_s * TSW), abs=3.0)

@@ -131,6 +131,11 @@ BAD = [
     ({"anti_windup": "magic"}, "'anti_windup' must be one of"),
     ({"current_delay": 2}, "'current_delay' must be one of 0, 1"),
     ({"speed_delay": 0.5}, "'speed_delay' must be a whole number"),
+    ({"speed_delay_s": 1.5e-4}, "'speed_delay_s' must be a whole number of current samples"),
+    ({"speed_delay_s": -1e-4}, "'speed_delay_s' must not be negative"),
+    ({"speed_delay_s": 2e-3}, "'speed_delay_s' must be at most one speed sample"),
+    ({"speed_delay": 1, "speed_delay_s": 0.0}, "exclude each other"),
+    ({"reading": "lab"}, "'reading' must be one of paper, firmware, practice"),
     ({"B": -1}, "'B' must not be negative"),
     ({"T_load": -1}, "'T_load' must not be negative"),
     ({"manual_Kpi": -1}, "'manual_Kpi' must not be negative"),
@@ -196,7 +201,7 @@ def test_direct_construction_meets_the_same_rules(build, message):
 def test_direct_construction_converts_values():
     m = P.Motor(Rs=3, p=2.0, iq_max="15")
     assert (m.Rs, m.p, m.iq_max) == (3.0, 2, 15.0) and type(m.Rs) is float and type(m.p) is int
-    assert P.Reading(speed_delay=1.0).speed_delay == 1
+    assert P.Reading(speed_delay_s=1e-4).speed_delay_s == 1e-4
     assert P.Timing(Tsi="1e-4").Tsi == 1e-4
 
 

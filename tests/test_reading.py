@@ -1,24 +1,27 @@
-"""The named readings (reading = paper | practice) and the encoder speed
-measurement."""
+"""The named readings (reading = paper | firmware | practice) and the
+encoder speed measurement."""
 
 
 import pytest
 
-from spmsm.model.parameters import PAPER, READING_OPTIONS, READING_PRESETS, from_flat
+from spmsm.model.parameters import PAPER, READING_OPTIONS, from_flat, preset_values
 from spmsm.sim.run import simulate
 from spmsm.studies import schemes
 
 
 def test_practice_sets_the_seven_options_and_single_ones_override():
     p = from_flat({"reading": "practice"})
-    assert {n: getattr(p.reading, n) for n in READING_OPTIONS} == READING_PRESETS["practice"]
-    assert p.reading.current_delay == 1 and p.reading.speed_delay == 1
+    assert {n: getattr(p.reading, n) for n in READING_OPTIONS} == preset_values("practice", p.timing)
+    assert p.reading.current_delay == 1 and p.reading.speed_delay_s == p.timing.Tsw
     assert p.reading.speed_measurement == "encoder"
     assert p.explicit() == {"reading": "practice"}
     q = from_flat({"reading": "practice", "speed_delay": 0})
-    assert q.reading.speed_delay == 0 and q.reading.current_delay == 1
+    assert q.reading.speed_delay_s == 0 and q.reading.current_delay == 1
+    f = from_flat({"reading": "firmware"})
+    assert f.reading.speed_delay_s == f.timing.Tsi and f.speed_delay_samples == 1
+    assert f.reading.speed_measurement == "encoder" and f.reading.current_delay == 1
     assert q.updated({"Rs": 3.0}).reading == q.reading           # set values stay
-    assert {n: getattr(PAPER.reading, n) for n in READING_OPTIONS} == READING_PRESETS["paper"]
+    assert {n: getattr(PAPER.reading, n) for n in READING_OPTIONS} == preset_values("paper", PAPER.timing)
 
 
 def test_encoder_tends_to_the_ideal_position_difference_as_counts_grow():

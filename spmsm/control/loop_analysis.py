@@ -35,12 +35,17 @@ def open_loop(params: Parameters, gains: Gains, loop: str):
 
 def sensitivity(params: Parameters, gains: Gains, loop: str, n: int = N_GRID) -> pd.DataFrame:
     """|S| = |1/(1 + L)| of ``loop``: columns ``omega_rad_s``,
-    ``S_abs`` and ``S_dB``; ``attrs["Ms"]`` is its peak over the grid."""
+    ``S_abs`` and ``S_dB``; ``attrs["stable"]``: whether the closed loop is
+    stable, and ``attrs["Ms"]`` the peak of |S| over the grid when it is,
+    NaN when it is not (a sensitivity peak measures the robustness of a
+    stable loop; for an unstable one the number means nothing)."""
     L = open_loop(params, gains, loop)
     w = _grid(L, n)
     s_abs = 1.0 / np.abs(1.0 + response(L, w))
     df = pd.DataFrame({"omega_rad_s": w, "S_abs": s_abs, "S_dB": 20.0 * np.log10(s_abs)})
-    df.attrs["Ms"] = float(s_abs.max())
+    stable = loops.is_stable(ct.feedback(L, 1))
+    df.attrs["stable"] = stable
+    df.attrs["Ms"] = float(s_abs.max()) if stable else float("nan")
     return df
 
 
@@ -48,8 +53,8 @@ def load_to_speed(params: Parameters, gains: Gains, omega: np.ndarray) -> np.nda
     """Frequency response (complex, rad/s per N m) from the load torque T_L,
     held over each Tsw, to the measured speed, with both loops closed:
     G_L / (1 + C G_u) at z = exp(j omega Tsw), G_u and G_L the two inputs of
-    :func:`spmsm.control.loops.speed_plant` and C the speed PI with its
-    delay."""
+    :func:`spmsm.control.loops.speed_plant` (the i_q* input with the speed
+    loop's delay) and C the speed PI."""
     plant = loops.speed_plant(params, gains, with_load=True)
     C = loops.speed_controller(params, gains)
     z = np.exp(1j * np.asarray(omega) * params.timing.Tsw)

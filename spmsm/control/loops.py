@@ -18,8 +18,10 @@ Speed loop (sampled every Tsw)
     ``N = Tsw/Tsi`` current samples, so the plant seen by the speed PI is the
     closed current loop and the mechanics *lifted* to Tsw: the exact
     sampled-data model, not a first-order approximation of the inner loop.
-    The PI form is ``params.reading.speed_integrator``; ``speed_delay = 1``
-    adds ``1/z``; ``speed_measurement = 'average'`` measures the mean speed
+    The PI form is ``params.reading.speed_integrator``; its output i_q* is
+    used ``speed_delay_s`` after the speed sample, a whole number d of
+    current samples from 0 to N (d = N is ``1/z``), which the lifting
+    represents exactly; ``speed_measurement = 'average'`` measures the mean speed
     over the last Tsw instead of the instantaneous one; ``'encoder'`` is the
     same in the linear model (its quantisation is not linear: the
     simulation has it).
@@ -151,7 +153,8 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False) -> ct
 
     are sampled with a ZOH at Tsi and closed by the current PI (with its
     delay); the result is lifted to Tsw with i_q* held for N = Tsw/Tsi
-    current samples.  With ``speed_measurement = 'sample'`` the output is
+    current samples, of which the first d = speed_delay_s / Tsi still use
+    the previous speed sample's i_q* (a state of the model when d > 0).  With ``speed_measurement = 'sample'`` the output is
     omega_m at the speed sampling instant; with ``'average'`` it is the mean
     of omega_m over the preceding Tsw.
     """
@@ -174,34 +177,61 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False) -> ct
                       np.vstack([Bp_load, np.zeros((nc, 1))])])     # T_L
     if not with_load:
         B_cl = B_cl[:, :1]
-    # lift to Tsw: x[m+1] = A_cl^N x[m] + sum_k A_cl^k B_cl i_q*[m]
+    # lift to Tsw.  Of the N current samples of a speed period, the first d
+    # (the speed loop's delay, speed_delay_s / Tsi) still use the i_q* of the
+    # previous speed sample:
+    #   x[m+1] = A_cl^N x[m] + B_new i_q*[m] + B_old i_q*[m-1] (+ B_load T_L[m]),
+    #   B_new = sum_{k<N-d} A_cl^k B,  B_old = sum_{N-d<=k<N} A_cl^k B
+    # (d = N is a whole speed sample of delay, z^-1; d = 0 none)
     N = params.current_samples_per_speed_sample
-    Aw = np.linalg.matrix_power(A_cl, N)
-    Bw = sum(np.linalg.matrix_power(A_cl, k) @ B_cl for k in range(N))
-    # the integrator q (plant state 2) is not fed back: drop it
+    d = params.speed_delay_samples
+    powers = [np.linalg.matrix_power(A_cl, k) for k in range(N + 1)]
+    Aw = powers[N]
+    B_new = sum((powers[k] @ B_cl[:, :1] for k in range(N - d)), np.zeros((A_cl.shape[0], 1)))
+    B_old = sum((powers[k] @ B_cl[:, :1] for k in range(N - d, N)), np.zeros((A_cl.shape[0], 1)))
+    B_load = sum(powers[k] @ B_cl[:, 1:] for k in range(N)) if with_load else None
+    # the integrator q (plant state 2) is not fed back: drop it; with a delay,
+    # the previous speed sample's i_q* is a state of its own (last)
     keep = [0, 1] + [3 + j for j in range(nc)]
-    Ak, Bk = Aw[np.ix_(keep, keep)], Bw[keep]
+    n = len(keep)
+    n_x = n + (1 if d else 0)
+    Ak = np.zeros((n_x, n_x))
+    Ak[:n, :n] = Aw[np.ix_(keep, keep)]
+    Bk = np.zeros((n_x, 2 if with_load else 1))
+    Bk[:n, :1] = B_new[keep]
+    if d:
+        Ak[:n, n:] = B_old[keep]
+        Bk[n, 0] = 1.0                    # i_q*[m] is the next period's previous i_q*
+    if with_load:
+        Bk[:n, 1:] = B_load[keep]
     if params.reading.speed_measurement == "sample":
-        Ck = np.zeros((1, len(keep)))
+        Ck = np.zeros((1, n_x))
         Ck[0, 1] = 1.0
         return ct.ss(Ak, Bk, Ck, np.zeros((1, Bk.shape[1])), t.Tsw)
     # 'average': restart q at 0 each Tsw; its value at the end of the
     # interval divided by Tsw is the measurement available at the next instant
-    row_q_x, row_q_u = Aw[2, keep], Bw[2]
-    n = len(keep)
-    A_avg = np.zeros((n + 1, n + 1))
-    A_avg[:n, :n] = Ak
-    A_avg[n, :n] = row_q_x / t.Tsw
-    B_avg = np.vstack([Bk, row_q_u[None, :] / t.Tsw])
-    C_avg = np.zeros((1, n + 1))
-    C_avg[0, n] = 1.0
+    row_x = np.zeros(n_x)
+    row_x[:n] = Aw[2, keep]
+    if d:
+        row_x[n] = B_old[2, 0]
+    row_u = np.zeros(Bk.shape[1])
+    row_u[0] = B_new[2, 0]
+    if with_load:
+        row_u[1] = B_load[2, 0]
+    A_avg = np.zeros((n_x + 1, n_x + 1))
+    A_avg[:n_x, :n_x] = Ak
+    A_avg[n_x, :n_x] = row_x / t.Tsw
+    B_avg = np.vstack([Bk, row_u[None, :] / t.Tsw])
+    C_avg = np.zeros((1, n_x + 1))
+    C_avg[0, n_x] = 1.0
     return ct.ss(A_avg, B_avg, C_avg, np.zeros((1, B_avg.shape[1])), t.Tsw)
 
 
 def speed_controller(params: Parameters, gains: Gains) -> ct.TransferFunction:
-    """Speed PI times its delay, A s/rad, at Tsw."""
+    """Speed PI, A s/rad, at Tsw (its delay is part of :func:`speed_plant`,
+    since it need not be a whole speed sample)."""
     T, r = params.timing.Tsw, params.reading
-    return pi_controller(gains.Kpw, gains.Kiw, T, r.speed_integrator) * delay(r.speed_delay, T)
+    return pi_controller(gains.Kpw, gains.Kiw, T, r.speed_integrator)
 
 
 def speed_open_loop(params: Parameters, gains: Gains) -> ct.StateSpace:

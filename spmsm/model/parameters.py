@@ -202,25 +202,34 @@ PI_INTEGRATORS = words(Integrator)
 ANTI_WINDUP = words(AntiWindup)
 SPEED_MEASUREMENTS = words(SpeedMeasurement)
 VOLTAGE_LIMITS = words(VoltageLimit)
-READINGS = ("paper", "practice")
-READING_OPTIONS = ("current_integrator", "speed_integrator", "current_delay", "speed_delay",
+READINGS = ("paper", "firmware", "practice")
+READING_OPTIONS = ("current_integrator", "speed_integrator", "current_delay", "speed_delay_s",
                    "anti_windup", "speed_measurement", "voltage_limit")
 """The seven options a ``reading`` sets at once."""
 READING_PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"current_integrator": "forward", "speed_integrator": "backward",
-              "current_delay": 0, "speed_delay": 0, "anti_windup": "clamp",
+              "current_delay": 0, "speed_delay_s": 0.0, "anti_windup": "clamp",
               "speed_measurement": "sample", "voltage_limit": "vector"},
+    "firmware": {"current_integrator": "forward", "speed_integrator": "backward",
+                 "current_delay": 1, "speed_delay_s": "Tsi", "anti_windup": "clamp",
+                 "speed_measurement": "encoder", "voltage_limit": "vector"},
     "practice": {"current_integrator": "forward", "speed_integrator": "backward",
-                 "current_delay": 1, "speed_delay": 1, "anti_windup": "clamp",
+                 "current_delay": 1, "speed_delay_s": "Tsw", "anti_windup": "clamp",
                  "speed_measurement": "encoder", "voltage_limit": "vector"},
 }
-"""The named readings.  ``paper``: the reading that reproduces the paper's
-Tables 5 and 6 best (see ``spmsm.studies.tables.readings``): no computation
-delay, the instantaneous speed.  ``practice``: what a digital drive has: one
-sample of computation delay in the current loop (the voltage computed at one
-sampling instant is applied at the next) and in the speed loop, and the speed
-from an incremental encoder's position difference over Tsw, quantised to
-``encoder_counts`` per revolution."""
+"""The named readings, presets over the speed loop's delay.  ``paper``: the
+reading that reproduces the paper's Tables 5 and 6 best (see
+``spmsm.studies.tables.readings``): no computation delay, the instantaneous
+speed.  ``firmware`` and ``practice``: what a digital drive has: one sample
+of computation delay in the current loop (the voltage computed at one
+sampling instant is applied at the next), the speed from an incremental
+encoder's position difference over Tsw, quantised to ``encoder_counts`` per
+revolution, and a delay of the speed loop's i_q*: one current sample
+(``firmware``: the speed PI runs inside the current-loop interrupt and its
+output is used at the next one) or one speed sample (``practice``: a
+Simulink rate transition, or a speed task whose output is picked up at the
+next speed instant).  A preset's ``speed_delay_s`` is written as the period
+it lasts (``"Tsi"``, ``"Tsw"``) and resolved with the parameters' timing."""
 
 
 @dataclass(frozen=True)
@@ -241,8 +250,13 @@ class Reading:
         Samples of computation delay of the current loop (0 or 1):
         with 1, the voltage computed at one sampling instant is applied at the
         next, as in a real digital drive.
-    speed_delay
-        The same for the speed loop's current reference (0 or 1).
+    speed_delay_s
+        Delay of the speed loop's current reference, s: from the speed
+        sampling instant to the current sample that first uses its i_q*.
+        From 0 to one Tsw, a whole number of current samples Tsi (0: used
+        at once; Tsi: at the next current sample; Tsw: at the next speed
+        sample).  The former parameter ``speed_delay`` (0 or 1 speed
+        samples) is still read: ``speed_delay: 1`` is ``speed_delay_s`` = Tsw.
     anti_windup
         ``clamp`` (conditional integration), ``backcalc`` (the
         integrator tracks the realised, limited output) or ``none``.
@@ -257,7 +271,7 @@ class Reading:
         first, give u_q what is left).
     reading
         The named set of the seven options above (:data:`READING_PRESETS`):
-        ``paper`` (the default) or ``practice``.  Each option left ``None``
+        ``paper`` (the default), ``firmware`` or ``practice``.  Each option left ``None``
         (the default) takes the reading's value; one that is set stays.
         Resolved by :class:`Parameters`.
     encoder_counts
@@ -272,7 +286,7 @@ class Reading:
     current_integrator: str | None = None
     speed_integrator: str | None = None
     current_delay: int | None = None
-    speed_delay: int | None = None
+    speed_delay_s: float | None = None
     anti_windup: str | None = None
     speed_measurement: str | None = None
     voltage_limit: str | None = None
@@ -431,7 +445,7 @@ class Parameters:
             motor = replace(motor, iq_max=IQ_MAX_OVER_RATED * rated_iq(motor))
             derived.add("iq_max")
         reading = self.reading
-        preset = {name: value for name, value in READING_PRESETS[reading.name].items()
+        preset = {name: value for name, value in preset_values(reading.name, self.timing).items()
                   if getattr(reading, name) is None}
         if preset:
             reading = replace(reading, **preset)
@@ -448,6 +462,7 @@ class Parameters:
         object.__setattr__(self, "scenario", scenario)
         object.__setattr__(self, "reading", reading)
         object.__setattr__(self, "derived", frozenset(derived))
+        _speed_delay_samples(reading.speed_delay_s, self.timing)   # the rule, checked here
         if not scenario.t_end > 2 * self.timing.Tsw:
             raise ParameterError(f"parameter 't_end' must exceed two speed samples "
                                  f"(t_end={scenario.t_end:g} s, Tsw={self.timing.Tsw:g} s)")
@@ -496,6 +511,12 @@ class Parameters:
         return self.timing.current_samples_per_speed_sample
 
     @property
+    def speed_delay_samples(self) -> int:
+        """speed_delay_s / Tsi: the current samples from a speed sample to the
+        first current sample that uses its i_q* (0 to Tsw/Tsi)."""
+        return _speed_delay_samples(self.reading.speed_delay_s, self.timing)
+
+    @property
     def carriers_per_current_sample(self) -> int:
         """f_pwm x Tsi, carrier periods per current update (switching model)."""
         return int(round(self.inverter.f_pwm * self.timing.Tsi))
@@ -541,11 +562,11 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "t_load_off": ("s", "load removed at"),
     "t_end": ("s", "end of the run"),
     "band": ("", "speed band half-width, fraction of n_ref"),
-    "reading": ("", "paper, or practice (delays, encoder): sets the 7 below"),
+    "reading": ("", "paper, firmware or practice (delays, encoder): sets the 7 below"),
     "current_integrator": ("", "current PI: forward, backward, trapezoidal"),
     "speed_integrator": ("", "speed PI: forward, backward, trapezoidal"),
     "current_delay": ("samples", "computation delay, current loop (0 or 1)"),
-    "speed_delay": ("samples", "delay of the speed loop's i_q* (0 or 1)"),
+    "speed_delay_s": ("s", "delay of the speed loop's i_q*: 0 to Tsw, whole Tsi"),
     "anti_windup": ("", "clamp, backcalc or none"),
     "speed_measurement": ("", "sample, average over Tsw, or encoder"),
     "voltage_limit": ("", "vector, or d_priority"),
@@ -574,12 +595,11 @@ _CHOICES: dict[str, tuple] = {
     "reading": READINGS,
     "dead_time_comp": DEAD_TIME_COMPENSATIONS,
     "current_delay": (0, 1),
-    "speed_delay": (0, 1),
 }
 _POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
                        "iq_max", "Tsi", "Tsw", "h", "n_ref", "t_ramp", "t_end", "band",
                        "f_pwm", "encoder_counts"})
-_NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off", "t_dead",
+_NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off", "t_dead", "speed_delay_s",
                            "manual_Kpi", "manual_Kii", "manual_Kpw", "manual_Kiw"})
 _INTEGERS = frozenset({"p", "encoder_counts"})
 _OPTIONAL = frozenset(FOLLOWS_MOTOR) | {f.name for f in fields(ManualGains)} \
@@ -618,14 +638,69 @@ def _whole_ratio_named(name: str, ratio: float, rule: str) -> int:
     return int(n)
 
 
+def delay_seconds(value: float | str, timing: Timing) -> float:
+    """A delay written as a period of ``timing`` (``"Tsi"``: one current
+    sample, ``"Tsw"``: one speed sample) or in seconds, in seconds."""
+    return {"Tsi": timing.Tsi, "Tsw": timing.Tsw}.get(value, value)  # type: ignore[arg-type]
+
+
+def preset_values(reading: str, timing: Timing) -> dict[str, Any]:
+    """The seven options of the named ``reading`` (:data:`READING_PRESETS`)
+    with its ``speed_delay_s`` in seconds for ``timing`` (a preset writes it
+    as the period it lasts, :func:`delay_seconds`)."""
+    return {name: delay_seconds(value, timing) if name == "speed_delay_s" else value
+            for name, value in READING_PRESETS[reading].items()}
+
+
+def _speed_delay_samples(delay_s: float, timing: Timing) -> int:
+    """``delay_s`` / Tsi, which must be a whole number from 0 to Tsw/Tsi (to
+    :data:`WHOLE_RATIO_RTOL`); a one-line :class:`ParameterError` if not."""
+    n = round(delay_s / timing.Tsi)
+    if abs(delay_s - n * timing.Tsi) > WHOLE_RATIO_RTOL * timing.Tsi:
+        raise ParameterError(f"parameter 'speed_delay_s' must be a whole number of current "
+                             f"samples (Tsi = {timing.Tsi:g} s; got {delay_s:g} s)")
+    if n > timing.current_samples_per_speed_sample:
+        raise ParameterError(f"parameter 'speed_delay_s' must be at most one speed sample "
+                             f"(Tsw = {timing.Tsw:g} s; got {delay_s:g} s)")
+    return int(n)
+
+
+LEGACY_NAMES: dict[str, str] = {
+    "speed_delay": "speed_delay_s",
+}
+"""Former parameter names still read, and the name that replaced each:
+``speed_delay`` (0 or 1 speed samples) is ``speed_delay_s`` = 0 or Tsw."""
+
+
+def _translate_legacy(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` with each former name of :data:`LEGACY_NAMES` replaced by
+    its successor (a one-line :class:`ParameterError` if both are given)."""
+    out = dict(values)
+    if "speed_delay" in out:
+        legacy = out.pop("speed_delay")
+        if out.get("speed_delay_s") is not None:
+            raise ParameterError("parameters 'speed_delay' (its former name, in speed samples) "
+                                 "and 'speed_delay_s' exclude each other")
+        samples = coerce("speed_delay", legacy, _LEGACY_RULES)
+        if samples is not None:
+            out["speed_delay_s"] = samples * Timing(
+                **{k: out[k] for k in ("Tsi", "Tsw", "h") if k in out}).Tsw
+    return out
+
+
+_LEGACY_RULES = ValueRules(choices={"speed_delay": (0, 1)}, optional=frozenset({"speed_delay"}))
+
+
 # -- building ----------------------------------------------------------------
 def from_flat(values: Mapping[str, Any]) -> Parameters:
     """Build :class:`Parameters` from a flat ``{name: value}`` mapping; names
-    not given keep their defaults (the paper's, or derived from the motor)."""
-    unknown = [k for k in values if k not in NAMES]
+    not given keep their defaults (the paper's, or derived from the motor).
+    A former name (:data:`LEGACY_NAMES`) is read as its successor."""
+    unknown = [k for k in values if k not in NAMES and k not in LEGACY_NAMES]
     if unknown:
         raise ParameterError(f"unknown parameter '{unknown[0]}' "
                              f"(known: {', '.join(NAMES)})")
+    values = _translate_legacy(values)
     groups = {}
     for attr, group in zip(_GROUP_FIELDS, _GROUPS):
         names = {f.name for f in fields(group)}

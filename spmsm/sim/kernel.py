@@ -285,8 +285,9 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     Np = int(cfg[C.steps_per_pwm])                # plant steps per carrier period
     t_dead = cfg[C.t_dead]
     count_rad = 2.0 * math.pi / cfg[C.encoder_counts]   # one encoder count, rad
+    sdel_i = int(cfg[C.speed_delay_i])            # current samples until a new i_q* is used
     form, form_w = opt[O.current_integrator], opt[O.speed_integrator]
-    cdel, sdel = opt[O.current_delay], opt[O.speed_delay]
+    cdel = opt[O.current_delay]
     aw, smeas, vlim = opt[O.anti_windup], opt[O.speed_measurement], opt[O.voltage_limit]
     switching = opt[O.inverter] == InverterModel.switching
     comp = opt[O.dead_time_comp]
@@ -331,7 +332,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     e_q_prev = 0.0
     theta_last = 0.0
     iq_ref = 0.0
-    iq_pending = 0.0
+    iq_pending = 0.0                              # the speed PI's output not yet in use ...
+    iq_wait = 0                                   # ... for this many more current samples
     u_d = 0.0
     u_q = 0.0
     ud_pending = 0.0
@@ -389,6 +391,10 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         # ---------------- discrete controller -------------------------
         if i_count == 0:
             i_count = Ni
+            if iq_wait > 0:                     # the delayed i_q* of the speed loop
+                iq_wait -= 1
+                if iq_wait == 0:
+                    iq_ref = iq_pending
             if w_count == 0:
                 w_count = Nw
                 # speed loop, every Tsw
@@ -411,11 +417,11 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                         n_i_limited += 1
                     lim0, lim1, lim2 = _limit_seen(k, k_steady0, k_on, k_load_q, k_off,
                                                    k_final0, lim0, lim1, lim2)
-                if sdel == 1:
-                    iq_ref = iq_pending
-                    iq_pending = iq_cmd
-                else:
+                if sdel_i == 0:
                     iq_ref = iq_cmd
+                else:                           # used sdel_i current samples from now
+                    iq_pending = iq_cmd
+                    iq_wait = sdel_i
             w_count -= 1
             # current loops, every Tsi
             ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip = _current_loop(

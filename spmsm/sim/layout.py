@@ -37,19 +37,22 @@ R_s is carried but not used), the gains (V/A, V/(A s), A s/rad, A/rad), the DC
 link (V) and the current limit (A)."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
-       "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts")
+       "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
+       "speed_delay_i")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
 steps at which the load is applied and removed, the band (fraction of
 n_ref), plant steps per carrier period (0 for the average inverter), the dead
-time (s), the encoder's counts per revolution."""
+time (s), the encoder's counts per revolution, and the current samples from
+a speed sample to the first current sample that uses its i_q*
+(``speed_delay_s`` / Tsi)."""
 
-OPT = ("current_integrator", "current_delay", "speed_delay", "anti_windup",
+OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
        "dead_time_comp")
 """The options: codes of :mod:`spmsm.model.options` for the named ones, and
-the computation delays of the two loops in samples."""
+the current loop's computation delay in samples."""
 
 # -- outputs ------------------------------------------------------------------
 INDICATORS = ("start_time_s", "overshoot_pct", "load_drop_rpm",

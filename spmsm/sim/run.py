@@ -113,7 +113,8 @@ def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
         "t_ramp": s.t_ramp, "T_load": s.T_load, "k_on": round(s.t_load_on / t.h),
         "k_off": round(s.t_load_off / t.h), "band": s.band,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
-        "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts})
+        "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
+        "speed_delay_i": params.speed_delay_samples})
     words = {**vars(r), **vars(inv)}                  # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]

@@ -19,7 +19,7 @@ from spmsm.paper import printed as reference  # noqa: F401 (re-exported for the 
 from spmsm.paper.compare import deviation_pct
 from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES  # noqa: F401 (re-exported)
 from spmsm.control import tuning
-from spmsm.model.parameters import PAPER, Parameters
+from spmsm.model.parameters import PAPER, Parameters, delay_seconds
 from spmsm.studies.schemes import SCHEMES, schemes
 from spmsm.studies.sweep import SWEEP_COLUMNS, sweep, sweep_best  # noqa: F401 (re-exported)
 from spmsm.sim.batch import product, simulate_batch
@@ -96,7 +96,7 @@ READING_VARIANTS: dict[str, tuple] = {
     "current_integrator": ("forward", "backward", "trapezoidal"),
     "speed_integrator": ("forward", "backward", "trapezoidal"),
     "current_delay": (0, 1),
-    "speed_delay": (0, 1),
+    "speed_delay_s": (0, "Tsi", "Tsw"),
     "anti_windup": ("clamp", "backcalc", "none"),
     "speed_measurement": ("sample", "average"),
     "voltage_limit": ("vector", "d_priority"),
@@ -115,9 +115,10 @@ def readings(params: Parameters = PAPER) -> pd.DataFrame:
     frames.append(base.assign(detail="default", value="-"))
     for detail, values in READING_VARIANTS.items():
         for value in values:
-            if value == getattr(params.reading, detail):
+            setting = delay_seconds(value, params.timing) if detail == "speed_delay_s" else value
+            if setting == getattr(params.reading, detail):
                 continue
-            variant = params.updated({detail: value})
+            variant = params.updated({detail: setting})
             frames.append(schemes_metrics(variant).assign(detail=detail, value=str(value)))
     df = pd.concat(frames).reset_index()
     return df.set_index(["detail", "value", "scheme"])
