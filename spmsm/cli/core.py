@@ -10,7 +10,7 @@ from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_w
                               mark_undefined, output_path, params_from_args, scale_from_args,
                               scales, to_json, whole_number, write_all)
 from spmsm.model.parameter_files import parse_assignment
-from spmsm.paper.inputs import SCHEMES
+from spmsm.paper.inputs import ALL_SCHEMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -147,7 +147,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("simulate", help="one run: time series CSV, metrics as JSON")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--scheme", choices=SCHEMES)
+    g.add_argument("--scheme", choices=ALL_SCHEMES)
     g.add_argument("--gains", metavar="Kpi,Kii,Kpw,Kiw")
     add_params_args(p)
     p.add_argument("--perturb", action="append", default=[], metavar="NAME=FACTOR",

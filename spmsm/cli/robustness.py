@@ -14,7 +14,7 @@ import time
 from spmsm.cli.common import (add_params_args, add_scale_args, csv_writer, json_writer,
                               mark_undefined, output_path, params_from_args, scale_from_args,
                               to_json, whole_number, write_all)
-from spmsm.paper.inputs import SCHEMES
+from spmsm.paper.inputs import ALL_SCHEMES
 
 # the study layers are imported inside the commands, so that the command line
 # starts without numba, scipy and pandas
@@ -101,7 +101,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the three commands to ``python -m spmsm``."""
     p = subparsers.add_parser(
         "worst-case", help="worst plant in the paper's perturbation box, for one scheme (JSON)")
-    p.add_argument("--scheme", required=True, choices=SCHEMES)
+    p.add_argument("--scheme", required=True, choices=ALL_SCHEMES)
     add_params_args(p)
     add_scale_args(p)
     p.add_argument("--out", required=True, metavar="worst.json")

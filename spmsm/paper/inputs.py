@@ -13,6 +13,12 @@ SCHEMES: tuple[str, ...] = ("manual", "matched", "optimized")
 """The three PI schemes of Table 4: the manual baseline, parameter matching
 (Eq. 13 and the speed rule), and matching with the local optimisation."""
 
+ALL_SCHEMES: tuple[str, ...] = (*SCHEMES, "designed")
+"""Every scheme the package computes: the paper's three and ``designed``,
+which is not the paper's (closed-form, delay-aware tuning:
+:mod:`spmsm.control.design`).  Named here, beside the paper's, so that the
+command line reads its choices without importing the control layer."""
+
 MANUAL_GAINS: dict[str, float] = {"Kpi": 20.0, "Kii": 6000.0, "Kpw": 0.35, "Kiw": 60.0}
 """Table 4's manual baseline for the paper's motor, "empirical gains for
 stable operation": Kpi V/A, Kii V/(A s), Kpw A s/rad, Kiw A/rad."""

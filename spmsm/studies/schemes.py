@@ -1,4 +1,4 @@
-"""The three PI schemes of Table 4, for any motor.
+"""The three PI schemes of Table 4, for any motor, and the fourth, ``designed``.
 
 * ``matched`` — computed from the motor: Eq. 13 for the current loop and the
   speed-loop rule of :mod:`spmsm.control.tuning` (predicted, nothing fitted
@@ -10,6 +10,14 @@
 * ``manual`` — the paper's empirical baseline carried over as its
   manual-to-matched ratios, or the ``manual_*`` parameters where given
   (:func:`spmsm.control.tuning.manual`).
+
+Not the paper's, and kept out of :data:`SCHEMES` (which every table of the
+book loops over):
+
+* ``designed`` — closed-form and delay-aware: the modulus optimum for the
+  current loop and the symmetric optimum for the speed loop, on the delays of
+  ``params.reading`` (:mod:`spmsm.control.design`).  :data:`ALL_SCHEMES`
+  holds the four names.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ import math
 from functools import lru_cache
 from typing import NamedTuple
 
-from spmsm.control import tuning
+from spmsm.control import design, tuning
 from spmsm.control.tuning import Gains
 from spmsm.model.parameters import Parameters
 from spmsm.paper import inputs
@@ -27,6 +35,9 @@ from spmsm.studies.sweep import sweep, sweep_best
 
 SCHEMES: tuple[str, ...] = inputs.SCHEMES
 """The schemes of Table 4, in its order."""
+
+ALL_SCHEMES: tuple[str, ...] = inputs.ALL_SCHEMES
+"""Table 4's schemes and ``designed``: every name :func:`scheme` knows."""
 
 
 class OptimizedPoint(NamedTuple):
@@ -62,23 +73,28 @@ def optimized(params: Parameters) -> Gains:
 
 
 def scheme(name: str, params: Parameters) -> Gains:
-    """The gains of one scheme by name (``manual``, ``matched``, ``optimized``)."""
+    """The gains of one scheme by name (``manual``, ``matched``,
+    ``optimized``, ``designed``)."""
     if name == "manual":
         return tuning.manual(params)
     if name == "matched":
         return tuning.matched(params)
     if name == "optimized":
         return optimized(params)
-    raise ValueError(f"unknown scheme '{name}' (known: {', '.join(SCHEMES)})")
+    if name == "designed":
+        return design.designed(params)
+    raise ValueError(f"unknown scheme '{name}' (known: {', '.join(ALL_SCHEMES)})")
 
 
 def schemes(params: Parameters) -> dict[str, Gains]:
-    """The three schemes' gains for ``params``, in Table 4's order."""
+    """The three schemes' gains for ``params``, in Table 4's order
+    (``designed`` is not among them: :func:`scheme` gives it)."""
     return {name: scheme(name, params) for name in SCHEMES}
 
 
 def origins(params: Parameters) -> dict[str, str]:
-    """How each scheme's gains were obtained for ``params``, one sentence each."""
+    """How each scheme's gains were obtained for ``params``, one sentence
+    each, for every name of :data:`ALL_SCHEMES`."""
     a, b, F = optimized_point(params)
     derived = tuning.manual_is_derived(params)
     if all(derived.values()):
@@ -100,4 +116,18 @@ def origins(params: Parameters) -> dict[str, str]:
         "matched": "computed from the motor: Eq. 13 (current loop) and the speed-loop rule "
                    "Kpw = J wc/Kt, Kiw = Kpw wc/3, wc = 0.6/Tsw",
         "optimized": optimized,
+        "designed": designed_origin(params),
     }
+
+
+def designed_origin(params: Parameters) -> str:
+    """One sentence: how the ``designed`` gains arise for ``params``."""
+    d = design.design(params)
+    c, w = d.current, d.speed
+    return ("closed-form on the delays of this reading: modulus optimum "
+            f"Kpi = L/(2 Tsigma_i), Kii = Kpi R/L with Tsigma_i = {c.T_sigma_s * 1e3:.4g} ms "
+            f"(computation {c.computation_delay_s * 1e3:.4g} + hold {c.hold_s * 1e3:.4g}), "
+            f"symmetric optimum Kpw = J/(a Kt Tsigma_w), Kiw = Kpw/(a^2 Tsigma_w), a = {w.a:g}, "
+            f"with Tsigma_w = {w.T_sigma_s * 1e3:.4g} ms (current loop "
+            f"{w.current_loop_s * 1e3:.4g} + i_q* delay {w.iq_delay_s * 1e3:.4g} + "
+            f"measurement {w.measurement_s * 1e3:.4g} + hold {w.hold_s * 1e3:.4g})")
