@@ -8,7 +8,10 @@ Current loop, Eq. 13: after decoupling the plant of one axis is
 1/(L_s s + R_s) (Eq. 12).  The integral zero cancels its pole
 (Kii/Kpi = R_s/L_s) and the proportional gain puts the open-loop crossover at
 ``k_i / Tsi`` rad/s, with the paper's engineering factor k_i = 0.5:
-Kpi = 0.5 L_s / Tsi.
+Kpi = 0.5 L_s / Tsi.  This is the modulus optimum ("Betragsoptimum",
+Kpi = L_s/(2 T_sigma)) with the small time constant taken as T_sigma = Tsi;
+:mod:`spmsm.control.design` derives T_sigma from the reading's delays instead
+(the ``designed`` scheme).
 
 Speed loop: the paper says only "for K_t/(J s + B) and Tsw = 1 ms,
 Kpw = 0.75 and Kiw = 150".  We use the same kind of rule one loop out.  The
