@@ -139,11 +139,14 @@ def _ss_matrices(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return (np.atleast_2d(s.A), np.atleast_2d(s.B), np.atleast_2d(s.C), np.atleast_2d(s.D))
 
 
-def speed_plant(params: Parameters, gains: Gains, with_load: bool = False) -> ct.StateSpace:
+def speed_plant(params: Parameters, gains: Gains, with_load: bool = False,
+                with_current: bool = False) -> ct.StateSpace:
     """What the speed PI sees, at Tsw: i_q* (A) -> measured speed (mech rad/s).
 
     With ``with_load`` the model has a second input, the load torque T_L
-    (N m, held over each Tsw like i_q*), which enters Eq. 8 as -T_L/J.
+    (N m, held over each Tsw like i_q*), which enters Eq. 8 as -T_L/J.  With
+    ``with_current`` it has a second output, i_q (A) at the speed sampling
+    instant (what the load observer reads).
 
     The continuous q-axis and mechanics, with states (i_q, omega_m, q)
     where q' = omega_m integrates the speed for the averaged measurement:
@@ -205,9 +208,11 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False) -> ct
     if with_load:
         Bk[:n, 1:] = B_load[keep]
     if params.reading.speed_measurement == "sample":
-        Ck = np.zeros((1, n_x))
+        Ck = np.zeros((2 if with_current else 1, n_x))
         Ck[0, 1] = 1.0
-        return ct.ss(Ak, Bk, Ck, np.zeros((1, Bk.shape[1])), t.Tsw)
+        if with_current:
+            Ck[1, 0] = 1.0
+        return ct.ss(Ak, Bk, Ck, np.zeros((Ck.shape[0], Bk.shape[1])), t.Tsw)
     # 'average': restart q at 0 each Tsw; its value at the end of the
     # interval divided by Tsw is the measurement available at the next instant
     row_x = np.zeros(n_x)
@@ -222,9 +227,11 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False) -> ct
     A_avg[:n_x, :n_x] = Ak
     A_avg[n_x, :n_x] = row_x / t.Tsw
     B_avg = np.vstack([Bk, row_u[None, :] / t.Tsw])
-    C_avg = np.zeros((1, n_x + 1))
+    C_avg = np.zeros((2 if with_current else 1, n_x + 1))
     C_avg[0, n_x] = 1.0
-    return ct.ss(A_avg, B_avg, C_avg, np.zeros((1, B_avg.shape[1])), t.Tsw)
+    if with_current:
+        C_avg[1, 0] = 1.0
+    return ct.ss(A_avg, B_avg, C_avg, np.zeros((C_avg.shape[0], B_avg.shape[1])), t.Tsw)
 
 
 def speed_controller(params: Parameters, gains: Gains) -> ct.TransferFunction:
@@ -235,8 +242,27 @@ def speed_controller(params: Parameters, gains: Gains) -> ct.TransferFunction:
 
 
 def speed_open_loop(params: Parameters, gains: Gains) -> ct.StateSpace:
-    """Loop gain of the speed loop with the current loop closed, dimensionless."""
-    return ct.series(speed_controller(params, gains), speed_plant(params, gains))
+    """Loop gain of the speed loop with the current loop closed,
+    dimensionless, broken at the speed loop's output i_q*.  With the load
+    observer (``speed_observer = load``) the controller has two inputs, the
+    measured speed and i_q (:func:`spmsm.control.observer.observer_controller`),
+    and the loop gain is -K P of that two-input controller K = [-C, 0] +
+    observer and the plant P with both outputs."""
+    if params.reading.speed_observer == "none":
+        return ct.series(speed_controller(params, gains), speed_plant(params, gains))
+    from spmsm.control.observer import observer_controller
+    pi = ct.ss(speed_controller(params, gains))
+    obs = observer_controller(params)
+    Ap, Bp, Cp, Dp = _ss_matrices(pi)
+    Ao, Bo, Co, Do = _ss_matrices(obs)
+    n_p, n_o = Ap.shape[0], Ao.shape[0]
+    # K: (measured speed, i_q) -> i_q*; the PI acts on the error 0 - speed
+    A_K = np.block([[Ap, np.zeros((n_p, n_o))], [np.zeros((n_o, n_p)), Ao]])
+    B_K = np.block([[-Bp, np.zeros((n_p, 1))], [Bo]])
+    C_K = np.hstack([Cp, Co])
+    D_K = np.hstack([-Dp, np.zeros((1, 1))]) + Do
+    K = ct.ss(A_K, B_K, C_K, D_K, params.timing.Tsw)
+    return -ct.series(speed_plant(params, gains, with_current=True), K)
 
 
 def speed_closed_loop(params: Parameters, gains: Gains) -> ct.StateSpace:

@@ -79,6 +79,15 @@ class DeadTimeCompensation(enum.IntEnum):
     """sign(i) t_dead f_pwm added to each duty"""
 
 
+class SpeedObserver(enum.IntEnum):
+    """What the speed loop adds to its PI output."""
+
+    none = 0
+    """the PI alone (the paper's)"""
+    load = 1
+    """a load-torque observer's estimate T_L / K_t fed forward into i_q*"""
+
+
 OPTIONS: dict[str, type[enum.IntEnum]] = {
     "current_integrator": Integrator,
     "speed_integrator": Integrator,
@@ -87,6 +96,7 @@ OPTIONS: dict[str, type[enum.IntEnum]] = {
     "voltage_limit": VoltageLimit,
     "inverter": InverterModel,
     "dead_time_comp": DeadTimeCompensation,
+    "speed_observer": SpeedObserver,
 }
 """Each option parameter and its code table."""
 

@@ -41,7 +41,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, Mapping
 
 from spmsm.model.options import (AntiWindup, DeadTimeCompensation, Integrator, InverterModel,
-                                 SpeedMeasurement, VoltageLimit, words)
+                                 SpeedMeasurement, SpeedObserver, VoltageLimit, words)
 from spmsm.model.rated import rated_iq, rated_torque
 from spmsm.model.values import ParameterError, ValueRules, coerce
 
@@ -202,6 +202,7 @@ PI_INTEGRATORS = words(Integrator)
 ANTI_WINDUP = words(AntiWindup)
 SPEED_MEASUREMENTS = words(SpeedMeasurement)
 VOLTAGE_LIMITS = words(VoltageLimit)
+SPEED_OBSERVERS = words(SpeedObserver)
 READINGS = ("paper", "firmware", "practice")
 READING_OPTIONS = ("current_integrator", "speed_integrator", "current_delay", "speed_delay_s",
                    "anti_windup", "speed_measurement", "voltage_limit")
@@ -280,6 +281,18 @@ class Reading:
         servo motors of this size); the measured speed is the difference of
         the quantised angle over Tsw, so it moves in steps of
         2 pi / (encoder_counts Tsw) rad/s (6 r/min at 1 ms).
+    speed_observer
+        ``none`` (the default, the paper's PI alone) or ``load``: a
+        load-torque observer at the speed samples (states: speed and load
+        torque, the controller's nominal K_t, J and B, the measured i_q as
+        its input) whose estimate, T_L / K_t, is added to the speed PI's
+        output (:mod:`spmsm.control.observer`).  Not one of the seven options
+        a reading sets.
+    observer_bandwidth
+        Where the observer's two error poles are placed, rad/s: both at
+        z = exp(-observer_bandwidth Tsw) (1000 rad/s: above the speed loop's
+        crossover of a few hundred rad/s, below the Nyquist frequency
+        pi/Tsw = 3142 rad/s of the paper's Tsw).
     """
 
     reading: str = "paper"
@@ -291,6 +304,8 @@ class Reading:
     speed_measurement: str | None = None
     voltage_limit: str | None = None
     encoder_counts: int = 10000
+    speed_observer: str = "none"
+    observer_bandwidth: float = 1000.0
 
     def __post_init__(self) -> None:
         _coerce_fields(self)
@@ -571,6 +586,8 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "speed_measurement": ("", "sample, average over Tsw, or encoder"),
     "voltage_limit": ("", "vector, or d_priority"),
     "encoder_counts": ("counts/rev", "encoder resolution (2500 lines x 4)"),
+    "speed_observer": ("", "none, or load: a load-torque observer's feedforward"),
+    "observer_bandwidth": ("rad/s", "the observer's error poles at exp(-bandwidth Tsw)"),
     "manual_Kpi": ("V/A", "manual scheme (None: paper's ratio x matched)"),
     "manual_Kii": ("V/(A s)", "manual scheme (None: paper's ratio x matched)"),
     "manual_Kpw": ("A s/rad", "manual scheme (None: paper's ratio x matched)"),
@@ -591,6 +608,7 @@ _CHOICES: dict[str, tuple] = {
     "anti_windup": ANTI_WINDUP,
     "speed_measurement": SPEED_MEASUREMENTS,
     "voltage_limit": VOLTAGE_LIMITS,
+    "speed_observer": SPEED_OBSERVERS,
     "inverter": INVERTER_MODELS,
     "reading": READINGS,
     "dead_time_comp": DEAD_TIME_COMPENSATIONS,
@@ -598,7 +616,7 @@ _CHOICES: dict[str, tuple] = {
 }
 _POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
                        "iq_max", "Tsi", "Tsw", "h", "n_ref", "t_ramp", "t_end", "band",
-                       "f_pwm", "encoder_counts"})
+                       "f_pwm", "encoder_counts", "observer_bandwidth"})
 _NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off", "t_dead", "speed_delay_s",
                            "manual_Kpi", "manual_Kii", "manual_Kpw", "manual_Kiw"})
 _INTEGERS = frozenset({"p", "encoder_counts"})

@@ -102,7 +102,7 @@ import numpy as np
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
-from spmsm.model.options import InverterModel, SpeedMeasurement
+from spmsm.model.options import InverterModel, SpeedMeasurement, SpeedObserver
 from spmsm.model.plant import rk4_step, torque
 from spmsm.sim.inverter import EDGES_PER_PERIOD, alpha_beta, plan_carrier, poles, switching_step
 from spmsm.sim.layout import C, M, O, R, T
@@ -119,13 +119,16 @@ from spmsm.sim.status import (CODE_LIMITED, CODE_NOT_REACHED, CODE_NOT_SETTLED, 
 
 
 @compiled(inline=True)
-def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max):
-    """One sample of the speed PI (rad/s in, A out) with the iq_max clip.
+def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max, i_ff):
+    """One sample of the speed PI (rad/s in, A out) plus the feedforward
+    ``i_ff`` (A; the load observer's, 0 without), with the iq_max clip and
+    anti-windup on the PI's integrator.
 
     Returns ``(iq_cmd A, integrator, error rad/s, clipped)``.
     """
     e_w = w_ref - w_meas
-    u_unl, I_next = pi_step(e_w, e_prev, I_w, Kpw, KiT_w, form)
+    u_pi, I_next = pi_step(e_w, e_prev, I_w, Kpw, KiT_w, form)
+    u_unl = u_pi + i_ff
     iq_cmd = min(max(u_unl, -iq_max), iq_max)                  # current limit
     clipped = abs(u_unl) > iq_max
     I_w = anti_windup(e_w, I_w, I_next, u_unl, iq_cmd, clipped, aw)
@@ -286,6 +289,9 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     t_dead = cfg[C.t_dead]
     count_rad = 2.0 * math.pi / cfg[C.encoder_counts]   # one encoder count, rad
     sdel_i = int(cfg[C.speed_delay_i])            # current samples until a new i_q* is used
+    observe = opt[O.speed_observer] == SpeedObserver.load
+    obs_a, obs_b, obs_kt = cfg[C.obs_a], cfg[C.obs_b], cfg[C.obs_kt]
+    obs_m1, obs_m2 = cfg[C.obs_m1], cfg[C.obs_m2]
     form, form_w = opt[O.current_integrator], opt[O.speed_integrator]
     cdel = opt[O.current_delay]
     aw, smeas, vlim = opt[O.anti_windup], opt[O.speed_measurement], opt[O.voltage_limit]
@@ -334,6 +340,10 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     iq_ref = 0.0
     iq_pending = 0.0                              # the speed PI's output not yet in use ...
     iq_wait = 0                                   # ... for this many more current samples
+    obs_w = 0.0                                   # load observer: predicted speed, rad/s ...
+    obs_tl = 0.0                                  # ... and load torque, N m
+    obs_wf = 0.0                                  # ... the speed corrected by the measurement
+    tl_est = 0.0                                  # the load estimate in use, N m
     u_d = 0.0
     u_q = 0.0
     ud_pending = 0.0
@@ -408,8 +418,17 @@ def _run_one(row, cfg, opt, metrics, trace, record):
                     w_meas = (theta_read - theta_last) / Tsw if k > 0 else 0.0
                     theta_last = theta_read
                 w_ref = w_ref_final * min(t / t_ramp, 1.0)
+                i_ff = 0.0
+                if observe:                     # correct the prediction with the measurement
+                    innov = w_meas - obs_w
+                    obs_wf = obs_w + obs_m1 * innov
+                    tl_est = obs_tl + obs_m2 * innov
+                    i_ff = tl_est / obs_kt
                 iq_cmd, I_w, e_w_prev, i_clip = _speed_loop(
-                    w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_max)
+                    w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_max, i_ff)
+                if observe:                     # predict the next sample, i_q held
+                    obs_w = obs_a * obs_wf + obs_b * (obs_kt * i_q - tl_est)
+                    obs_tl = tl_est
                 # at the limit and pushing towards the reference
                 i_clip_now = i_clip and e_w_prev * iq_cmd > 0.0
                 if i_clip:
@@ -500,6 +519,8 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             trace[k, T.omega_m] = w
             trace[k, T.T_L_Nm] = T_L
             trace[k, T.theta_m_rad] = theta
+            trace[k, T.iq_int_A] = I_w
+            trace[k, T.TL_hat_Nm] = tl_est
             if switching:                               # u_a instantaneous; the step's mean below
                 i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
                 s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)

@@ -38,7 +38,7 @@ link (V) and the current limit (A)."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
-       "speed_delay_i")
+       "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -46,11 +46,12 @@ steps at which the load is applied and removed, the band (fraction of
 n_ref), plant steps per carrier period (0 for the average inverter), the dead
 time (s), the encoder's counts per revolution, and the current samples from
 a speed sample to the first current sample that uses its i_q*
-(``speed_delay_s`` / Tsi)."""
+(``speed_delay_s`` / Tsi); the load-torque observer's model and gains
+(:class:`spmsm.control.observer.ObserverDesign`: a, b, K_t, m1, m2)."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
-       "dead_time_comp")
+       "dead_time_comp", "speed_observer")
 """The options: codes of :mod:`spmsm.model.options` for the named ones, and
 the current loop's computation delay in samples."""
 
@@ -73,7 +74,8 @@ METRICS = ("status", *INDICATORS, *EVIDENCE, *ENERGIES)
 """One metrics row: the status code (:mod:`spmsm.sim.status`), then the above."""
 
 TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
-         "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V")
+         "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V",
+         "iq_int_A", "TL_hat_Nm")
 """Trace columns.  ``ud_V``, ``uq_V``: the controller's dq voltage command
 applied from that instant.  ``theta_m_rad``: mechanical rotor angle.
 ``ia_A``: phase-a current.  ``ua_V``: phase-a voltage against the neutral,
@@ -81,7 +83,10 @@ the command at that instant for the average model, the mean over the plant
 step that starts there for the switching model (its last row: the
 instantaneous value).  ``ua_ref_V``: the phase-a voltage the modulator is
 asked for (the command rotated to the stationary frame at the carrier
-period's centre; for the average model, at the instant)."""
+period's centre; for the average model, at the instant).  ``iq_int_A``:
+the speed PI's integrator state after the last speed sample (A), what
+anti-windup keeps bounded.  ``TL_hat_Nm``: the load-torque observer's
+estimate in use (N m; 0 without the observer)."""
 
 STATIONARY_TRACE = ("ia_A", "ua_V", "ua_ref_V")
 """The stationary-frame columns of :data:`TRACE`.  Under the average

@@ -102,6 +102,16 @@ def scenario_row(params: Parameters, gains: Gains,
     return layout.pack(layout.ROW, values)
 
 
+def _observer_config(params: Parameters) -> dict[str, float]:
+    """The observer's coefficients for the configuration (zeros when
+    ``speed_observer`` is ``none``: the kernel does not read them then)."""
+    if params.reading.speed_observer == "none":
+        return dict.fromkeys(("obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2"), 0.0)
+    from spmsm.control.observer import observer_design
+    d = observer_design(params)
+    return {"obs_a": d.a, "obs_b": d.b, "obs_kt": d.Kt, "obs_m1": d.m1, "obs_m2": d.m2}
+
+
 def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
@@ -114,7 +124,7 @@ def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
         "k_off": round(s.t_load_off / t.h), "band": s.band,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
-        "speed_delay_i": params.speed_delay_samples})
+        "speed_delay_i": params.speed_delay_samples, **_observer_config(params)})
     words = {**vars(r), **vars(inv)}                  # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
