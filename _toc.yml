@@ -12,6 +12,7 @@ chapters:
   - file: book/06_sweep
   - file: book/07_beyond
   - file: book/08_inverter
+  - file: book/09_gains_to_ship
   - file: book/audit
   - file: book/api
   - file: book/references

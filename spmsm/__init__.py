@@ -35,7 +35,9 @@ _API: dict[str, str] = {
                      "Parameters", "PAPER", "ParameterError"), "spmsm.model.parameters"),
     "load_parameters": "spmsm.model.parameter_files",
     **dict.fromkeys(("Gains", "matched", "manual"), "spmsm.control.tuning"),
-    **dict.fromkeys(("optimized", "scheme", "schemes", "SCHEMES"), "spmsm.studies.schemes"),
+    "designed": "spmsm.control.design",
+    **dict.fromkeys(("optimized", "scheme", "schemes", "SCHEMES", "ALL_SCHEMES"),
+                    "spmsm.studies.schemes"),
     **dict.fromkeys(("simulate", "Run"), "spmsm.sim.run"),
     "simulate_batch": "spmsm.sim.batch",
     "STATUSES": "spmsm.sim.status",
@@ -51,7 +53,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Motor", "Timing", "Scenario", "Reading", "ManualGains", "Inverter", "Parameters", "PAPER",
     "ParameterError", "load_parameters",
-    "Gains", "matched", "manual", "optimized", "scheme", "schemes", "SCHEMES",
+    "Gains", "matched", "manual", "designed", "optimized", "scheme", "schemes", "SCHEMES",
+    "ALL_SCHEMES",
     "simulate", "simulate_batch", "Run", "STATUSES",
     "sweep", "sweep_best", "table4", "table5", "table6",
 ]

@@ -3,7 +3,7 @@ computes a study; it formats what :mod:`spmsm.studies` returns.
 
 * :mod:`~spmsm.report.format` -- labels, rounding, the tables as shown;
 * :mod:`~spmsm.report.figures` -- the book's figure style, and the figures of
-  each chapter (``figures_*``);
+  each chapter (``figures_*``, ``figures_ship`` for the gains to ship);
 * :mod:`~spmsm.report.findings` -- the wording of the intro's key findings;
 * :mod:`~spmsm.report.notebooks` -- the notebooks' generated parameters cell and
   their execution (side by side, cached by content);

@@ -198,13 +198,78 @@ def _beyond(params: Parameters, budget: StudyBudget, paper: bool) -> list[str]:
     return lines
 
 
+def _what_to_ship(params: Parameters, paper: bool) -> list[str]:
+    """Chapter 09's answer, and the open FE's and the inverter chapter's
+    headline numbers (the last two for the paper's motor only)."""
+    lines = []
+    sh = numbers.ship_findings(params)
+    unstable = {r: [s for s in sh.status.index if sh.status.loc[s, r] == "unstable"]
+                for r in sh.status.columns}
+    bound = sh.boundary["simulated_up_to_ms"]
+    lines.append(
+        "**Whether the paper's gains are stable depends on the implementation.** With the speed "
+        "loop's current reference used one current sample late (`firmware`) "
+        + (("the " + " and ".join(_SCHEME_SHORT.get(s, s) for s in unstable["firmware"])
+            + " scheme is unstable") if unstable["firmware"] else "all three are stable")
+        + "; used a whole speed sample late (`practice`) "
+        + (("the " + " and ".join(_SCHEME_SHORT.get(s, s) for s in unstable["practice"])
+            + " schemes are unstable") if unstable["practice"] else "all three are stable")
+        + ". The longest delay each stands in the simulated test: " + ", ".join(
+            f"{_SCHEME_SHORT.get(s, s)} {bound[s]:g} ms" for s in bound.index)
+        + " ({doc}`09_gains_to_ship`).")
+    fw, pr = sh.ship.loc["for firmware"], sh.ship.loc["for practice"]
+    lines.append(
+        "**Gains to ship** (the modulus optimum for the current loop, the symmetric optimum "
+        "for the speed loop, each from the stated delays, with the factor a that keeps 45° of "
+        f"phase margin): for a speed PI inside the current interrupt Kpi = {fw['Kpi']:.1f} V/A, "
+        f"Kii = {fw['Kii']:.0f} V/(A s), Kpw = {fw['Kpw']:.3f} A s/rad, Kiw = {fw['Kiw']:.1f} A/rad "
+        f"({fw['load_drop_rpm']:.0f} r/min load drop); for one whose output is used a speed "
+        f"sample later Kpw = {pr['Kpw']:.3f} A s/rad, Kiw = {pr['Kiw']:.1f} A/rad "
+        f"({pr['load_drop_rpm']:.0f} r/min)"
+        + (". The latter keep 45°, 6 dB and $M_s$ ≤ 2 under all three readings."
+           if "practice" in sh.safe else "."))
+    o = sh.options
+    lines.append(
+        f"A load-torque observer takes the first design's load drop from "
+        f"{o.loc['ship design', 'load_drop_rpm']:.0f} to {o.loc['+ load observer', 'load_drop_rpm']:.0f} "
+        f"r/min with the margins kept; a {o.loc['faster speed loop', 'Tsw_ms']:g} ms speed loop to "
+        f"{o.loc['faster speed loop', 'load_drop_rpm']:.0f} r/min, at "
+        f"{o.loc['faster speed loop', 'iq_ref_noise_A']:.2f} A rms of encoder noise on $i_q^*$. "
+        f"At the current limit anti-windup matters: after a speed step without ramp the matched "
+        f"gains overshoot by {sh.windup['none']:.0f} % without it, "
+        f"{sh.windup['clamp']:.1f} % with clamping and {sh.windup['backcalc']:.1f} % with "
+        "back-calculation.")
+    if paper:
+        fe = numbers.open_fe_findings(params)
+        lines.append(
+            f"**The open finite-element model** ({{doc}}`fe_check`) predicts $L_d$ = "
+            f"{fe.Ld * 1e3:.2f} mH and $L_q$ = {fe.Lq * 1e3:.2f} mH (the control model's 8.2 mH and "
+            f"Maxwell's 13.0 / 14.1 mH both lie above), a cogging torque of {fe.cogging_pct:.0f} % "
+            f"of the rated torque peak to peak, and a winding resistance of "
+            f"{fe.Rs_estimate:.2f} Ω against Table 1's {params.motor.Rs:g} Ω.")
+        dt = numbers.dead_time_findings(params)
+        speed = ["start_time_s", "overshoot_pct", "load_drop_rpm", "recovery_time_s"]
+        clean, dead = dt.loc["switching, no dead time"], dt.loc["switching, dead time"]
+        worst = dead[speed].idxmax()
+        lines.append(
+            f"**Dead time** ({{doc}}`08_inverter`): a switching inverter without dead time moves "
+            f"the start time, overshoot, load drop and recovery by at most {clean[speed].max():.2f} % "
+            f"from the paper's average model; with "
+            f"{params.inverter.t_dead * 1e6:g} µs of dead time by up to {dead[worst]:.1f} % "
+            f"({label(worst).split(' (')[0].lower()}), and the $i_q$ error of Eq. 15, which then "
+            f"includes the carrier ripple, by {dead['iq_error_A']:.0f} %. The boundary of "
+            "average-value simulation is the dead time, not the switching.")
+    return lines
+
+
 def key_findings(params: Parameters = PAPER, paper: bool = True,
                  threshold_pct: float = THRESHOLD_PCT, budget: StudyBudget = FULL
                  ) -> dict[str, Any]:
     """The key findings as Markdown bullet lists: ``reproduces``,
     ``does_not`` (both empty when ``paper`` is false: the printed tables
     describe the paper's motor only), ``beyond`` (its Monte Carlo at
-    ``budget``, chapter 07's); and ``audit`` and ``summary`` (frames of
+    ``budget``, chapter 07's), ``ship`` (what to put in a drive, and the FE
+    and dead-time findings); and ``audit`` and ``summary`` (frames of
     :func:`printed_audit` and :func:`reproduction_summary`, ``None`` when
     ``paper`` is false)."""
     out: dict[str, Any] = {"reproduces": "", "does_not": "", "audit": None, "summary": None}
@@ -215,6 +280,7 @@ def key_findings(params: Parameters = PAPER, paper: bool = True,
         out["reproduces"] = _bullets(_what_reproduces(params, audit, threshold_pct))
         out["does_not"] = _bullets(_what_does_not(params, audit))
     out["beyond"] = _bullets(_beyond(params, budget, paper))
+    out["ship"] = _bullets(_what_to_ship(params, paper))
     return out
 
 

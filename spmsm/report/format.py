@@ -21,8 +21,10 @@ SCHEME_LABELS = {
     "manual": "Manual PI",
     "matched": "Parameter-matched PI",
     "optimized": "Matched + local optimisation",
+    "designed": "Designed (modulus + symmetric optimum)",
 }
-SCHEME_COLORS = {"manual": "#d62728", "matched": "#1f77b4", "optimized": "#2ca02c"}
+SCHEME_COLORS = {"manual": "#d62728", "matched": "#1f77b4", "optimized": "#2ca02c",
+                 "designed": "#9467bd"}
 
 LABELS = {
     "start_time_s": "Start time (s)",

@@ -11,7 +11,9 @@
   (:mod:`~spmsm.studies.perturbation_box`, :mod:`~spmsm.studies.worst_case`,
   :mod:`~spmsm.studies.montecarlo`, :mod:`~spmsm.studies.fe_inductance`,
   gathered by :mod:`~spmsm.studies.robustness`),
-  :mod:`~spmsm.studies.inverter_check`;
+  :mod:`~spmsm.studies.inverter_check`, :mod:`~spmsm.studies.gains_to_ship`
+  (every candidate under every reading, the gains to ship),
+  :mod:`~spmsm.studies.anti_windup` (the runs at the current limit);
 * for the book: :mod:`~spmsm.studies.key_findings` (the numbers of the first
   page), :mod:`~spmsm.studies.cache` (results cached by content) and
   :mod:`~spmsm.studies.budget` (the studies' sizes).

@@ -280,6 +280,10 @@ STUDIES: dict[str, tuple[str, str]] = {
     "montecarlo": ("spmsm.studies.montecarlo", "montecarlo"),
     "fe_inductance_study": ("spmsm.studies.fe_inductance", "fe_inductance_study"),
     "run_fe": ("spmsm.fe.study", "run_fe"),
+    "table5_by_inverter": ("spmsm.studies.inverter_check", "table5_by_inverter"),
+    **{name: ("spmsm.studies.gains_to_ship", name)
+       for name in ("delay_sweep", "preset_margins", "preset_runs", "ship_table",
+                    "free_fall_options")},
     "fe_sensitivity": ("spmsm.fe.study", "sensitivity"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``

@@ -190,3 +190,77 @@ def montecarlo_findings(params: Parameters, budget: StudyBudget = FULL) -> Monte
                               schemes["matched"]["load_drop_rpm"]["p95"],
                               schemes["manual"]["load_drop_rpm"]["p5"])
 
+
+
+@dataclass(frozen=True)
+class ShipFindings:
+    """The numbers of chapter 09 ("Which gains to ship"), through the same
+    cached calls: ``boundary`` (the longest speed-loop delay, ms, each of the
+    paper's schemes stays stable at; :func:`spmsm.studies.gains_to_ship.stability_boundary`),
+    ``status`` (the paper's schemes' run status under each reading),
+    ``ship`` (:func:`~spmsm.studies.gains_to_ship.ship_table`), ``safe``
+    (the readings whose ship gains keep the margins under all three) and
+    ``options`` (:func:`~spmsm.studies.gains_to_ship.free_fall_options` under
+    ``firmware``), ``windup`` (the start-up overshoot, %, after a speed step
+    without ramp under each anti-windup strategy, the matched gains;
+    :func:`spmsm.studies.anti_windup.saturating_runs`)."""
+
+    boundary: pd.DataFrame
+    status: pd.DataFrame
+    ship: pd.DataFrame
+    safe: list[str]
+    options: pd.DataFrame
+    windup: pd.Series
+
+
+def ship_findings(params: Parameters) -> ShipFindings:
+    """:class:`ShipFindings`, with chapter 09's arguments."""
+    from spmsm.studies import anti_windup, gains_to_ship
+    from spmsm.studies.schemes import SCHEMES, scheme
+
+    cand = gains_to_ship.candidates(params)
+    shown = {name: cand[name] for name in (*SCHEMES, "designed for practice")}
+    boundary = gains_to_ship.stability_boundary(cache.delay_sweep(params, shown))
+    runs = cache.preset_runs(params, cand)
+    status = runs["status"].unstack("reading").loc[list(SCHEMES)]
+    ship = cache.ship_table(params)
+    options = cache.free_fall_options(params.updated({"reading": "firmware"}))
+    windup = anti_windup.saturating_runs(params, scheme("matched", params))
+    return ShipFindings(boundary.loc[list(SCHEMES)], status, ship,
+                        gains_to_ship.safe_choices(ship), options,
+                        windup.xs("speed step")["overshoot_pct"])
+
+
+@dataclass(frozen=True)
+class OpenFEFindings:
+    """The open finite-element check's headline numbers (chapter fe_check,
+    the paper's motor): ``Ld``, ``Lq`` (H, rated point), ``cogging_pct``
+    (peak to peak, % of rated torque, Eq. 4), ``Rs_estimate`` (ohm, from the
+    slot area and fill factor) and ``emf_thd_pct``."""
+
+    Ld: float
+    Lq: float
+    cogging_pct: float
+    Rs_estimate: float
+    emf_thd_pct: float
+
+
+def open_fe_findings(params: Parameters) -> OpenFEFindings:
+    """:class:`OpenFEFindings` of the default FE model (``cache.run_fe``
+    with the chapters' arguments)."""
+    from spmsm.fe.parameters import FEParams
+
+    s = cache.run_fe(params, FEParams()).scalars
+    return OpenFEFindings(s["Ld_H"], s["Lq_H"], s["cogging_pct_rated"], s["Rs_estimate_ohm"],
+                          s["emf_thd_pct"])
+
+
+def dead_time_findings(params: Parameters) -> pd.DataFrame:
+    """Chapter 08's worst deviation (%) of each Table 5 metric from the
+    average inverter over the schemes, for the switching inverter without
+    and with dead time (rows ``switching, no dead time`` and ``switching,
+    dead time``; :func:`spmsm.studies.inverter_check.worst_deviation_from_average`)."""
+    from spmsm.studies import inverter_check
+
+    worst = inverter_check.worst_deviation_from_average(cache.table5_by_inverter(params))
+    return worst.loc[["switching, no dead time", "switching, dead time"]]
