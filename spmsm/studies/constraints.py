@@ -6,7 +6,11 @@ run under each, and the peak current.
   optimiser's default: 45 deg, 6 dB, M_s <= 2 under the paper and the
   practice readings) and :data:`IDEAL` (30 deg under the parameters' own
   reading, the delay-free contrast);
-* :func:`violation` -- how far an evaluated point is from meeting them;
+* :func:`violation` -- how far an evaluated point is from meeting them, as
+  one number (the penalty method of the optimiser);
+* :func:`slacks` and :func:`slack_names` -- the same constraints one by
+  one, as normalised slacks ``>= 0`` when met (the feasibility-rule method:
+  ``scipy.optimize.NonlinearConstraint`` and SLSQP take them as they are);
 * :func:`binding_constraints` -- which of them a point sits on.
 
 An evaluated point is a row with the columns of :data:`CHECKED_COLUMNS`, each
@@ -104,6 +108,78 @@ def violation(row: pd.Series | dict, iq_max: float, constraints: Constraints = I
         if not row[f"linear_stable{sfx}"]:
             v += 1.0
     return float(v)
+
+
+SLACK_UNITS = {"pm": 30.0, "gm": 6.0}
+"""What one unit of normalised slack is: 30 deg of phase margin, 6 dB of
+gain margin; the sensitivity peak counts per its limit M_s,max and the peak
+current per ``iq_max`` (the units of :func:`violation`)."""
+SLACK_CAP = 10.0
+"""Slacks are clipped to [-SLACK_CAP, SLACK_CAP]: an infinite gain margin (no
+phase crossover) or an undefined one stays a finite number, so that finite
+differences of the slacks stay finite (a clipped slack has zero slope)."""
+INVALID_SLACK = -SLACK_CAP
+"""Slack of the run-validity constraint when the run does not settle (+1
+when it does): a flag, so a large violation rather than a continuous one."""
+
+
+def slack_names(constraints: Constraints) -> tuple[str, ...]:
+    """Names of the components of :func:`slacks`, in order, e.g.
+    ``"pm_speed_deg@practice >= 45"``, ``"iq_peak_A@paper <= iq_max"``,
+    ``"valid@practice"``."""
+    c = constraints
+    out = []
+    for sfx in c.suffixes():
+        for loop in ("current", "speed"):
+            out.append(f"pm_{loop}_deg{sfx} >= {c.min_pm_deg:g}")
+            if math.isfinite(c.min_gm_dB):
+                out.append(f"gm_{loop}_dB{sfx} >= {c.min_gm_dB:g}")
+            if math.isfinite(c.max_ms):
+                out.append(f"ms_{loop}{sfx} <= {c.max_ms:g}")
+        out += [f"iq_peak_A{sfx} <= iq_max", f"linear_stable{sfx}", f"valid{sfx}"]
+    return tuple(out)
+
+
+def slacks(row: pd.Series | dict, iq_max: float, constraints: Constraints) -> np.ndarray:
+    """The constraints of one evaluated point one by one, as normalised
+    slacks (>= 0 when met, in the order of :func:`slack_names`), for the
+    feasibility rules of :func:`spmsm.studies.optimize.optimize`:
+
+    * ``(PM - PM_min) / 30 deg`` and ``(GM - GM_min) / 6 dB`` of each loop
+      (an undefined phase margin counts as -180 deg, an undefined gain margin
+      as -60 dB, as in :func:`violation`);
+    * ``(M_s,max - M_s) / M_s,max`` (an undefined M_s counts as 10 M_s,max);
+    * ``(iq_max - iq_peak_A) / iq_max`` (an undefined peak counts as -1);
+    * ``linear_stable``: +1 if both loops' closed-loop poles are inside the
+      unit circle, -1 if not;
+    * ``valid``: +1 if the run settles (``ok`` or ``limited``),
+      :data:`INVALID_SLACK` if not;
+
+    under each reading of ``constraints``, each clipped to
+    [-:data:`SLACK_CAP`, :data:`SLACK_CAP`].  The margins are continuous in
+    the gains wherever the crossovers are, which is what a local method
+    needs; the two flags are steps, far from the optimum.  All slacks are
+    >= 0 exactly when :func:`violation` is 0 (for a row whose margins are
+    those of its gains, whatever its run's status).
+    """
+    c = constraints
+    out = []
+    for sfx in c.suffixes():
+        for loop in ("current", "speed"):
+            pm = row[f"pm_{loop}_deg{sfx}"]
+            out.append(((pm if np.isfinite(pm) else -180.0) - c.min_pm_deg) / SLACK_UNITS["pm"])
+            if math.isfinite(c.min_gm_dB):
+                gm = row[f"gm_{loop}_dB{sfx}"]
+                out.append(((gm if not np.isnan(gm) else -60.0) - c.min_gm_dB)
+                           / SLACK_UNITS["gm"])
+            if math.isfinite(c.max_ms):
+                ms = row[f"ms_{loop}{sfx}"]
+                out.append((c.max_ms - (ms if np.isfinite(ms) else 10.0 * c.max_ms)) / c.max_ms)
+        iq = row[f"iq_peak_A{sfx}"]
+        out.append((iq_max - iq) / iq_max if np.isfinite(iq) else -1.0)
+        out.append(1.0 if row[f"linear_stable{sfx}"] else -1.0)
+        out.append(1.0 if status.is_valid(row[f"status{sfx}"]) else INVALID_SLACK)
+    return np.clip(np.array(out, dtype=float), -SLACK_CAP, SLACK_CAP)
 
 
 BINDING_TOLERANCE = {"pm": 1.0, "gm": 0.2, "ms": 0.02, "iq_peak_A": 0.01}
