@@ -204,6 +204,99 @@ def test_robust_optimum_meets_its_constraints_under_both_readings():
     assert best["F"] > grid["F"]
 
 
+def test_slacks_are_the_constraints_one_by_one():
+    """Every slack >= 0 exactly when the violation is 0; each named, in the
+    units of the violation (30 deg, 6 dB, M_s,max, iq_max), and the two flags
+    (linear stability, a settled run) are steps."""
+    from spmsm.studies import constraints as cons
+    loop = {"pm_current_deg": 60.0, "gm_current_dB": 10.0, "ms_current": 1.5,
+            "pm_speed_deg": 50.0, "gm_speed_dB": math.inf, "ms_speed": 1.8,
+            "iq_peak_A": 10.0, "status": "ok", "linear_stable": True}
+    row = {f"{k}@{r}": v for r in ("paper", "practice") for k, v in loop.items()}
+    names = cons.slack_names(opt.ROBUST)
+    s = cons.slacks(row, 20.0, opt.ROBUST)
+    assert len(names) == len(s) == 18 and (s >= 0).all()
+    at = dict(zip(names, s))
+    assert at["pm_speed_deg@practice >= 45"] == pytest.approx(5.0 / 30.0)
+    assert at["gm_current_dB@paper >= 6"] == pytest.approx(4.0 / 6.0)
+    assert at["gm_speed_dB@paper >= 6"] == cons.SLACK_CAP        # no phase crossover
+    assert at["ms_speed@practice <= 2"] == pytest.approx(0.1)
+    assert at["iq_peak_A@paper <= iq_max"] == pytest.approx(0.5)
+    assert at["valid@practice"] == 1.0 and at["linear_stable@paper"] == 1.0
+    for change in ({"gm_speed_dB@practice": 3.0}, {"ms_current@paper": 2.5},
+                   {"pm_speed_deg@practice": math.nan}, {"iq_peak_A@paper": 22.0},
+                   {"linear_stable@practice": False}, {"status@practice": "unstable"}):
+        bad = {**row, **change}
+        assert opt.violation(bad, 20.0, opt.ROBUST) > 0
+        assert (cons.slacks(bad, 20.0, opt.ROBUST) < 0).sum() == 1
+    assert cons.slacks({**row, "status@paper": "not_settled"}, 20.0, opt.ROBUST)[
+        names.index("valid@paper")] == cons.INVALID_SLACK
+    # the delay-free constraints: phase margins, the current and the flags
+    ideal_row = {k.split("@")[0]: v for k, v in row.items() if k.endswith("@paper")}
+    assert cons.slack_names(opt.IDEAL) == ("pm_current_deg >= 30", "pm_speed_deg >= 30",
+                                           "iq_peak_A <= iq_max", "linear_stable", "valid")
+    assert (cons.slacks(ideal_row, 20.0, opt.IDEAL) >= 0).all()
+
+
+def test_methods_and_their_boxes():
+    with pytest.raises(ValueError, match="--method"):
+        opt.optimize(PAPER, "F", method="sqp")
+    assert opt.METHODS == ("penalty", "feasibility")
+    assert opt.WIDE_BOUNDS["current_ratio"] == (0.25, 16.0)
+    assert {k: v for k, v in opt.WIDE_BOUNDS.items() if k != "current_ratio"} == \
+        {k: v for k, v in opt.BOUNDS.items() if k != "current_ratio"}
+    # the widened box keeps the current loop below its delay-free discrete limit
+    b_max = opt.WIDE_BOUNDS["current_scale"][1]
+    m, t = PAPER.motor, PAPER.timing
+    assert b_max * tuning.matched(PAPER).Kpi * t.Tsi / m.Lq < 2.0
+    assert opt.bounds_hit({"speed_scale": 1.0, "current_scale": 1.0, "current_ratio": 4.0,
+                           "speed_ratio": 1.0}) == ["current_ratio = 4 (upper)"]
+    assert opt.bounds_hit({"speed_scale": 1.0, "current_scale": 1.0, "current_ratio": 4.0,
+                           "speed_ratio": 1.0}, bounds=opt.WIDE_BOUNDS) == []
+    assert opt.relative_spread([1.0, 1.02, 0.99]) == pytest.approx(0.03)
+
+
+def test_each_seed_of_optimize_seeds_is_the_result_of_optimize():
+    """optimize_seeds shares the grid's best and the coarse start between the
+    seeds; each seed's optimum is still the one optimize gives with it."""
+    tiny = dict(method="feasibility", popsize=2, maxiter=1, polish_evals=20, local_starts=1,
+                coarse=(4, 3))
+    study = opt.optimize_seeds(PAPER, "F", seeds=(3, 4), **tiny)
+    one = opt.optimize(PAPER, "F", seed=4, **tiny)
+    gains = ["Kpi", "Kii", "Kpw", "Kiw"]
+    assert (one.best[gains] == study.results[1].best[gains]).all()
+    assert len(one.evaluations) == len(study.results[1].evaluations)
+    assert list(study.table["seed"]) == [3, 4]
+    assert study.spread["F"] == opt.relative_spread(study.table["F"])
+
+
+def test_feasibility_method_scores_the_objective_under_the_given_reading():
+    """With the practice reading's parameters the objective is the practice
+    simulation's F (the grid's best too), the constraints still hold under
+    both readings, and the optimum is feasible (a small budget)."""
+    practice = PAPER.updated({"reading": "practice"})
+    res = opt.optimize(practice, "F", method="feasibility", popsize=3, maxiter=3,
+                       polish_evals=60, local_starts=1, coarse=(8, 6))
+    best = res.best
+    assert res.method == "feasibility" and best["feasible"]
+    g = tuning.Gains(*(float(best[k]) for k in ("Kpi", "Kii", "Kpw", "Kiw")))
+    from spmsm.sim.run import simulate
+    assert simulate(practice, g).metrics["F"] == pytest.approx(best["F"], rel=1e-12)
+    assert best["F"] != pytest.approx(simulate(PAPER, g).metrics["F"], rel=1e-3)
+    gg = res.grid_best
+    g0 = tuning.Gains(*(float(gg[k]) for k in ("Kpi", "Kii", "Kpw", "Kiw")))
+    assert simulate(practice, g0).metrics["F"] == pytest.approx(gg["F"], rel=1e-12)
+    for reading in ("paper", "practice"):
+        assert best[f"status@{reading}"] in ("ok", "limited")
+        assert best[f"pm_speed_deg@{reading}"] >= 45.0
+    # the unsuffixed margins are the practice reading's own
+    assert best["pm_speed_deg"] == best["pm_speed_deg@practice"]
+    rep = opt.report(res, practice)
+    assert rep["method"] == "feasibility" and rep["optimum"]["feasible"]
+    assert rep["bounds"]["current_ratio"] == [0.25, 16.0]
+    assert len(rep["local_searches"]) == 1
+
+
 # -- Pareto ----------------------------------------------------------------------
 def _check_front(df: pd.DataFrame, front: pd.DataFrame, cols) -> None:
     v = df[cols].to_numpy(float)
@@ -292,8 +385,40 @@ def test_cli_optimize_robust_by_default(tmp_path):
     assert isinstance(best["bounds_hit"], list)
 
 
+def test_cli_optimize_seeds_with_feasibility_rules(tmp_path):
+    out = tmp_path / "best.json"
+    r = spmsm("optimize", "--method", "feasibility", "--seeds", "1,2", "--maxiter", "1",
+              "--popsize", "2", "--polish-evals", "20", "--local-starts", "1",
+              "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rep = json.loads(out.read_text())
+    assert rep["method"] == "feasibility"
+    seeds = rep["seeds"]
+    assert seeds["seeds"] == [1, 2] and len(seeds["optima"]) == 2
+    assert set(seeds["spread"]) == {"F", "Kpi", "Kii", "Kpw", "Kiw"}
+    assert isinstance(seeds["agree"], bool)
+    assert rep["optimum"]["metrics"]["F"] == min(o["F"] for o in seeds["optima"]
+                                                 if o["feasible"])
+    summary = json.loads(r.stdout)
+    assert summary["method"] == "feasibility" and "seed_spread" in summary
+
+
+def test_cli_names_agree_with_the_optimiser():
+    """The command checks the objective and the method before it loads the
+    optimiser, against its own lists: the same as the optimiser's."""
+    from spmsm.cli import optimize as cli_opt
+    assert cli_opt.OBJECTIVE_NAMES == tuple(opt.OBJECTIVES)
+    assert cli_opt.METHOD_NAMES == opt.METHODS
+
+
 @pytest.mark.parametrize("args,option", [
     (["optimize", "--objective", "ise"], "--objective"),
+    (["optimize", "--method", "sqp"], "--method"),
+    (["optimize", "--seeds", "1"], "--seeds"),
+    (["optimize", "--seeds", "1,x"], "--seeds"),
+    (["optimize", "--seeds", "2,2"], "--seeds"),
+    (["optimize", "--seed", "1", "--seeds", "1,2"], "--seeds"),
+    (["optimize", "--local-starts", "0"], "--local-starts"),
     (["optimize", "--workers", "0"], "--workers"),
     (["optimize", "--maxiter", "x"], "--maxiter"),
     (["optimize", "--max-ms", "0.5"], "--max-ms"),

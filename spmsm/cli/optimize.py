@@ -8,17 +8,24 @@
     (:func:`spmsm.studies.stability_map.stability_map`).  ``--pareto`` also writes the
     non-dominated settled points in (load drop, overshoot, peak current).
 
-``python -m spmsm optimize [--objective F|itae] [--ideal] [--min-pm DEG]
-[--min-gm DB] [--max-ms MS] [--readings paper,practice] --out best.json``
+``python -m spmsm optimize [--objective F|itae] [--method penalty|feasibility]
+[--seeds 1,2,3,4,5] [--ideal] [--min-pm DEG] [--min-gm DB] [--max-ms MS]
+[--readings paper,practice] --out best.json``
     The constrained continuous optimum (:func:`spmsm.studies.optimize.optimize`) with
     the paper grid's best for comparison, as JSON.  By default the
     delay-robust one (:data:`spmsm.studies.optimize.ROBUST`: 45 deg, 6 dB,
     M_s <= 2 in both loops under the paper and the practice readings);
     ``--ideal`` gives the optimum of the delay-free model
-    (:data:`~spmsm.studies.optimize.IDEAL`) as a contrast.  The JSON carries
-    the gains under ``optimum.gains``, the margins of both loops under each
-    reading under ``optimum.readings`` and the binding constraints and
-    bounds.
+    (:data:`~spmsm.studies.optimize.IDEAL`) as a contrast.  ``--method
+    feasibility``: feasibility rules and SLSQP instead of the penalty (the
+    default, the book's numbers so far).  ``--seeds``: the search from each
+    seed (:func:`spmsm.studies.optimize.optimize_seeds`); the JSON's
+    ``seeds`` gives each seed's optimum and their spread, ``optimum`` is the
+    best of them.  The objective is simulated under the parameters' reading
+    (``--set reading=practice`` to score the gains under the practice one).
+    The JSON carries the gains under ``optimum.gains``, the margins of both
+    loops under each reading under ``optimum.readings`` and the binding
+    constraints and bounds.
 
 Bad input: one line naming the option on stderr, exit status 2, no file.
 """
@@ -37,6 +44,12 @@ from spmsm.cli.common import (UsageError, add_params_args, add_scale_args, csv_w
 DEFAULT_SPEED_SCALES = "0.2:4:50"
 DEFAULT_CURRENT_SCALES = "0.4:3:40"
 
+OBJECTIVE_NAMES = ("F", "itae")
+"""The objectives of :data:`spmsm.studies.optimize.OBJECTIVES` (a test
+checks they agree), so that a bad name is reported before the optimiser
+loads."""
+METHOD_NAMES = ("penalty", "feasibility")
+"""The methods of :data:`spmsm.studies.optimize.METHODS` (likewise)."""
 
 
 def map_columns() -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -82,25 +95,62 @@ def cmd_map(args) -> int:
     return 0
 
 
+def _choice(text: str, option: str, names: tuple[str, ...]) -> str:
+    if text not in names:
+        raise UsageError(f"option '{option}' must be one of {', '.join(names)} (got '{text}')")
+    return text
+
+
+def _seed_list(text: str) -> tuple[int, ...]:
+    """``--seeds 1,2,3``: distinct whole numbers >= 0, at least two."""
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        seeds = tuple(int(t) for t in parts)
+    except ValueError:
+        seeds = ()
+    if len(seeds) < 2 or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise UsageError(f"option '--seeds' must list at least two distinct whole numbers "
+                         f">= 0, separated by commas (got '{text}')")
+    return seeds
+
+
 def cmd_optimize(args) -> int:
     out = output_path(args.out)
+    objective = _choice(args.objective, "--objective", OBJECTIVE_NAMES)
+    method = _choice(args.method, "--method", METHOD_NAMES)
+    maxiter = whole_number(args.maxiter, "--maxiter", 1)
+    popsize = whole_number(args.popsize, "--popsize", 1)
+    polish = whole_number(args.polish_evals, "--polish-evals", 0)
+    starts = whole_number(args.local_starts, "--local-starts", 1)
+    if args.seeds is not None and args.seed is not None:
+        raise UsageError("options '--seed' and '--seeds' exclude each other")
+    seed = whole_number(args.seed, "--seed", 0) if args.seed is not None else 1
+    seeds = _seed_list(args.seeds) if args.seeds is not None else None
+    changes = constraint_changes(args)
+    scale = scale_from_args(args)
     params = params_from_args(args)
     import pandas as pd
 
     from spmsm.studies import optimize as opt
-    try:
-        opt.check_objective(args.objective)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    maxiter = whole_number(args.maxiter, "--maxiter", 1)
-    popsize = whole_number(args.popsize, "--popsize", 1)
-    polish = whole_number(args.polish_evals, "--polish-evals", 0)
-    seed = whole_number(args.seed, "--seed", 0)
-    constraints = constraints_from_args(args)
-    scale = scale_from_args(args)
-    result = opt.optimize(params, args.objective, seed=seed, popsize=popsize, maxiter=maxiter,
-                          polish_evals=polish, constraints=constraints, **scale)
+    constraints = constraints_from_changes(args.ideal, changes)
+    budget = dict(popsize=popsize, maxiter=maxiter, polish_evals=polish,
+                  constraints=constraints, method=method, local_starts=starts)
+    study = None
+    if seeds is None:
+        result = opt.optimize(params, objective, seed=seed, **budget, **scale)
+    else:
+        study = opt.optimize_seeds(params, objective, seeds=seeds, **budget, **scale)
+        col = opt.OBJECTIVES[objective]
+        feasible = [r for r in study.results if bool(r.best["feasible"])] or study.results
+        result = min(feasible, key=lambda r: float(r.best[col]))
     rep = opt.report(result, params)
+    if study is not None:
+        rep["seeds"] = {"seeds": list(study.seeds),
+                        "optima": study.table.to_dict(orient="records"),
+                        "spread": study.spread,
+                        "agree": study.agrees(),
+                        "agreement_target": {"objective": 0.01, "gains": 0.05},
+                        "seconds": round(study.seconds, 2)}
     pool = [result.evaluations[result.evaluations["feasible"]]]
     cm = result.coarse_map
     pool.append(cm[cm["feasible"].to_numpy(dtype=bool)])
@@ -109,10 +159,14 @@ def cmd_optimize(args) -> int:
     write_all({out: json_writer(rep)})
     best, grid = rep["optimum"], rep["grid_best"]
     col = rep["objective_column"]
-    print(to_json({"objective": rep["objective"], "optimum": best["metrics"][col],
-                      "grid_best": grid["metrics"][col],
-                      "improvement_over_grid_pct": rep["improvement_over_grid_pct"],
-                      "seconds": rep["seconds"]}))
+    summary = {"objective": rep["objective"], "method": rep["method"],
+               "optimum": best["metrics"][col], "grid_best": grid["metrics"][col],
+               "improvement_over_grid_pct": rep["improvement_over_grid_pct"],
+               "seconds": rep["seconds"]}
+    if study is not None:
+        summary.update({"seed_spread": study.spread, "seeds_agree": study.agrees(),
+                        "seconds": round(study.seconds, 2)})
+    print(to_json(summary))
     return 0
 
 
@@ -123,13 +177,10 @@ def _number(text: str, option: str) -> float:
         raise UsageError(f"option '{option}' must be a number (got '{text}')") from None
 
 
-def constraints_from_args(args):
-    """The :class:`~spmsm.studies.optimize.Constraints` of the options."""
-    from dataclasses import replace
-
+def constraint_changes(args) -> dict:
+    """The changes the options make to the default constraints (checked,
+    without loading the study layers)."""
     from spmsm.model.parameters import READINGS
-    from spmsm.studies import optimize as opt
-    base = opt.IDEAL if args.ideal else opt.ROBUST
     changes = {}
     if args.min_pm is not None:
         changes["min_pm_deg"] = _number(args.min_pm, "--min-pm")
@@ -147,7 +198,21 @@ def constraints_from_args(args):
             raise UsageError(f"option '--readings' must list readings of "
                              f"{', '.join(READINGS)} (got '{args.readings}')")
         changes["readings"] = names
-    return replace(base, **changes)
+    return changes
+
+
+def constraints_from_changes(ideal: bool, changes: dict):
+    """:data:`~spmsm.studies.optimize.IDEAL` (``--ideal``) or
+    :data:`~spmsm.studies.optimize.ROBUST` with ``changes``."""
+    from dataclasses import replace
+
+    from spmsm.studies import optimize as opt
+    return replace(opt.IDEAL if ideal else opt.ROBUST, **changes)
+
+
+def constraints_from_args(args):
+    """The :class:`~spmsm.studies.optimize.Constraints` of the options."""
+    return constraints_from_changes(args.ideal, constraint_changes(args))
 
 
 def register(subparsers) -> None:
@@ -170,14 +235,28 @@ def register(subparsers) -> None:
                                                "against the paper grid's best, as JSON")
     add_params_args(p)
     p.add_argument("--objective", default="F", metavar="F|itae",
-                   help="F (Eq. 14, default) or itae (ITAE of the speed error under the load)")
+                   help="F (Eq. 14, default) or itae (ITAE of the speed error under the load); "
+                        "simulated under the parameters' reading (--set reading=practice "
+                        "to score the gains under the practice one)")
+    p.add_argument("--method", default="penalty", metavar="penalty|feasibility",
+                   help="constraint handling: penalty (default: differential evolution on a "
+                        "penalised objective, then Nelder-Mead) or feasibility (differential "
+                        "evolution with feasibility rules, then SLSQP on the margins: "
+                        "converges)")
     p.add_argument("--maxiter", default="30", metavar="N",
                    help="differential-evolution generations (30)")
     p.add_argument("--popsize", default="10", metavar="N",
                    help="population per decision variable (10, i.e. 40 per generation)")
     p.add_argument("--polish-evals", default="250", metavar="N",
-                   help="Nelder-Mead evaluations after the evolution (250; 0 for none)")
-    p.add_argument("--seed", default="1", metavar="N", help="random seed (1)")
+                   help="simulations of the local search after the evolution (250; 0 for "
+                        "none): Nelder-Mead, or SLSQP with --method feasibility")
+    p.add_argument("--local-starts", default="3", metavar="N",
+                   help="SLSQP starts from the best distinct points (3; --method "
+                        "feasibility only)")
+    p.add_argument("--seed", default=None, metavar="N", help="random seed (1)")
+    p.add_argument("--seeds", default=None, metavar="1,2,3,4,5",
+                   help="run from each of these seeds and report their spread (the "
+                        "convergence check; the optimum is the best of them)")
     p.add_argument("--ideal", action="store_true",
                    help="the optimum of the delay-free model (phase margins >= 30 deg "
                         "under the parameters' reading only), as a contrast")

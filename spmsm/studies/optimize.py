@@ -23,8 +23,7 @@ where ``_m`` are the matched gains (Eq. 13 and the speed-loop rule of
 * logarithms make halving and doubling symmetric and keep every gain
   positive inside the box.
 
-Constraints (:class:`spmsm.studies.constraints.Constraints`; penalties, so that every infeasible point
-ranks worse than any feasible one), under each reading of
+Constraints (:class:`spmsm.studies.constraints.Constraints`), under each reading of
 ``constraints.readings``: the run must settle (status ``ok`` or
 ``limited``), both loops must be linearly stable with phase margins >=
 ``min_pm_deg``, gain margins >= ``min_gm_dB`` and sensitivity peaks M_s <=
@@ -39,8 +38,11 @@ ranks worse than any feasible one), under each reading of
 * :data:`IDEAL`: phase margins >= 30 deg under the parameters' own reading
   only -- the optimum of the delay-free model, kept as a contrast.
 
-The objective is always evaluated under the parameters' own reading (the
-paper's, by default), so that it compares with the paper's grid.
+The objective is evaluated under the parameters' own reading: the paper's
+by default, so that it compares with the paper's grid; pass
+``params.updated({"reading": "practice"})`` (``--set reading=practice`` on the
+command line) to score the gains under the reading they are meant for.  The
+constraints are checked under their own readings whatever the objective's.
 
 Objectives (minimised, both divided by the grid best's value so that the
 simplex tolerances mean the same for both): ``F`` of Eq. 14, or ``itae``,
@@ -48,11 +50,60 @@ the ITAE of the speed error over the load window, the ``itae_load`` metric
 (integral of t |n_ref - n| dt from the load step, r/min s^2), a physically
 meaningful measure of disturbance rejection with no arbitrary weights.
 
-Search: differential evolution (scipy, fixed seed, the whole population
-simulated as one batch per generation, the coarse map's best feasible point
-as a member of the initial population), then a bounded Nelder-Mead polish
-from its best point.  Everything is deterministic: the same inputs give the
-same point, bit for bit, whatever the number of workers.
+Two methods (``method``), both starting from a coarse map of the (a, b)
+plane whose best feasible point joins the initial population:
+
+``"penalty"`` (the default, the book's numbers so far)
+    Differential evolution (Storn and Price 1997; scipy, the whole population
+    simulated as one batch per generation) on the objective plus
+    :data:`PENALTY` (1 + violation) for an infeasible point, then a bounded
+    Nelder-Mead polish from its best point, in the box :data:`BOUNDS`.  It
+    stops on its budget, not on convergence: the optimum sits on the
+    constraint boundary, where the penalty's step makes both searches slow,
+    and a small budget gives gains tens of percent apart for nearly the same
+    objective.
+
+``"feasibility"``
+    Feasibility rules instead of a penalty, and a local method that follows
+    the constraint boundary, in the box :data:`WIDE_BOUNDS`:
+
+    1. differential evolution with the constraints as
+       ``scipy.optimize.NonlinearConstraint`` (the normalised slacks of
+       :func:`spmsm.studies.constraints.slacks`: margins of both loops under
+       each reading, run validity, peak current).  scipy applies the
+       feasibility rules of Lampinen (2002), the DE form of Deb's (2000): a
+       feasible trial beats an infeasible member, two feasible ones compare by
+       the objective, and an infeasible trial replaces an infeasible member
+       only if it violates no constraint more (scipy's documentation of
+       ``differential_evolution``, *constraints*).  The objective is
+       simulated only for the feasible trials;
+    2. SLSQP (Kraft 1988; ``scipy.optimize.minimize(method="SLSQP")``) from
+       up to ``local_starts`` of the best, mutually distant points the
+       evolution evaluated (Deb's order: feasible by objective, then
+       infeasible by violation), with the same slacks as inequality
+       constraints (kept :data:`LOCAL_MARGIN` inside, so that its end point
+       is feasible) and forward-difference gradients (:data:`FD_STEP` in
+       each ln variable, the five points of one gradient simulated as one
+       batch).  The margins are smooth in the gains, and so is F under the
+       paper's reading, so SLSQP converges onto the constraint boundary in
+       10-20 iterations, where differential evolution would need thousands
+       of simulations.  (Under the practice reading the encoder's
+       quantisation makes F rough, about 1 % from point to point: the
+       seeds then agree on F but not on the gains.)
+
+    The optimum is the best feasible point of every evaluation.  Whether
+    the method has converged is shown by running it from several seeds
+    (:func:`optimize_seeds`): the seeds agree on the objective and the gains.
+
+Everything is deterministic: the same inputs give the same point, bit for
+bit, whatever the number of workers.
+
+References: R. Storn, K. Price, "Differential evolution", J. Global Optim.
+11 (1997) 341-359; K. Deb, "An efficient constraint handling method for
+genetic algorithms", Comput. Methods Appl. Mech. Eng. 186 (2000) 311-338;
+J. Lampinen, "A constraint handling approach for the differential evolution
+algorithm", Proc. CEC 2002, 1468-1473; D. Kraft, "A software package for
+sequential quadratic programming", DFVLR-FB 88-28 (1988).
 """
 
 from __future__ import annotations
@@ -64,7 +115,7 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import differential_evolution, minimize
+from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
 from spmsm.paper import inputs
 from spmsm.paper.compare import deviation_pct
@@ -76,21 +127,55 @@ from spmsm.sim.run import REPORTED_METRICS
 # the constraints, also re-exported here for the callers of optimize.*
 from spmsm.studies.constraints import (CHECKED_COLUMNS, IDEAL, MIN_PM_DEG, ROBUST,  # noqa: F401
                                       Constraints, binding_constraints, reading_params,
-                                      violation)
+                                      slack_names, slacks, violation)
 from spmsm.studies.stability_map import MARGIN_COLUMNS, gain_margins, stability_map
 
 OBJECTIVES = {"F": "F", "itae": "itae_load"}
 """Objective name -> metric column."""
 
+METHODS = ("penalty", "feasibility")
+"""Constraint handling of :func:`optimize` (see the module text)."""
+
+VARIABLES = ("speed_scale", "current_scale", "current_ratio", "speed_ratio")
+"""The decision variables a, b, rho_i, rho_w (their logarithms are searched)."""
+
 BOUNDS = {"speed_scale": (0.2, 4.0), "current_scale": (0.4, 3.0),
           "current_ratio": (0.25, 4.0), "speed_ratio": (0.25, 4.0)}
-"""Box of the search: the map's scale ranges and a factor 4 either way on
-each integral/proportional ratio relative to matched."""
+"""Box of the ``penalty`` search: the map's scale ranges and a factor 4 either
+way on each integral/proportional ratio relative to matched."""
+
+WIDE_BOUNDS = {**BOUNDS, "current_ratio": (0.25, 16.0)}
+"""Box of the ``feasibility`` search.  The current-loop ratio rho_i reaches
+16 instead of 4: the penalty search of the book (239 simulations) ended on
+rho_i = 3.98, on the old bound, and the delay-free optimum (:data:`IDEAL`)
+lies at rho_i = 7-10.  rho_i = 16 puts the current PI's zero at 16 R_s/L_q
+(5,600 rad/s for the paper's motor), below the current loop's crossover
+Kpi/L_q at the delay-free optimum (about 11,600 rad/s): the ratio moves the
+PI's corner, the controller stays a PI.  The other bounds stay: the
+optima lie inside them, and the current scale's upper bound 3 is physical,
+Kpi Tsi / L_q <= 1.5 for the matched Kpi = L_q/(2 Tsi), below the delay-free
+discrete stability limit of 2 (the delayed loop's limit, about 1, is the
+constraints' business)."""
 
 PENALTY = 1.0e3
 """Added to the objective of an infeasible point (objectives are ~1)."""
 FAILED = 1.0e6
 """Objective of a run that does not settle."""
+
+LOCAL_MARGIN = 1.0e-4
+"""Normalised slack the local search keeps inside every constraint (3e-4 deg
+of phase margin): SLSQP meets its constraints only to its tolerance, and the
+optimum must be feasible without one."""
+FD_STEP = 1.0e-4
+"""Forward-difference step of the local search in each ln variable (a
+change of 0.01 % in a gain)."""
+LOCAL_SEPARATION = 0.1
+"""Least distance, in the unit box of the DE population, between two starts
+of the local search."""
+LOCAL_FTOL = 1.0e-6
+"""SLSQP's stopping tolerance on the objective (normalised, about 1)."""
+LOCAL_MAXITER = 60
+"""SLSQP iterations per start at most."""
 
 METRIC_COLUMNS = REPORTED_METRICS
 
@@ -115,7 +200,15 @@ def gains_of(x: Sequence[float], base: tuning.Gains) -> tuning.Gains:
 @dataclass
 class Evaluator:
     """Simulates and scores decision vectors, in batches, and keeps every
-    evaluation (``history``) for the Pareto front and the report."""
+    evaluation (``history``) for the Pareto front and the report.
+
+    ``method``: ``"penalty"`` scores a point by its objective plus
+    :data:`PENALTY` (1 + violation) when infeasible (:meth:`evaluate`);
+    ``"feasibility"`` scores it by its objective alone and gives its
+    constraints as slacks (:meth:`slacks`), and computes the margins of a run
+    that does not settle too (they are what leads back to the feasible set).
+    ``score``: the objective divided by ``reference_value``.
+    """
 
     params: Parameters
     objective: str
@@ -123,49 +216,73 @@ class Evaluator:
     base: tuning.Gains
     constraints: Constraints = ROBUST
     scale: dict = field(default_factory=dict)
+    method: str = "penalty"
     history: list[dict] = field(default_factory=list)
     _cache: dict = field(default_factory=dict)
+    _slacks: dict = field(default_factory=dict)
 
-    def evaluate(self, X: np.ndarray) -> np.ndarray:
-        """Penalised objective of each row of X (shape (S, 4))."""
+    def records(self, X: np.ndarray) -> list[dict]:
+        """The evaluation of each row of X (shape (S, 4)), simulating those
+        not seen before as one batch per reading."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         keys = [tuple(x) for x in X]
         todo = [k for k in dict.fromkeys(keys) if k not in self._cache]
         if todo:
-            gains = [gains_of(k, self.base) for k in todo]
-            sim = simulate_batch(self.params, gains, **self.scale)
-            checks = {sfx: (sim if p == self.params else simulate_batch(p, gains, **self.scale), p)
-                      for sfx, p in reading_params(self.params, self.constraints).items()}
-            column = OBJECTIVES[self.objective]
-            for i, (k, g) in enumerate(zip(todo, gains)):
-                m = sim.iloc[i]
-                a, b, ri, rw = np.exp(k)
-                rec = {"speed_scale": a, "current_scale": b, "current_ratio": ri,
-                       "speed_ratio": rw, **g.as_dict(), "status": m["status"],
-                       **{c: float(m[c]) for c in METRIC_COLUMNS},
-                       **_margins_if_valid(self.params, g, m["status"])}
-                for sfx, (sim_r, p_r) in checks.items():
-                    if not sfx:
-                        continue
-                    m_r = sim_r.iloc[i]
-                    marg = (_margins_if_valid(p_r, g, m_r["status"]) if p_r != self.params
-                            else {c: rec[c] for c in MARGIN_COLUMNS})
-                    rec.update({f"status{sfx}": m_r["status"],
-                                f"iq_peak_A{sfx}": float(m_r["iq_peak_A"]),
-                                **{f"{c}{sfx}": v for c, v in marg.items()}})
-                v = violation(rec, self.params.motor.iq_max, self.constraints)
-                rec["violation"] = v
-                rec["feasible"] = v == 0.0
+            self._add(todo)
+        return [self._cache[k] for k in keys]
+
+    def evaluate(self, X: np.ndarray) -> np.ndarray:
+        """Score of each row of X (shape (S, 4)): penalised under
+        ``"penalty"``, the objective alone under ``"feasibility"``."""
+        return np.array([r["score"] for r in self.records(X)])
+
+    def slacks(self, X: np.ndarray) -> np.ndarray:
+        """Constraint slacks of each row of X, shape (S, M)
+        (:func:`spmsm.studies.constraints.slacks`; >= 0 when met)."""
+        recs = self.records(X)
+        return np.array([self._slacks[r["_key"]] for r in recs])
+
+    def _add(self, todo: list[tuple]) -> None:
+        gains = [gains_of(k, self.base) for k in todo]
+        sim = simulate_batch(self.params, gains, **self.scale)
+        checks = {sfx: (sim if p == self.params else simulate_batch(p, gains, **self.scale), p)
+                  for sfx, p in reading_params(self.params, self.constraints).items()}
+        column = OBJECTIVES[self.objective]
+        margins = (_margins_if_valid if self.method == "penalty"
+                   else lambda p, g, _: gain_margins(p, g))
+        for i, (k, g) in enumerate(zip(todo, gains)):
+            m = sim.iloc[i]
+            a, b, ri, rw = np.exp(k)
+            rec = {"speed_scale": a, "current_scale": b, "current_ratio": ri,
+                   "speed_ratio": rw, **g.as_dict(), "status": m["status"],
+                   **{c: float(m[c]) for c in METRIC_COLUMNS},
+                   **margins(self.params, g, m["status"])}
+            for sfx, (sim_r, p_r) in checks.items():
+                if not sfx:
+                    continue
+                m_r = sim_r.iloc[i]
+                marg = (margins(p_r, g, m_r["status"]) if p_r != self.params
+                        else {c: rec[c] for c in MARGIN_COLUMNS})
+                rec.update({f"status{sfx}": m_r["status"],
+                            f"iq_peak_A{sfx}": float(m_r["iq_peak_A"]),
+                            **{f"{c}{sfx}": v for c, v in marg.items()}})
+            v = violation(rec, self.params.motor.iq_max, self.constraints)
+            rec["violation"] = v
+            rec["feasible"] = v == 0.0
+            objective = rec[column] / self.reference_value
+            if self.method == "penalty":
                 if not math.isfinite(v):
                     score = FAILED
                 else:
-                    score = rec[column] / self.reference_value
+                    score = objective
                     if v > 0:
                         score += PENALTY * (1.0 + v)
-                rec["score"] = score
-                self._cache[k] = score
-                self.history.append(rec)
-        return np.array([self._cache[k] for k in keys])
+            else:
+                score = objective if math.isfinite(objective) else FAILED
+                self._slacks[k] = slacks(rec, self.params.motor.iq_max, self.constraints)
+            rec["score"] = score
+            self._cache[k] = {**rec, "_key": k}
+            self.history.append(rec)
 
     def frame(self) -> pd.DataFrame:
         """Every evaluation so far, in order."""
@@ -240,7 +357,11 @@ class Result:
     matched, metrics, margins, ``score``); ``grid_best``: the paper grid's
     best under the same objective; ``start``: the coarse map's best feasible
     point; ``evaluations``: every point the optimiser simulated;
-    ``coarse_map``: the coarse map; ``seconds``: wall time.
+    ``coarse_map``: the coarse map; ``seconds``: wall time; ``method``: the
+    constraint handling (:data:`METHODS`); ``bounds``: the search box;
+    ``local``: the local searches of the ``feasibility`` method, one dict
+    each (start and end scales, objective, SLSQP's message, iterations,
+    simulations).
     """
 
     objective: str
@@ -252,6 +373,9 @@ class Result:
     seconds: float
     de_message: str = ""
     constraints: Constraints = ROBUST
+    method: str = "penalty"
+    bounds: dict = field(default_factory=lambda: dict(BOUNDS))
+    local: tuple = ()
 
     @property
     def min_pm_deg(self) -> float:
@@ -259,39 +383,276 @@ class Result:
         return self.constraints.min_pm_deg
 
 
+def check_method(method: str) -> str:
+    """``method`` if it is one of :data:`METHODS`; ValueError naming the option."""
+    if method not in METHODS:
+        raise ValueError(f"option '--method' must be one of {', '.join(METHODS)} "
+                         f"(got '{method}')")
+    return method
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """What every seed of one problem shares: the grid's best, the coarse
+    start and its map."""
+
+    grid_best: pd.Series
+    start: pd.Series
+    coarse_map: pd.DataFrame
+
+
+def _prepare(params: Parameters, objective: str, coarse: tuple[int, int],
+             constraints: Constraints, scale: dict) -> _Prepared:
+    gbest = grid_best(params, objective, constraints=constraints, **scale)
+    start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
+    return _Prepared(gbest, start, cmap)
+
+
 def optimize(params: Parameters = PAPER, objective: str = "F", *, seed: int = 1,
              popsize: int = 10, maxiter: int = 30, polish_evals: int = 250,
              coarse: tuple[int, int] = (16, 12), constraints: Constraints = ROBUST,
-             **scale) -> Result:
+             method: str = "penalty", local_starts: int = 3, **scale) -> Result:
     """Best gains under ``objective`` (``F``, Eq. 14, or ``itae``) subject to
     ``constraints`` (:data:`ROBUST` by default, :data:`IDEAL` for the
     delay-free contrast) and ``iq_peak_A <= iq_max``.  See the module text
-    for the variables.
+    for the variables and the two methods.
 
-    ``popsize`` (times 4 variables) and ``maxiter``: differential evolution
-    budget; ``polish_evals``: Nelder-Mead budget; ``coarse``: the coarse map
-    (speed x current points).  ``scale``: workers/scheduler/progress of
-    :mod:`spmsm.scaleout`.  Deterministic for a given ``seed``.
+    ``params``: the motor and the reading the objective is simulated under
+    (``params.updated({"reading": "practice"})`` scores the gains under the
+    practice reading; the constraints keep their own readings).
+    ``method``: ``"penalty"`` (the default, the book's numbers so far) or
+    ``"feasibility"`` (feasibility rules, then SLSQP: the one that
+    converges).  ``popsize`` (times 4 variables) and ``maxiter``:
+    differential evolution budget; ``polish_evals``: simulations of the
+    local stage at most (Nelder-Mead for ``penalty``; all SLSQP starts
+    together for ``feasibility``, their finite differences included);
+    ``local_starts``: SLSQP starts at most (``feasibility`` only; each gets
+    an equal share of the simulations the previous ones left);
+    ``coarse``: the coarse map (speed x current points).  ``scale``:
+    workers/scheduler/progress of :mod:`spmsm.scaleout`.  Deterministic for
+    a given ``seed``.
     """
+    check_objective(objective)
+    check_method(method)
     t0 = time.perf_counter()
-    column = check_objective(objective)
+    prepared = _prepare(params, objective, coarse, constraints, dict(scale))
+    return _search(params, objective, prepared, t0, seed=seed, popsize=popsize,
+                   maxiter=maxiter, polish_evals=polish_evals, constraints=constraints,
+                   method=method, local_starts=local_starts, scale=dict(scale))
+
+
+def _search(params: Parameters, objective: str, prepared: _Prepared, t0: float, *,
+            seed: int, popsize: int, maxiter: int, polish_evals: int,
+            constraints: Constraints, method: str, local_starts: int,
+            scale: dict) -> Result:
+    """The search of :func:`optimize` from its coarse start."""
+    column = OBJECTIVES[objective]
     base = tuning.matched(params)
-    gbest = grid_best(params, objective, constraints=constraints, **scale)
-    start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
-    ev = Evaluator(params, objective, float(gbest[column]), base, constraints, dict(scale))
-    bounds = [tuple(np.log(BOUNDS[k])) for k in
-              ("speed_scale", "current_scale", "current_ratio", "speed_ratio")]
+    gbest, start = prepared.grid_best, prepared.start
+    ev = Evaluator(params, objective, float(gbest[column]), base, constraints, scale, method)
+    box = BOUNDS if method == "penalty" else WIDE_BOUNDS
+    bounds = [tuple(np.log(box[k])) for k in VARIABLES]
     x0 = np.array([math.log(start["speed_scale"]), math.log(start["current_scale"]), 0.0, 0.0])
-    de = differential_evolution(lambda X: ev.evaluate(X.T), bounds, x0=x0, seed=seed,
-                                popsize=popsize, maxiter=maxiter, tol=1e-6, polish=False,
-                                init="latinhypercube", updating="deferred", vectorized=True)
-    if polish_evals > 0:
-        minimize(lambda x: float(ev.evaluate(x[None, :])[0]), de.x, method="Nelder-Mead",
-                 bounds=bounds, options={"maxfev": polish_evals, "xatol": 1e-4, "fatol": 1e-6})
-    evals = ev.frame()
-    best = evals.iloc[int(np.argmin(evals["score"].to_numpy()))]
-    return Result(objective, best, gbest, start, evals, cmap, time.perf_counter() - t0,
-                  str(de.message), constraints)
+    local: list[dict] = []
+    if method == "penalty":
+        de = differential_evolution(lambda X: ev.evaluate(X.T), bounds, x0=x0, seed=seed,
+                                    popsize=popsize, maxiter=maxiter, tol=1e-6, polish=False,
+                                    init="latinhypercube", updating="deferred",
+                                    vectorized=True)
+        if polish_evals > 0:
+            minimize(lambda x: float(ev.evaluate(x[None, :])[0]), de.x, method="Nelder-Mead",
+                     bounds=bounds, options={"maxfev": polish_evals, "xatol": 1e-4,
+                                             "fatol": 1e-6})
+        evals = ev.frame()
+        best = evals.iloc[int(np.argmin(evals["score"].to_numpy()))]
+    else:
+        nlc = NonlinearConstraint(lambda X: ev.slacks(np.atleast_2d(X.T)).T
+                                  if np.ndim(X) == 2 else ev.slacks(X[None, :])[0],
+                                  0.0, np.inf)
+        de = differential_evolution(lambda X: ev.evaluate(X.T), bounds, x0=x0, seed=seed,
+                                    popsize=popsize, maxiter=maxiter, tol=1e-6, polish=False,
+                                    init="latinhypercube", updating="deferred",
+                                    vectorized=True, constraints=(nlc,))
+        end = len(ev.history) + polish_evals
+        starts = _local_starts(ev, bounds, local_starts)
+        for i, x in enumerate(starts):
+            # each start gets an equal share of what is left, so that a start
+            # that runs into another basin leaves the next one its share
+            left = end - len(ev.history)
+            if left <= 0:
+                break
+            local.append(_local_search(ev, x, bounds,
+                                       len(ev.history) + left // (len(starts) - i)))
+        evals = ev.frame()
+        best = _best_by_feasibility(evals)
+    return Result(objective, best, gbest, start, evals, prepared.coarse_map,
+                  time.perf_counter() - t0, str(de.message), constraints, method,
+                  dict(box), tuple(local))
+
+
+def _best_by_feasibility(evals: pd.DataFrame) -> pd.Series:
+    """Deb's (2000) order on the evaluations: the feasible point of least
+    score, or, when none is feasible, the one of least violation."""
+    feasible = evals[evals["feasible"].to_numpy(dtype=bool)]
+    if not feasible.empty:
+        return feasible.loc[feasible["score"].idxmin()]
+    return evals.loc[evals["violation"].idxmin()]
+
+
+def _local_starts(ev: Evaluator, bounds: list[tuple[float, float]], n: int) -> list[np.ndarray]:
+    """Up to ``n`` starts for the local search: the points evaluated so far
+    in Deb's order (feasible by score, then infeasible by violation), each at
+    least :data:`LOCAL_SEPARATION` from those taken (in the unit box of the
+    search, ln variables scaled to [0, 1])."""
+    df = ev.frame()
+    x = np.array(list(ev._cache))            # the ln variables, in the order of history
+    feasible = df["feasible"].to_numpy(dtype=bool)
+    key = np.where(feasible, df["score"].to_numpy(dtype=float),
+                   df["violation"].to_numpy(dtype=float))
+    order = np.lexsort((np.arange(len(df)), key, ~feasible))
+    lo, hi = np.array(bounds).T
+    unit = (x - lo) / (hi - lo)
+    chosen: list[int] = []
+    for i in order:
+        if len(chosen) >= n:
+            break
+        if all(np.linalg.norm(unit[i] - unit[j]) >= LOCAL_SEPARATION for j in chosen):
+            chosen.append(int(i))
+    return [x[i] for i in chosen]
+
+
+class _BudgetSpent(Exception):
+    """The local search has used its simulations."""
+
+
+def _local_search(ev: Evaluator, x0: np.ndarray, bounds: list[tuple[float, float]],
+                  budget: int) -> dict:
+    """SLSQP from ``x0`` on the score with the slacks (less
+    :data:`LOCAL_MARGIN`) as inequality constraints, with forward-difference
+    gradients whose points are simulated as one batch (a step that would
+    leave the box is taken backwards).  Stops when SLSQP does or when the
+    evaluator's history reaches ``budget`` simulations."""
+    lo, hi = np.array(bounds).T
+    n0 = len(ev.history)
+
+    def check() -> None:
+        if len(ev.history) >= budget:
+            raise _BudgetSpent
+
+    def points(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        steps = np.where(x + FD_STEP <= hi, FD_STEP, -FD_STEP)
+        return np.vstack([x, x + np.diag(steps)]), steps
+
+    def fun(x: np.ndarray) -> float:
+        check()
+        return float(ev.evaluate(x[None, :])[0])
+
+    def fun_jac(x: np.ndarray) -> np.ndarray:
+        check()
+        X, h = points(x)
+        f = ev.evaluate(X)
+        return (f[1:] - f[0]) / h
+
+    def cons(x: np.ndarray) -> np.ndarray:
+        check()
+        return ev.slacks(x[None, :])[0] - LOCAL_MARGIN
+
+    def cons_jac(x: np.ndarray) -> np.ndarray:
+        check()
+        X, h = points(x)
+        g = ev.slacks(X)
+        return ((g[1:] - g[0]) / h[:, None]).T
+
+    out = {"start": dict(zip(VARIABLES, np.exp(x0).tolist()))}
+    try:
+        r = minimize(fun, x0, jac=fun_jac, method="SLSQP", bounds=list(bounds),
+                     constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                     options={"maxiter": LOCAL_MAXITER, "ftol": LOCAL_FTOL})
+        x, message, nit = r.x, str(r.message), int(r.nit)
+    except _BudgetSpent:
+        x, message, nit = None, "simulation budget spent", -1
+    rec = ev.records(x[None, :])[0] if x is not None else None
+    out.update({"end": dict(zip(VARIABLES, np.exp(x).tolist())) if x is not None else None,
+                "score": float(rec["score"]) if rec is not None else math.nan,
+                "feasible": bool(rec["feasible"]) if rec is not None else False,
+                "message": message, "iterations": nit,
+                "evaluations": len(ev.history) - n0})
+    return out
+
+
+GAIN_NAMES = ("Kpi", "Kii", "Kpw", "Kiw")
+
+
+@dataclass
+class SeedStudy:
+    """Outcome of :func:`optimize_seeds`: the same problem from several seeds.
+
+    ``table``: one row per seed (``seed``, the objective column, the gains
+    in V/A, V/(A s), A s/rad, A/rad, the scales and ratios, ``feasible``,
+    ``evaluations``, ``seconds``); ``spread``: for the objective column and
+    each gain, (max - min) / median over the seeds (0.01 is 1 %);
+    ``results``: the :class:`Result` of each seed; ``seconds``: wall time of
+    the whole study.
+    """
+
+    objective: str
+    seeds: tuple[int, ...]
+    results: list[Result]
+    table: pd.DataFrame
+    spread: dict[str, float]
+    seconds: float
+
+    def agrees(self, objective_rel: float = 0.01, gains_rel: float = 0.05) -> bool:
+        """Whether the seeds agree: the objective's spread at most
+        ``objective_rel`` and each gain's at most ``gains_rel``, and every
+        seed's optimum feasible."""
+        col = OBJECTIVES[self.objective]
+        return (bool(self.table["feasible"].all()) and self.spread[col] <= objective_rel
+                and all(self.spread[g] <= gains_rel for g in GAIN_NAMES))
+
+
+def relative_spread(values: Sequence[float]) -> float:
+    """(max - min) / |median| of ``values`` (NaN if the median is 0)."""
+    v = np.asarray(values, dtype=float)
+    med = float(np.median(v))
+    return float((v.max() - v.min()) / abs(med)) if med != 0.0 else math.nan
+
+
+def optimize_seeds(params: Parameters = PAPER, objective: str = "F", *,
+                   seeds: Sequence[int] = (1, 2, 3, 4, 5), method: str = "feasibility",
+                   popsize: int = 10, maxiter: int = 30, polish_evals: int = 250,
+                   coarse: tuple[int, int] = (16, 12), constraints: Constraints = ROBUST,
+                   local_starts: int = 3, **scale) -> SeedStudy:
+    """:func:`optimize` of one problem from each of ``seeds``, and how far
+    their optima lie apart: the convergence test of the optimiser (the
+    target: the objective within 1 % and each gain within 5 %,
+    :meth:`SeedStudy.agrees`).  The grid's best and the coarse start do not
+    depend on the seed and are computed once; each seed's result is the one
+    :func:`optimize` gives with that seed.  Other arguments as
+    :func:`optimize`.
+    """
+    check_objective(objective)
+    check_method(method)
+    t0 = time.perf_counter()
+    prepared = _prepare(params, objective, coarse, constraints, dict(scale))
+    column = OBJECTIVES[objective]
+    results, rows = [], []
+    for seed in seeds:
+        t = time.perf_counter()
+        r = _search(params, objective, prepared, t, seed=int(seed), popsize=popsize,
+                    maxiter=maxiter, polish_evals=polish_evals, constraints=constraints,
+                    method=method, local_starts=local_starts, scale=dict(scale))
+        results.append(r)
+        b = r.best
+        rows.append({"seed": int(seed), column: float(b[column]),
+                     **{g: float(b[g]) for g in GAIN_NAMES},
+                     **{k: float(b[k]) for k in VARIABLES},
+                     "feasible": bool(b["feasible"]), "evaluations": int(len(r.evaluations)),
+                     "seconds": r.seconds})
+    table = pd.DataFrame(rows)
+    spread = {c: relative_spread(table[c]) for c in (column, *GAIN_NAMES)}
+    return SeedStudy(objective, tuple(int(s) for s in seeds), results, table, spread,
+                     time.perf_counter() - t0)
 
 
 def pareto_front(df: pd.DataFrame, columns: Sequence[str] = PARETO_COLUMNS) -> pd.DataFrame:
@@ -322,11 +683,13 @@ def dominates(p: np.ndarray, q: np.ndarray) -> bool:
     return bool(np.all(p <= q) and np.any(p < q))
 
 
-def bounds_hit(row: pd.Series | dict, rel: float = 0.01) -> list[str]:
+def bounds_hit(row: pd.Series | dict, rel: float = 0.01,
+               bounds: dict[str, tuple[float, float]] = BOUNDS) -> list[str]:
     """The search-box bounds a point sits on (its variable within ``rel``
-    of the bound, relative), e.g. ``"current_ratio = 4 (upper)"``."""
+    of the bound, relative), e.g. ``"current_ratio = 4 (upper)"``;
+    ``bounds``: the box (:data:`BOUNDS`, or the result's ``bounds``)."""
     out = []
-    for name, (lo, hi) in BOUNDS.items():
+    for name, (lo, hi) in bounds.items():
         x = row.get(name, math.nan)
         if abs(math.log(x / lo)) <= rel:
             out.append(f"{name} = {lo:g} (lower)")
@@ -339,7 +702,8 @@ def report(result: Result, params: Parameters) -> dict:
     """Summary of a :class:`Result` (undefined values NaN): the optimum's gains,
     scales and ratios relative to matched, metrics, the margins of both loops
     under each reading of the constraints, the binding constraints and
-    bounds; the grid's best and the coarse start likewise; improvement in %."""
+    bounds; the grid's best and the coarse start likewise; improvement in %;
+    the method, the search box and the local searches."""
     column = OBJECTIVES[result.objective]
     c = result.constraints
 
@@ -362,7 +726,7 @@ def report(result: Result, params: Parameters) -> dict:
                                for r in c.readings}
         out["feasible"] = bool(violation(row, params.motor.iq_max, c) == 0.0)
         out["binding_constraints"] = binding_constraints(row, params.motor.iq_max, c)
-        out["bounds_hit"] = bounds_hit(row) if "current_ratio" in row else []
+        out["bounds_hit"] = bounds_hit(row, bounds=result.bounds) if "current_ratio" in row else []
         return out
 
     best, grid = result.best, result.grid_best
@@ -378,4 +742,7 @@ def report(result: Result, params: Parameters) -> dict:
         "evaluations": int(len(result.evaluations)),
         "seconds": round(result.seconds, 2),
         "optimizer": result.de_message,
+        "method": result.method,
+        "bounds": {k: list(v) for k, v in result.bounds.items()},
+        "local_searches": list(result.local),
     }
