@@ -67,3 +67,25 @@ def test_the_iq_ref_noise_is_the_encoders():
     coarse = ship.iq_ref_noise_rms(simulate(PAPER.updated({"reading": "firmware",
                                                            "encoder_counts": 2500}), g))
     assert exact < 0.01 < enc < coarse
+
+
+def test_the_two_sided_box_takes_L_from_the_fe_models_own_range():
+    """L from the open FE's lowest inductance (relative to the paper's control
+    value) up to 1; J and psi_f on both sides of the nominal plant."""
+    from types import SimpleNamespace
+
+    from spmsm.studies.perturbation_box import two_sided_box
+    fe = SimpleNamespace(inductance={"rows": [{"Ld_H": 6.0e-3, "Lq_H": 6.3e-3},
+                                              {"Ld_H": 5.9e-3, "Lq_H": 6.2e-3}]})
+    box = two_sided_box(PAPER, fe)
+    assert box.ranges["Ldq"] == pytest.approx((5.9e-3 / 8.2e-3, 1.0))
+    assert box.ranges["J"] == (0.5, 2.0) and box.ranges["psi_f"] == (0.9, 1.1)
+    for lo, hi in box.ranges.values():
+        assert lo <= 1.0 <= hi
+
+
+def test_box_corners_counts_every_corner_and_the_centre():
+    from spmsm.studies.perturbation_box import PAPER_BOX
+    out = ship.box_corners(PAPER, {"manual": schemes.scheme("manual", PAPER)}, PAPER_BOX)
+    assert out.loc["manual", "valid_pct"] == 100.0 and out.loc["manual", "unstable"] == 0
+    assert out.loc["manual", "worst_load_drop_rpm"] > 191.0       # above the nominal plant's

@@ -256,3 +256,29 @@ def safe_choices(table: pd.DataFrame) -> list[str]:
     margins under all three readings."""
     return [name.split()[-1] for name, row in table.iterrows()
             if all(row[f"meets under {q}"] for q in READINGS)]
+
+
+def box_corners(params: Parameters, gains: dict[str, Gains], box) -> pd.DataFrame:
+    """Every candidate on every corner of ``box`` (a
+    :class:`spmsm.studies.perturbation_box.Box`) and its centre, under
+    ``params``' reading: per candidate the share of valid runs (%), how many
+    are ``unstable``, the worst ``load_drop_rpm`` and ``recovery_time_s`` of
+    the valid ones and the corner of the worst load drop."""
+    from spmsm.sim.batch import simulate_batch
+
+    corners = np.vstack([box.corners(), 0.5 * (box.low + box.high)])
+    perturbs = [box.perturbation(x) for x in corners]
+    rows = {}
+    for name, g in gains.items():
+        df = simulate_batch(params, [g] * len(perturbs), perturbs)
+        valid = df["status"].isin(("ok", "limited"))
+        drops = df.loc[valid, "load_drop_rpm"]
+        worst = corners[int(drops.idxmax())] if len(drops) else None
+        rows[name] = {"valid_pct": 100.0 * valid.mean(),
+                      "unstable": int((df["status"] == "unstable").sum()),
+                      "worst_load_drop_rpm": float(drops.max()) if len(drops) else np.nan,
+                      "worst_recovery_s": float(df.loc[valid, "recovery_time_s"].max())
+                      if len(drops) else np.nan,
+                      "worst_corner": ", ".join(f"{n} x{v:.2f}" for n, v in zip(box.names, worst))
+                      if worst is not None else "-"}
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("candidate")
