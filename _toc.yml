@@ -11,6 +11,9 @@ chapters:
   - file: book/05_perturbation
   - file: book/06_sweep
   - file: book/07_beyond
+  - file: book/07b_optimum
+  - file: book/07c_robustness
+  - file: book/07d_fe_inductance
   - file: book/08_inverter
   - file: book/09_gains_to_ship
   - file: book/audit

@@ -53,7 +53,7 @@ def _markdown_outputs(path: Path) -> str:
                      for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
 
 
-@pytest.mark.parametrize("chapter", ["07_beyond", "intro"])
+@pytest.mark.parametrize("chapter", ["07_beyond", "07b_optimum", "07c_robustness", "intro"])
 def test_a_reduced_budget_is_stated_on_its_pages(user_run, chapter):
     """The chapters whose searches have a size say that they were computed at
     the reduced budget, with its sizes (and the golden ones do not)."""

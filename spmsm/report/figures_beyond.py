@@ -275,3 +275,30 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
             ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right")
     return fig
+
+
+SHORT_NAMES = {"manual": "manual", "matched": "matched", "optimized": "optimised",
+               "designed": "designed"}
+"""Scheme names short enough for an axis of three or four groups."""
+
+
+def fe_variant_bars(table5: pd.DataFrame, variants: Mapping[str, str]) -> Figure:
+    """Load drop (left) and recovery time (right) of each scheme under each
+    inductance variant of :func:`spmsm.studies.fe_inductance.fe_inductance_study`
+    (``table5`` indexed by (variant, scheme); ``variants``: variant -> label),
+    grouped by scheme, one bar per variant."""
+    schemes_ = list(dict.fromkeys(table5.index.get_level_values(1)))
+    fig, axes = plt.subplots(1, 2, figsize=(plots.FIGURE_WIDTH_IN, 3.6), layout="constrained")
+    width = 0.8 / len(variants)
+    shades = ("0.25", "#4c72b0", "#dd8452", "#55a868")
+    for ax, metric, scale, unit in ((axes[0], "load_drop_rpm", 1.0, "load drop (r/min)"),
+                                    (axes[1], "recovery_time_s", 1e3, "recovery (ms)")):
+        for k, (v, name) in enumerate(variants.items()):
+            values = [table5.loc[(v, s), metric] * scale for s in schemes_]
+            ax.bar(np.arange(len(schemes_)) + (k - (len(variants) - 1) / 2) * width, values,
+                   width, color=shades[k % len(shades)], label=name if ax is axes[0] else None)
+        ax.set_xticks(range(len(schemes_)), [SHORT_NAMES.get(s, s) for s in schemes_])
+        ax.set_ylabel(unit)
+        ax.grid(axis="y", alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=1, frameon=False)
+    return fig

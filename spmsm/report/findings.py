@@ -192,9 +192,9 @@ def _beyond(params: Parameters, budget: StudyBudget, paper: bool) -> list[str]:
         f"percentile load drop, {p95:.1f} r/min, is "
         + ("below" if p95 < p5_manual else "not below")
         + f" the manual PI's 5th percentile, {p5_manual:.1f} r/min.")
-    lines.append("The stability and performance map, the true optimum of F and ITAE with its "
-                 "Pareto front and the worst plant of the perturbation box are in "
-                 "{doc}`07_beyond`.")
+    lines.append("The stability and performance map is in {doc}`07_beyond`, the optimum of F "
+                 "and ITAE with its Pareto front in {doc}`07b_optimum`, the worst plant of the "
+                 "perturbation box and the Monte Carlo in {doc}`07c_robustness`.")
     return lines
 
 

@@ -43,7 +43,7 @@ INJECTED_TAG = "injected-parameters"
 HIDE_TAG = "remove-cell"
 KERNEL = "python3"
 
-EXECUTE_FIRST = ("07_beyond", "fe_check")
+EXECUTE_FIRST = ("07_beyond", "07c_robustness", "07b_optimum", "fe_check")
 """Chapters started first: the longest, and those that compute studies other
 chapters reuse (chapter 07's Monte Carlo and FE inductances, the FE model)."""
 EXECUTE_LAST = ("intro",)
@@ -73,7 +73,7 @@ FE_NOTEBOOKS = ("fe_check",)
 """Chapters whose parameters cell also holds the finite-element model's names
 (:data:`spmsm.fe.parameters.FE_NAMES`)."""
 
-BUDGET_NOTEBOOKS = ("07_beyond", "intro")
+BUDGET_NOTEBOOKS = ("07_beyond", "07b_optimum", "07c_robustness", "intro")
 """Chapters whose parameters cell also holds :data:`BUDGET_NAME`: their
 searches have a size (:mod:`spmsm.studies.budget`)."""
 

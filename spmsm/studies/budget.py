@@ -25,12 +25,20 @@ class StudyBudget:
     """Speed-loop scales of the stability map, 0.2-4 evenly spaced."""
     map_current_points: int = 40
     """Current-loop scales of the stability map, 0.4-3 evenly spaced."""
-    opt_popsize: int = 5
+    opt_popsize: int = 3
     """Differential evolution: population, members per variable."""
-    opt_maxiter: int = 8
+    opt_maxiter: int = 2
     """Differential evolution: generations at most."""
-    opt_polish_evals: int = 60
-    """Nelder-Mead polish: simulations at most."""
+    opt_polish_evals: int = 240
+    """The local search after it (SLSQP): simulations at most, shared by its starts."""
+    opt_local_starts: int = 2
+    """Starts of the local search."""
+    opt_method: str = "feasibility"
+    """Constraint handling of :func:`spmsm.studies.optimize.optimize`: feasibility rules
+    (it converges: five seeds agree to 2.5e-5 in F and 0.5 % in every gain at this
+    budget, ``tests/test_optimize_convergence.py``)."""
+    opt_seeds: tuple[int, ...] = (1, 2, 3, 4, 5)
+    """The seeds of the convergence check the chapter shows."""
     opt_coarse_speed: int = 8
     """Coarse start map of the optimiser: speed scales."""
     opt_coarse_current: int = 6
@@ -53,11 +61,16 @@ class StudyBudget:
         """True for any budget but the book's own (:data:`FULL`)."""
         return self != FULL
 
-    def optimizer(self) -> dict:
-        """The keyword arguments of :func:`spmsm.studies.optimize.optimize`."""
-        return dict(seed=self.opt_seed, popsize=self.opt_popsize, maxiter=self.opt_maxiter,
-                    polish_evals=self.opt_polish_evals,
-                    coarse=(self.opt_coarse_speed, self.opt_coarse_current))
+    def optimizer(self, seed: bool = True) -> dict:
+        """The keyword arguments of :func:`spmsm.studies.optimize.optimize`
+        (without ``seed`` for :func:`~spmsm.studies.optimize.optimize_seeds`)."""
+        out = dict(popsize=self.opt_popsize, maxiter=self.opt_maxiter,
+                   polish_evals=self.opt_polish_evals, method=self.opt_method,
+                   local_starts=self.opt_local_starts,
+                   coarse=(self.opt_coarse_speed, self.opt_coarse_current))
+        if seed:
+            out["seed"] = self.opt_seed
+        return out
 
     def worst_case(self) -> dict:
         """The keyword arguments of :func:`spmsm.studies.worst_case.worst_cases`."""
@@ -69,7 +82,9 @@ class StudyBudget:
         return (f"a stability map of {self.map_speed_points} × {self.map_current_points} "
                 f"points, differential evolution with {self.opt_popsize} members per "
                 f"variable for at most {self.opt_maxiter} generations and "
-                f"{self.opt_polish_evals} polishing simulations, worst-case grids of "
+                f"{self.opt_polish_evals} local-search simulations from "
+                f"{self.opt_local_starts} start{'' if self.opt_local_starts == 1 else 's'}, "
+                f"{len(self.opt_seeds)} seeds, worst-case grids of "
                 f"{self.worst_points} points per axis with {self.worst_rounds} refinement "
                 f"round{'' if self.worst_rounds == 1 else 's'}, and {self.mc_samples} "
                 f"Monte Carlo plants")
@@ -79,8 +94,8 @@ FULL = StudyBudget("full")
 """The book's budget: the numbers of the committed chapters."""
 
 REDUCED = StudyBudget("reduced", map_speed_points=12, map_current_points=10,
-                      opt_popsize=3, opt_maxiter=2, opt_polish_evals=10,
-                      opt_coarse_speed=4, opt_coarse_current=3,
+                      opt_popsize=3, opt_maxiter=2, opt_polish_evals=40, opt_local_starts=1,
+                      opt_seeds=(1, 2), opt_coarse_speed=4, opt_coarse_current=3,
                       worst_points=3, worst_starts=1, worst_rounds=1, mc_samples=200)
 """A quick look, about a tenth of the work: coarser map, shorter searches,
 fewer random plants.  Its numbers are those of smaller searches, not the

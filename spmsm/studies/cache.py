@@ -276,6 +276,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "sweep": ("spmsm.studies.sweep", "sweep"),
     "stability_map": ("spmsm.studies.stability_map", "stability_map"),
     "optimize": ("spmsm.studies.optimize", "optimize"),
+    "optimize_seeds": ("spmsm.studies.optimize", "optimize_seeds"),
     "worst_cases": ("spmsm.studies.worst_case", "worst_cases"),
     "montecarlo": ("spmsm.studies.montecarlo", "montecarlo"),
     "fe_inductance_study": ("spmsm.studies.fe_inductance", "fe_inductance_study"),
