@@ -52,7 +52,10 @@ def test_encoder_dither_is_not_called_an_oscillation():
 @pytest.mark.parametrize("setting, name", [("reading=lab", "reading"),
                                            ("encoder_counts=0", "encoder_counts"),
                                            ("encoder_counts=10.5", "encoder_counts"),
-                                           ("speed_measurement=hall", "speed_measurement")])
+                                           ("speed_measurement=hall", "speed_measurement"),
+                                           ("speed_delay_s=1.5e-4", "speed_delay_s"),
+                                           ("speed_delay_s=-1e-4", "speed_delay_s"),
+                                           ("speed_delay_s=2e-3", "speed_delay_s")])
 def test_bad_reading_settings_exit_2(tmp_path, cli, setting, name):
     out = tmp_path / "run.csv"
     r = cli("simulate", "--scheme", "matched", "--set", setting, "--out", str(out))
