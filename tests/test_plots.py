@@ -178,6 +178,21 @@ def test_deviation_text(pct, text):
     assert fmt.deviation_text(pct) == text
 
 
+def test_the_sensitivity_of_an_unstable_loop_is_shown_as_unstable():
+    """M_s is NaN for an unstable loop (the peak of |S| of an unstable loop
+    is no robustness figure); the book says so instead of a number."""
+    from spmsm.control import loop_analysis
+    from spmsm.studies import gains_to_ship
+    practice = PAPER.updated({"reading": "practice"})
+    g = schemes.scheme("matched", PAPER)
+    assert np.isnan(loop_analysis.sensitivity(practice, g, "speed").attrs["Ms"])
+    table = gains_to_ship.preset_margins(PAPER, {"matched": g})
+    shown = fmt.shown(fmt.verdict_frame(table[["pm_speed_deg", "ms_speed"]]))
+    assert shown.loc[("matched", "practice"), "ms_speed"] == fmt.UNSTABLE_MS
+    assert shown.loc[("matched", "paper"), "ms_speed"] == "1.49"
+    assert shown.loc[("matched", "practice"), "pm_speed_deg"] == "-6.52"
+
+
 def test_value_text_integers_as_integers():
     assert fmt.value_text(2.0) == "2"
     assert fmt.value_text(1500.0) == "1500"

@@ -79,9 +79,23 @@ def waveforms_figure(params: Parameters, run: Run, t_carrier: float,
     return fig
 
 
+ZOOM_CARRIER_PERIODS = 4
+"""Carrier periods the zoom of :func:`ripple_figure` shows at full resolution."""
+
+
+def _per_period(values: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least, mean and greatest of ``values`` over each run of ``steps``
+    samples (a carrier period): three arrays of shape (periods,)."""
+    chunks = values[: len(values) // steps * steps].reshape(-1, steps)
+    return chunks.min(axis=1), chunks.mean(axis=1), chunks.max(axis=1)
+
+
 def ripple_figure(ripple: Ripple) -> Figure:
-    """Top: the phase-a current minus its fundamental (A) over
-    ``ripple.window``; bottom: the q-axis current (A); at the rated point."""
+    """The phase-a current minus its fundamental (A, top) and the q-axis
+    current (A, bottom) at the rated point.  Left, over ``ripple.window``:
+    the band each carrier period spans (shaded) and its mean (line), since a
+    trace at 10 kHz switching is a solid band at this width.  Right: the
+    first :data:`ZOOM_CARRIER_PERIODS` carrier periods at full resolution."""
     t0, t1 = ripple.window
     w = _slice(ripple.run, t0, t1 - 1e-9)
     i_a = w.ia_A.to_numpy()
@@ -89,16 +103,33 @@ def ripple_figure(ripple: Ripple) -> Figure:
     n = np.arange(len(i_a))
     periods = int(round(np.argmax(np.abs(spec[1:])) + 1))
     fundamental = 2.0 * (spec[periods] * np.exp(2j * np.pi * periods * n / len(i_a))).real
-    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(FIGURE_WIDTH_IN, 4.8),
-                             layout="constrained")
-    t_ms = (w.t_s - t0) * 1e3
-    axes[0].plot(t_ms, i_a - fundamental - spec[0].real, color="tab:red", lw=0.5)
-    axes[0].set(ylabel="$i_a$ − fundamental (A)",
-                title=f"phase current ripple, {ripple.i_ripple_pp_A:.2f} A p-p")
-    axes[1].plot(t_ms, w.iq_A, color="tab:purple", lw=0.5)
-    axes[1].set(xlabel=f"t − {t0:g} s (ms)", ylabel="$i_q$ (A)", title="q-axis current")
-    for a in axes:
-        a.grid(alpha=0.3)
+    ripple_a = i_a - fundamental - spec[0].real
+    steps = ripple.run.params.steps_per_carrier
+    t_ms = (w.t_s.to_numpy() - t0) * 1e3
+    t_period_ms = _per_period(t_ms, steps)[1]
+    fig, axes = plt.subplots(2, 2, figsize=(FIGURE_WIDTH_IN, 4.8), layout="constrained",
+                             gridspec_kw={"width_ratios": (2.2, 1.0)}, sharex="col")
+    zoom = slice(0, ZOOM_CARRIER_PERIODS * steps)
+    for row, (values, colour, ylabel) in enumerate((
+            (ripple_a, "tab:red", "$i_a$ − fundamental (A)"),
+            (w.iq_A.to_numpy(), "tab:purple", "$i_q$ (A)"))):
+        lo, mean, hi = _per_period(values, steps)
+        ax, ax_zoom = axes[row]
+        ax.fill_between(t_period_ms, lo, hi, color=colour, alpha=0.25, lw=0,
+                        label="range in each carrier period")
+        ax.plot(t_period_ms, mean, color=colour, lw=1.0, label="carrier-period mean")
+        ax.set_ylabel(ylabel)
+        ax_zoom.plot(t_ms[zoom] * 1e3, values[zoom], color=colour, lw=0.9)
+        ax_zoom.set_ylim(ax.get_ylim())
+        ax_zoom.tick_params(labelleft=False)
+        for a in (ax, ax_zoom):
+            a.grid(alpha=0.3)
+    axes[0, 0].set_title(f"phase current ripple, {ripple.i_ripple_pp_A:.2f} A p-p", fontsize=10)
+    axes[0, 1].set_title(f"first {ZOOM_CARRIER_PERIODS} carrier periods", fontsize=10)
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=2,
+               frameon=False)
+    axes[1, 0].set_xlabel(f"t − {t0:g} s (ms)")
+    axes[1, 1].set_xlabel(f"t − {t0:g} s (µs)")
     return fig
 
 

@@ -32,7 +32,8 @@ def bode_with_margins(params: Parameters, gains: Mapping[str, Gains], loop: str)
     scheme, with each gain crossover and its phase margin (vertical bar
     from the phase to -180 deg) and each phase crossover and its gain margin
     (bar from the magnitude to 0 dB); the margins' values in the legend."""
-    fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(FIGURE_WIDTH_IN, 5.0),
+    fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True,
+                                     figsize=(FIGURE_WIDTH_IN, 5.0 + 0.22 * len(gains)),
                                      layout="constrained")
     for name, g in gains.items():
         L = loop_analysis.open_loop(params, g, loop)
@@ -58,7 +59,9 @@ def bode_with_margins(params: Parameters, gains: Mapping[str, Gains], loop: str)
     ax_m.set_ylabel("|L| (dB)")
     ax_p.set_ylabel("phase of L (deg)")
     ax_p.set_xlabel("ω (rad/s)")
-    ax_m.legend()
+    # below the axes: inside, it covers the low-frequency curves
+    fig.legend(*ax_m.get_legend_handles_labels(), loc="outside lower center", ncol=1,
+               frameon=False)
     for a in (ax_m, ax_p):
         a.grid(True, which="both", alpha=0.3)
     return fig

@@ -159,6 +159,25 @@ def _what_does_not(params: Parameters, audit: pd.DataFrame) -> list[str]:
     return lines
 
 
+def wide_best_warning(sw: numbers.SweepFindings) -> str:
+    """One sentence on the current-loop margins of the wider grid's least F:
+    F (Eq. 14) holds no stability margin, so its least value can sit at the
+    edge of stability."""
+    m = sw.wide_current_margins
+    unstable = [r for r, lm in m.items() if not lm.stable]
+    stable = {r: lm for r, lm in m.items() if lm.stable}
+    text = (f"F holds no stability margin: at that point $K_{{pi}} T_{{si}}/L_q$ = "
+            f"{sw.wide_kpi_tsi_per_L:.2f} (the modulus optimum's is 1/3)")
+    if stable:
+        text += ", and the current loop keeps " + ", ".join(
+            f"{lm.gain_margin_dB:.1f} dB gain and {lm.phase_margin_deg:.0f}° phase margin "
+            f"under the {r} reading" for r, lm in stable.items())
+    if unstable:
+        text += ((" but is" if stable else ", and it is") + " unstable under the "
+                 + " and ".join(unstable) + " reading" + ("s" if len(unstable) > 1 else ""))
+    return text + ": a corner of the score, not gains to ship."
+
+
 def _beyond(params: Parameters, budget: StudyBudget, paper: bool) -> list[str]:
     lines = []
     sw = numbers.sweep_findings(params)
@@ -169,7 +188,7 @@ def _beyond(params: Parameters, budget: StudyBudget, paper: bool) -> list[str]:
         + f"on a wider grid the lowest F is {wbest['F']:.3f} at scales "
         f"({wbest['speed_scale']:g}, {wbest['current_scale']:g}), "
         f"{sw.wide_below_grid_pct:.1f} % below the grid's {gbest['F']:.3f} "
-        "({doc}`06_sweep`).")
+        "({doc}`06_sweep`). " + wide_best_warning(sw))
     fe = numbers.fe_findings(params)
     change = fe.load_drop_change_pct
     failed = [k for k, v in fe.claims.items() if not v]

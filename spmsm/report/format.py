@@ -198,6 +198,27 @@ def margins_display(df: pd.DataFrame, columns: Sequence[str] | None = None) -> p
     return out.rename(columns=LABELS)
 
 
+UNSTABLE_MS = "– (unstable)"
+"""What a table shows for the sensitivity peak of an unstable loop: M_s is
+the peak of |1/(1 + L)|, a robustness figure of a *stable* loop; for an
+unstable one it says nothing."""
+
+
+def verdict_frame(df: pd.DataFrame, digits: int = 2) -> pd.DataFrame:
+    """A table of loop figures (columns ``pm_*``, ``gm_*``, ``ms_*``, e.g.
+    :func:`spmsm.studies.gains_to_ship.preset_margins`) rounded to
+    ``digits`` for display, with the sensitivity peak of an unstable loop
+    (NaN) shown as :data:`UNSTABLE_MS` rather than as a number or a dash."""
+    out = df.copy()
+    for c in out.columns:
+        if str(c).startswith("ms_"):
+            out[c] = [UNSTABLE_MS if not np.isfinite(v) else round(float(v), digits) + 0.0
+                      for v in out[c].astype(float)]
+        elif pd.api.types.is_float_dtype(out[c]):
+            out[c] = out[c].round(digits) + 0.0
+    return out
+
+
 _LOOP_FIELDS = ("design_crossover_rad_s", "crossover_rad_s", "phase_margin_deg",
                 "gain_margin_dB", "phase_crossover_rad_s", "bandwidth_rad_s", "bandwidth_Hz",
                 "resonance_peak_dB", "nyquist_rad_s", "stable")
@@ -431,7 +452,9 @@ def show(obj, width_px: float = TABLE_WIDTH_PX) -> None:
         return
     plain = isinstance(obj.index, pd.RangeIndex) and obj.index.name is None
     for part in split_wide(shown(obj), width_px, index=not plain):
-        display(_NoIndex(part) if plain else part)
+        # whole texts: pandas cuts a cell at 50 characters by default
+        with pd.option_context("display.max_colwidth", None):
+            display(_NoIndex(part) if plain else part)
 
 
 class _NoIndex:

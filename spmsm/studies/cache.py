@@ -271,7 +271,7 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
 
 STUDIES: dict[str, tuple[str, str]] = {
     **{name: ("spmsm.studies.tables", name)
-       for name in ("table4", "table5", "table6", "schemes_metrics", "combined_cases",
+       for name in ("table4", "table5", "table6", "by_reading", "schemes_metrics", "combined_cases",
                     "readings", "start_time_readings", "iq_error_readings")},
     "sweep": ("spmsm.studies.sweep", "sweep"),
     "stability_map": ("spmsm.studies.stability_map", "stability_map"),

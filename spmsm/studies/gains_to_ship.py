@@ -231,8 +231,9 @@ def free_fall_options(params: Parameters, bandwidth: float = OBSERVER_BANDWIDTH
 
 def ship_table(params: Parameters) -> pd.DataFrame:
     """The gains to ship for each named reading (:func:`ship_design`): rows
-    ``for R``; columns ``a``, the four gains, ``speed PM under Q (deg)`` and
-    ``meets under Q`` for each reading Q, and the test under R (``status``,
+    ``for R``; columns ``a``, the four gains, ``speed PM under Q (deg)``,
+    ``speed GM under Q (dB)`` and ``meets under Q`` for each reading Q, and
+    the test under R (``status``,
     ``load_drop_rpm``, ``recovery_time_s``, ``iq_ref_noise_A``)."""
     rows = {}
     for reading in READINGS:
@@ -242,6 +243,7 @@ def ship_table(params: Parameters) -> pd.DataFrame:
         under = preset_margins(params, {"ship": g}).xs("ship")
         for q in READINGS:
             row[f"speed PM under {q} (deg)"] = under.loc[q, "pm_speed_deg"]
+            row[f"speed GM under {q} (dB)"] = under.loc[q, "gm_speed_dB"]
             row[f"meets under {q}"] = bool(under.loc[q, "meets"])
         run = simulate(p, g)
         row.update({"status": run.status, "load_drop_rpm": run.metrics["load_drop_rpm"],

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from spmsm.model.parameters import Parameters
+from spmsm.control.loops import LoopMargins, current_margins
+from spmsm.control.tuning import Gains
+from spmsm.model.parameters import READINGS, Parameters
 from spmsm.paper.compare import deviation_pct
 from spmsm.studies import cache
 from spmsm.studies import fe_inductance
@@ -67,13 +69,21 @@ class SweepFindings:
     paper's grid (``grid_best``, on ``grid_shape`` = speed x current scales)
     and of chapter 06's wider grid (``wide_best``); ``at_corner``: the
     grid's best is its corner of the largest scales of both loops;
-    ``wide_below_grid_pct``: how much lower F is at the wider grid's best."""
+    ``wide_below_grid_pct``: how much lower F is at the wider grid's best;
+    ``wide_current_margins``: the wider grid's best gains' current-loop
+    :class:`~spmsm.control.loops.LoopMargins` under each reading
+    (reading -> margins), since F (Eq. 14) holds no stability margin and
+    its least value may sit near the current loop's stability limit;
+    ``wide_kpi_tsi_per_L``: that point's Kpi Tsi / Lq, against about 2 at
+    the discrete loop's limit (modulus optimum: 1/3)."""
 
     grid_best: pd.Series
     grid_shape: tuple[int, int]
     at_corner: bool
     wide_best: pd.Series
     wide_below_grid_pct: float
+    wide_current_margins: dict[str, LoopMargins]
+    wide_kpi_tsi_per_L: float
 
 
 def sweep_findings(params: Parameters) -> SweepFindings:
@@ -84,11 +94,15 @@ def sweep_findings(params: Parameters) -> SweepFindings:
                                        current_scales=WIDE_CURRENT_SCALES))
     corner = bool(np.isclose(best["speed_scale"], grid["speed_scale"].max())
                   and np.isclose(best["current_scale"], grid["current_scale"].max()))
+    gains = Gains(*(float(wide_best[k]) for k in ("Kpi", "Kii", "Kpw", "Kiw")))
+    margins = {r: current_margins(params.updated({"reading": r}), gains) for r in READINGS}
     return SweepFindings(
         grid_best=best,
         grid_shape=(int(grid["speed_scale"].nunique()), int(grid["current_scale"].nunique())),
         at_corner=corner, wide_best=wide_best,
-        wide_below_grid_pct=float((1 - wide_best["F"] / best["F"]) * 100))
+        wide_below_grid_pct=float((1 - wide_best["F"] / best["F"]) * 100),
+        wide_current_margins=margins,
+        wide_kpi_tsi_per_L=gains.Kpi * params.timing.Tsi / params.motor.Lq)
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,8 @@ def reading_table(params: Parameters, gains: Gains,
     rows = []
     for change in readings:
         p = params.updated(change)
-        label = ", ".join(f"{k}={v}" for k, v in change.items()) or "default"
+        label = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                          for k, v in change.items()) or "default"
         for loop, fn in (("current", current_margins), ("speed", speed_margins)):
             rows.append({"reading": label, "loop": loop, **fn(p, gains).as_dict()})
     return pd.DataFrame(rows).set_index(["reading", "loop"])

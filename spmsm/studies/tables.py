@@ -19,8 +19,8 @@ from spmsm.paper import printed as reference  # noqa: F401 (re-exported for the 
 from spmsm.paper.compare import deviation_pct
 from spmsm.paper.inputs import COMBINED, PERTURBATION_CASES  # noqa: F401 (re-exported)
 from spmsm.control import tuning
-from spmsm.model.parameters import PAPER, Parameters, delay_seconds
-from spmsm.studies.schemes import SCHEMES, schemes
+from spmsm.model.parameters import PAPER, READINGS, Parameters, delay_seconds
+from spmsm.studies.schemes import ALL_SCHEMES, SCHEMES, scheme, schemes
 from spmsm.studies.sweep import SWEEP_COLUMNS, sweep, sweep_best  # noqa: F401 (re-exported)
 from spmsm.sim.batch import product, simulate_batch
 from spmsm.sim.run import TABLE5_METRICS, Perturbation
@@ -51,6 +51,33 @@ def table5(params: Parameters = PAPER) -> pd.DataFrame:
     r/min, recovery time s, i_q error A), plus ``status``."""
     df = schemes_metrics(params)
     return df[["status", *TABLE5_METRICS]]
+
+
+def by_reading(params: Parameters = PAPER, names: Sequence[str] = ALL_SCHEMES,
+               cases: Mapping[str, Perturbation] | None = None) -> pd.DataFrame:
+    """Table 5's indicators and ``status`` of each scheme of ``names`` under
+    each named reading (:data:`~spmsm.model.parameters.READINGS`), on the
+    nominal plant or on each plant of ``cases`` (label -> perturbation, as
+    Table 6's).  Each scheme is its rule applied under that reading: the
+    paper's three do not depend on the reading, ``designed`` is designed on
+    that reading's delays.  Rows (reading, scheme), or (reading, case,
+    scheme) with ``cases``."""
+    plants = {"nominal": None} if cases is None else dict(cases)
+    parts = {}
+    for reading in READINGS:
+        p = params.updated({"reading": reading})
+        gains = [scheme(n, p) for n in names]
+        g, perturbs = product(gains, list(plants.values()))
+        df = simulate_batch(p, g, perturbs)[["status", *TABLE5_METRICS]]
+        df.index = pd.MultiIndex.from_product([list(names), list(plants)],
+                                              names=["scheme", "case"])
+        parts[reading] = (df.droplevel("case") if cases is None
+                          else df.reorder_levels(["case", "scheme"]))
+    out = pd.concat(parts, names=["reading"])
+    if cases is not None:
+        out = out.reindex(pd.MultiIndex.from_product(
+            [list(READINGS), list(plants), list(names)], names=["reading", "case", "scheme"]))
+    return out
 
 
 def table6(params: Parameters = PAPER,
