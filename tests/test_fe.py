@@ -11,7 +11,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import matplotlib
 import pytest
+
+from helpers import assert_all_book_style
 
 from spmsm.cli import main
 from spmsm.fe import post
@@ -227,3 +230,17 @@ def test_fe_command_writes_files_tables_accepts(tmp_path):
                                                                 "e_b_V", "e_c_V"]
     assert list(pd.read_csv(out / "inductance.csv").columns) == ["axis", "i_A", "Ld_H", "Lq_H",
                                                                   "psi_d_Wb", "psi_q_Wb"]
+
+
+def test_fe_figures_have_the_book_style(default):
+    """The FE chapter's six figures at the book's width, text size, and with
+    no legend over data (reuses the module's default check; about 3 s)."""
+    from spmsm.report import figures as plots
+    from spmsm.report import figures_fe
+
+    with matplotlib.rc_context(plots.BOOK_STYLE):
+        figs = [fn(default) for fn in (figures_fe.mesh_figure, figures_fe.field_figure,
+                                       figures_fe.emf_figure, figures_fe.cogging_figure,
+                                       figures_fe.inductance_figure,
+                                       figures_fe.load_torque_figure)]
+        assert_all_book_style(figs)

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
+from helpers import assert_all_book_style, assert_book_style  # noqa: E402
 
 from spmsm.paper import inputs
 from spmsm.report import figures as plots
@@ -48,7 +49,7 @@ def test_time_figures_have_units_and_legend(runs):
             plots.torque_figure(runs), plots.currents_figure(runs["matched"])]
     for fig in figs:
         _assert_axes_labelled(fig)
-        assert any(ax.get_legend() is not None for ax in fig.axes)
+        assert fig.legends or any(ax.get_legend() is not None for ax in fig.axes)
 
 
 def test_zoom_window_contains_load_step(runs):
@@ -118,23 +119,6 @@ def test_reading_changes_zero_for_identical_reading():
 
 
 # -- the book's one figure style ---------------------------------------------------
-def _assert_book_style(fig):
-    """Drawn at the text-column width, no text smaller than MIN_FONT_PT."""
-    from matplotlib.text import Text
-
-    width, _ = fig.get_size_inches()
-    assert width <= plots.FIGURE_WIDTH_IN + 1e-9, f"figure {width:.2f} in wide"
-    assert fig.dpi == plots.FIGURE_DPI
-    fig.canvas.draw()                      # tick labels exist once drawn
-    small = sorted({(t.get_fontsize(), t.get_text()[:30]) for t in fig.findobj(Text)
-                    if t.get_visible() and t.get_text().strip()
-                    and t.get_fontsize() < plots.MIN_FONT_PT - 1e-9})
-    assert not small, f"text below {plots.MIN_FONT_PT} pt: {small[:5]}"
-    # nothing sticks out of the figure (the book's PNG is cut to what is drawn)
-    drawn = fig.get_tightbbox(fig.canvas.get_renderer()).width
-    assert drawn <= plots.FIGURE_WIDTH_IN * 1.03, f"drawn {drawn:.2f} in wide"
-
-
 def test_every_figure_has_the_book_style(runs):
     from spmsm.report import findings
     from spmsm.studies import loop_tables
@@ -151,8 +135,7 @@ def test_every_figure_has_the_book_style(runs):
         _, axes = plt.subplots(2, 1)
         plots.plot_bode(loop_tables.bode_frames(PAPER, "current", "open"), "current", axes=axes)
         figs.append(axes[0].figure)
-        for fig in figs:
-            _assert_book_style(fig)
+        assert_all_book_style(figs)
 
 
 def test_the_style_check_fails_on_small_text():
@@ -160,10 +143,16 @@ def test_the_style_check_fails_on_small_text():
         fig, ax = plt.subplots()
         ax.text(0.5, 0.5, "tiny", fontsize=7)
         with pytest.raises(AssertionError, match="below"):
-            _assert_book_style(fig)
+            assert_book_style(fig)
         wide, _ = plt.subplots(figsize=(11, 4))
         with pytest.raises(AssertionError, match="wide"):
-            _assert_book_style(wide)
+            assert_book_style(wide)
+        hidden, ax = plt.subplots(figsize=(plots.FIGURE_WIDTH_IN, 3))
+        x = np.linspace(0, 1, 200)
+        ax.plot(x, np.ones_like(x), label="flat line under the legend")
+        ax.legend(loc="center")
+        with pytest.raises(AssertionError, match="legends cover"):
+            assert_book_style(hidden)
 
 
 # -- what a reader sees in the tables -----------------------------------------------
@@ -270,5 +259,26 @@ def test_the_later_chapters_figures_have_the_book_style(runs):
                 figures_inverter.ripple_figure(ripple),
                 figures_inverter.load_step_overlay(inv_runs, PAPER.scenario.t_load_on),
                 figures_inverter.dead_time_figure(inverter_check.dead_time_distortion(PAPER))]
-        for fig in figs:
-            _assert_book_style(fig)
+        assert_all_book_style(figs)
+
+
+def test_the_shipping_and_perturbation_figures_have_the_book_style():
+    """Chapter 05's combined-case scatter and chapter 09's delay-margin and
+    anti-windup figures in the book style, no legend over data (about 6 s)."""
+    from spmsm.report import figures_ship
+    from spmsm.studies import anti_windup, gains_to_ship
+    from spmsm.model.parameters import READINGS
+
+    with matplotlib.rc_context(plots.BOOK_STYLE):
+        cases = studies.combined_cases(PAPER)
+        cand = gains_to_ship.candidates(PAPER)
+        shown = {name: cand[name] for name in (*schemes.SCHEMES, "designed for practice")}
+        sweep = gains_to_ship.delay_sweep(PAPER, shown)
+        delays = {r: PAPER.updated({"reading": r}).reading.speed_delay_s * 1e3 for r in READINGS}
+        g = schemes.scheme("matched", PAPER)
+        step = {s: simulate(PAPER.updated({"t_ramp": PAPER.timing.Tsw, "anti_windup": s}), g)
+                for s in anti_windup.STRATEGIES}
+        figs = [plots.combined_scatter(cases, reference.TABLE6.loc["combined"], cases.index[0]),
+                figures_ship.delay_margin_figure(sweep, delays),
+                figures_ship.anti_windup_figure(step)]
+        assert_all_book_style(figs)

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
+from helpers import assert_all_book_style  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from spmsm.paper import inputs
@@ -160,11 +161,4 @@ def test_beyond_figures_have_the_book_style(small_map):
         figs = [plots_beyond.map_heatmaps(small_map),
                 plots_beyond.pareto_figure(feasible, optima={"F optimum": feasible.iloc[0]}),
                 plots_beyond.montecarlo_histograms(mc.frame, nominal=studies.table5(PAPER))]
-        for fig in figs:
-            assert fig.get_size_inches()[0] <= plots.FIGURE_WIDTH_IN + 1e-9
-            fig.canvas.draw()
-            small = [t.get_text() for t in fig.findobj(Text) if t.get_visible()
-                     and t.get_text().strip() and t.get_fontsize() < plots.MIN_FONT_PT - 1e-9]
-            assert not small, small[:5]
-            drawn = fig.get_tightbbox(fig.canvas.get_renderer()).width
-            assert drawn <= plots.FIGURE_WIDTH_IN * 1.03, f"drawn {drawn:.2f} in wide"
+        assert_all_book_style(figs)

@@ -65,6 +65,19 @@ BOOK_STYLE = {
 """Matplotlib settings of every figure of the book (:func:`use_book_style`)."""
 
 
+def legend_below(fig: Figure, ax=None, ncol: int = 2, **kw) -> None:
+    """The legend of ``ax`` (default: the first axes) drawn under the
+    figure's axes, outside them, so that it hides no data; the figure needs
+    the constrained layout."""
+    ax = fig.axes[0] if ax is None else ax
+    handles, labels = kw.pop("handles", None), kw.pop("labels", None)
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    elif labels is None:
+        labels = [h.get_label() for h in handles]
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, frameon=False, **kw)
+
+
 def use_book_style() -> None:
     """Apply :data:`BOOK_STYLE` to matplotlib (the book's notebooks call it
     once, before their first figure)."""
@@ -151,7 +164,7 @@ def _mark_load(ax, scenario, window=None) -> None:
 
 
 def _two_panels(title: str) -> tuple[Figure, object, object]:
-    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 6.4), layout="constrained")
+    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 6.8), layout="constrained")
     ax_full, ax_zoom = fig.subplots(2, 1)
     fig.suptitle(title)
     return fig, ax_full, ax_zoom
@@ -224,7 +237,7 @@ def torque_figure(runs: Mapping[str, object],
         z = sel(first.trace)
         ax.plot(z["t_s"], z["T_L_Nm"], color="k", lw=1, ls="--", label=r"load torque $T_L$")
     _finish_panels(ax_full, ax_zoom, window, s.t_load_on, r"torque $T_e$ (N m)")
-    ax_full.legend(loc="upper right")
+    legend_below(fig, ax_full)
     return fig
 
 
@@ -243,7 +256,7 @@ def currents_figure(run, window: tuple[float, float] | None = None,
         ax.axhline(iq_load, color="k", lw=0.8, ls=":",
                    label=rf"$T_L/K_t$ = {iq_load:.2f} A (Eq. 11)")
     _finish_panels(ax_full, ax_zoom, window, s.t_load_on, "current (A)")
-    ax_full.legend(loc="center right")
+    legend_below(fig, ax_full)
     return fig
 
 

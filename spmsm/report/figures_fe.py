@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.tri import Triangulation
 
 from spmsm.paper import inputs
-from spmsm.report.figures import FIGURE_WIDTH_IN
+from spmsm.report.figures import FIGURE_WIDTH_IN, legend_below
 
 _REGION_COLOURS = {1: "#7d8a99", 2: "#e07b39", 3: "#f4f4f4", 4: "#dceefa", 5: "#dceefa",
                    6: "#9e9e9e", 7: "#f4f4f4", 8: "#d9a441"}
@@ -68,7 +68,7 @@ def field_figure(result) -> Figure:
     tri = _triangulation(result)
     f = result.field_plot
     Bmag = np.hypot(*f["B"].T)
-    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 4.0))
+    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 4.4), layout="constrained")
     ax = fig.add_subplot(1, 2, 1)
     pc = ax.tripcolor(tri, facecolors=Bmag, cmap="viridis", vmin=0, vmax=max(2.0, Bmag.max()))
     ax.tricontour(tri, f["A"], levels=21, colors="w", linewidths=0.6, linestyles="solid")
@@ -88,9 +88,8 @@ def field_figure(result) -> Figure:
     ax2.set_xlabel("mechanical angle (deg)")
     ax2.set_ylabel(r"$B_r$ (T)")
     ax2.set_title("air-gap radial flux density\n(band circle, rotor side)")
-    ax2.legend(loc="lower center")
+    legend_below(fig, ax2)
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
     return fig
 
 

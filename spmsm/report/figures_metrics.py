@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from spmsm.model.frames import u_max
 from spmsm.model.parameters import Parameters
-from spmsm.report.figures import FIGURE_WIDTH_IN
+from spmsm.report.figures import FIGURE_WIDTH_IN, legend_below
 from spmsm.report.format import SCHEME_COLORS, SCHEME_LABELS
 from spmsm.sim.run import Run
 
@@ -29,7 +29,7 @@ def voltage_figure(runs: Mapping[str, Run], params: Parameters,
     against the linear-range limit Vdc/sqrt(3)."""
     limit = u_max(params.motor.Vdc)
     t_on = params.scenario.t_load_on
-    fig, (ax, ax_z) = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 5.4), layout="constrained")
+    fig, (ax, ax_z) = plt.subplots(2, 1, figsize=(FIGURE_WIDTH_IN, 5.7), layout="constrained")
     for name, run in runs.items():
         tr = run.trace
         u = np.hypot(tr.ud_V, tr.uq_V)
@@ -42,7 +42,7 @@ def voltage_figure(runs: Mapping[str, Run], params: Parameters,
         a.grid(alpha=0.3)
     ax.set(xlabel="t (s)", ylabel="|u| (V)", title="whole run")
     ax_z.set(xlabel="time after the load step (ms)", title=f"limit Vdc/√3 = {limit:.1f} V")
-    ax.legend(loc="lower right")
+    legend_below(fig, ax, ncol=3)
     return fig
 
 
@@ -51,7 +51,7 @@ def drop_instant_figure(drops: pd.DataFrame, Tsw: float) -> Figure:
     from a speed-sampling instant (fraction of Tsw), with the free-fall part
     T_L (t_w - t_L)/J as a dashed line (from
     :func:`spmsm.studies.metric_anatomy.drop_against_load_instant`)."""
-    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.6), layout="constrained")
     for name, g in drops.groupby("scheme", sort=False):
         ax.plot(g.offset_s / Tsw, g.load_drop_rpm, "o-", ms=3,
                 color=SCHEME_COLORS.get(name, "k"), label=SCHEME_LABELS.get(name, name))
@@ -61,6 +61,6 @@ def drop_instant_figure(drops: pd.DataFrame, Tsw: float) -> Figure:
     ax.set(xlabel="load instant after a speed sample (fraction of Tsw)",
            ylabel="load drop (r/min)")
     ax.set_ylim(bottom=0.0)
-    ax.legend()
+    legend_below(fig, ax)
     ax.grid(alpha=0.3)
     return fig
