@@ -284,7 +284,7 @@ def test_cli_fe_inductance_writes_tables(tmp_path):
     assert r.returncode == 0, r.stderr
     for v in robustness.FE_VARIANTS:
         t5 = pd.read_csv(tmp_path / "fe" / f"table5_{v}.csv", index_col=0)
-        assert list(t5.index) == list(schemes.SCHEMES)
+        assert list(t5.index) == list(schemes.ALL_SCHEMES)   # the four, designed re-derived per variant
         assert list(t5.columns) == ["status", *TABLE5_METRICS]
         t6 = pd.read_csv(tmp_path / "fe" / f"table6_{v}.csv", index_col=0)
         assert list(t6.index) == list(studies.PERTURBATION_CASES)

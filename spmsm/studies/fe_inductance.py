@@ -11,6 +11,7 @@ import pandas as pd
 
 from spmsm.paper import inputs
 from spmsm.studies import tables as studies
+from spmsm.studies.schemes import ALL_SCHEMES
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.sim import status
 from spmsm.sim.run import (TABLE5_METRICS, Perturbation, check_perturbation)
@@ -107,10 +108,10 @@ def fe_inductance_study(params: Parameters, Ld: float | None = None,
     fe = {"Ld": Ld / m.Ld, "Lq": Lq / m.Lq}
     retuned = params.updated({"Ld": Ld, "Lq": Lq})
 
-    t5 = {
-        "paper": studies.table5(params),
-        "fe_plant": studies.schemes_metrics(params, fe)[["status", *TABLE5_METRICS]],
-        "fe_retuned": studies.table5(retuned),
+    t5 = {   # the four schemes; designed is re-derived from the FE inductances in fe_retuned
+        "paper": studies.table5(params, ALL_SCHEMES),
+        "fe_plant": studies.schemes_metrics(params, fe, ALL_SCHEMES)[["status", *TABLE5_METRICS]],
+        "fe_retuned": studies.table5(retuned, ALL_SCHEMES),
     }
     t6 = {
         "paper": studies.table6(params),

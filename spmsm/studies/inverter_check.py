@@ -17,6 +17,7 @@ unchanged.  This study runs the same scenarios through the switching model of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -49,15 +50,18 @@ def variant(params: Parameters, name: str) -> Parameters:
     return params.updated(INVERTER_VARIANTS[name])
 
 
-def table5_by_inverter(params: Parameters) -> pd.DataFrame:
-    """Table 5 under each inverter model.
+def table5_by_inverter(params: Parameters,
+                       names: Sequence[str] = schemes.SCHEMES) -> pd.DataFrame:
+    """Table 5 under each inverter model, for the schemes ``names`` (the
+    paper's three by default; a scheme the paper does not print has no
+    ``_vs_paper_pct`` value).
 
     Index (``inverter``, ``scheme``); columns ``status``, the Table 5 metrics
     (s, %, r/min, s, A), then for each metric ``<metric>_vs_average_pct``
     (deviation from the average model, %) and ``<metric>_vs_paper_pct``
     (from the paper's printed Table 5, %).
     """
-    frames = {name: table5(variant(params, name)) for name in INVERTER_VARIANTS}
+    frames = {name: table5(variant(params, name), names) for name in INVERTER_VARIANTS}
     avg = frames["average"]
     paper = printed.TABLE5
     out = []

@@ -30,6 +30,7 @@ from spmsm.paper.compare import deviation_pct
 from spmsm.studies import cache
 from spmsm.studies import fe_inductance
 from spmsm.studies.budget import FULL, StudyBudget
+from spmsm.studies.schemes import ALL_SCHEMES
 from spmsm.studies.sweep import WIDE_CURRENT_SCALES, WIDE_SPEED_SCALES, sweep_best
 
 
@@ -193,7 +194,9 @@ class MonteCarloFindings:
 
 def montecarlo_findings(params: Parameters, budget: StudyBudget = FULL) -> MonteCarloFindings:
     """:class:`MonteCarloFindings` at ``budget``'s sample count and seed."""
-    mc = cache.montecarlo(params, samples=budget.mc_samples, seed=budget.mc_seed)
+    # the same call as chapter 07c's, so that the book computes it once
+    mc = cache.montecarlo(params, samples=budget.mc_samples, seed=budget.mc_seed,
+                          schemes=ALL_SCHEMES)
     f = mc.frame
     share = {}
     for m in ("load_drop_rpm", "recovery_time_s"):
@@ -276,5 +279,6 @@ def dead_time_findings(params: Parameters) -> pd.DataFrame:
     dead time``; :func:`spmsm.studies.inverter_check.worst_deviation_from_average`)."""
     from spmsm.studies import inverter_check
 
-    worst = inverter_check.worst_deviation_from_average(cache.table5_by_inverter(params))
+    worst = inverter_check.worst_deviation_from_average(   # chapter 08's call
+        cache.table5_by_inverter(params, ALL_SCHEMES))
     return worst.loc[["switching, no dead time", "switching, dead time"]]

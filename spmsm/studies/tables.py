@@ -38,18 +38,21 @@ def table4(params: Parameters = PAPER) -> pd.DataFrame:
 
 
 def schemes_metrics(params: Parameters = PAPER,
-                    perturb: Perturbation | None = None) -> pd.DataFrame:
-    """All metrics of the three schemes, one row each (index ``scheme``)."""
-    gains = list(schemes(params).values())
+                    perturb: Perturbation | None = None,
+                    names: Sequence[str] = SCHEMES) -> pd.DataFrame:
+    """All metrics of the schemes ``names`` (default the paper's three), one
+    row each (index ``scheme``)."""
+    gains = [scheme(name, params) for name in names]
     df = simulate_batch(params, gains, [perturb] * len(gains))
-    df.index = pd.Index(SCHEMES, name="scheme")
+    df.index = pd.Index(list(names), name="scheme")
     return df
 
 
-def table5(params: Parameters = PAPER) -> pd.DataFrame:
+def table5(params: Parameters = PAPER, names: Sequence[str] = SCHEMES) -> pd.DataFrame:
     """Table 5: the nominal comparison (start time s, overshoot %, load drop
-    r/min, recovery time s, i_q error A), plus ``status``."""
-    df = schemes_metrics(params)
+    r/min, recovery time s, i_q error A), plus ``status``; the paper's three
+    schemes, or those of ``names`` (e.g. :data:`ALL_SCHEMES`)."""
+    df = schemes_metrics(params, names=names)
     return df[["status", *TABLE5_METRICS]]
 
 
