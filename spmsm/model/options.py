@@ -88,6 +88,16 @@ class SpeedObserver(enum.IntEnum):
     """a load-torque observer's estimate T_L / K_t fed forward into i_q*"""
 
 
+class PlantModel(enum.IntEnum):
+    """The motor model the kernel integrates."""
+
+    dq = 0
+    """the paper's constant-parameter dq model, Eq. 5-8 (states i_d, i_q)"""
+    fe = 1
+    """a finite-element flux map psi_d, psi_q, T(i_d, i_q, theta_e) (states psi_d,
+    psi_q; :mod:`spmsm.model.flux_map`, :mod:`spmsm.model.fe_plant`)"""
+
+
 OPTIONS: dict[str, type[enum.IntEnum]] = {
     "current_integrator": Integrator,
     "speed_integrator": Integrator,
@@ -97,6 +107,7 @@ OPTIONS: dict[str, type[enum.IntEnum]] = {
     "inverter": InverterModel,
     "dead_time_comp": DeadTimeCompensation,
     "speed_observer": SpeedObserver,
+    "plant": PlantModel,
 }
 """Each option parameter and its code table."""
 

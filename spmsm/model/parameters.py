@@ -6,7 +6,7 @@ the same names are the keys of a parameter YAML file, the ``NAME`` of
 ``parameters`` cell.  Units are SI unless the name says otherwise
 (``n_N`` and ``n_ref`` are in r/min, ``P_N`` in W, ``f_N`` in Hz).
 
-Six groups, one frozen dataclass each:
+Seven groups, one frozen dataclass each:
 
 * :class:`Motor` — the machine and its inverter (Table 1 of the paper);
 * :class:`Timing` — the sampling periods of the discrete controller and the
@@ -17,7 +17,9 @@ Six groups, one frozen dataclass each:
   selectable so that the book can report how much each one moves each result;
 * :class:`ManualGains` — the "manual" gain set, if given as numbers;
 * :class:`Inverter` — the inverter model: the paper's average model, or a
-  switching two-level inverter with SVPWM and dead time.
+  switching two-level inverter with SVPWM and dead time;
+* :class:`Plant` — the motor model: the paper's dq model (Eq. 5-8), or a
+  finite-element flux map.
 
 Rules.  Each group checks and converts its own fields when it is built
 (:func:`spmsm.model.values.coerce` for each value, then the rules between
@@ -41,7 +43,8 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, Mapping
 
 from spmsm.model.options import (AntiWindup, DeadTimeCompensation, Integrator, InverterModel,
-                                 SpeedMeasurement, SpeedObserver, VoltageLimit, words)
+                                 PlantModel, SpeedMeasurement, SpeedObserver, VoltageLimit,
+                                 words)
 from spmsm.model.rated import rated_iq, rated_torque
 from spmsm.model.values import ParameterError, ValueRules, coerce
 
@@ -405,8 +408,45 @@ class Inverter:
         return self.inverter == "switching"
 
 
-_GROUPS = (Motor, Timing, Scenario, Reading, ManualGains, Inverter)
-_GROUP_FIELDS = ("motor", "timing", "scenario", "reading", "manual", "inverter")
+PLANT_MODELS = words(PlantModel)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The motor model the simulation integrates.
+
+    Attributes
+    ----------
+    plant
+        ``dq`` (the default): the paper's constant-parameter model, Eq. 5-8,
+        with the motor values above.  ``fe``: the flux linkages and torque
+        of a finite-element flux map, psi_d, psi_q, T(i_d, i_q, theta_e)
+        (:mod:`spmsm.model.flux_map`); its states are psi_d, psi_q, so
+        saturation, cross-saturation, cogging and the EMF harmonics act in
+        the loop.  Rs, J, B (and the controller's nominal Ld, Lq, psi_f)
+        still come from the motor values.
+    fe_maps
+        With ``plant=fe``: the folder holding ``flux_map.csv`` (as
+        ``python -m spmsm fe-maps --out DIR`` writes it).  ``None`` (the
+        default) with ``plant=fe`` is an error for now at the simulation
+        level (maps from the FE's own cache come later, at the studies
+        layer); ignored with ``plant=dq``.
+    """
+
+    plant: str = "dq"
+    fe_maps: str | None = None
+
+    def __post_init__(self) -> None:
+        _coerce_fields(self)
+
+    @property
+    def fe(self) -> bool:
+        """The flux-map plant is selected."""
+        return self.plant == "fe"
+
+
+_GROUPS = (Motor, Timing, Scenario, Reading, ManualGains, Inverter, Plant)
+_GROUP_FIELDS = ("motor", "timing", "scenario", "reading", "manual", "inverter", "plant")
 
 FOLLOWS_MOTOR: dict[str, str] = {
     "iq_max": "2 x rated-torque current T_N/K_t (Eq. 1, 11)",
@@ -427,7 +467,7 @@ class Parameters:
 
     Attributes
     ----------
-    motor, timing, scenario, reading, manual, inverter
+    motor, timing, scenario, reading, manual, inverter, plant
         The groups, resolved: every
         value of ``motor``, ``timing``, ``scenario`` and ``reading`` is a plain
         float, int or str; ``manual`` values are floats or ``None`` (derived
@@ -446,6 +486,7 @@ class Parameters:
     reading: Reading = field(default_factory=Reading)
     manual: ManualGains = field(default_factory=ManualGains)
     inverter: Inverter = field(default_factory=Inverter)
+    plant: Plant = field(default_factory=Plant)
     derived: frozenset[str] = field(default=frozenset(), init=False)
 
     def __post_init__(self) -> None:
@@ -494,7 +535,7 @@ class Parameters:
         (manual gains not given are ``None``)."""
         return {f.name: getattr(group, f.name)
                 for group in (self.motor, self.timing, self.scenario, self.reading, self.manual,
-                              self.inverter)
+                              self.inverter, self.plant)
                 for f in fields(group)}
 
     def explicit(self) -> dict[str, Any]:
@@ -596,6 +637,8 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "f_pwm": ("Hz", "carrier frequency (switching)"),
     "t_dead": ("s", "dead time of each leg (switching)"),
     "dead_time_comp": ("", "dead-time compensation: none or sign"),
+    "plant": ("", "motor model: dq (Eq. 5-8, the paper's) or fe (a flux map)"),
+    "fe_maps": ("", "plant=fe: folder of flux_map.csv (fe-maps --out)"),
 }
 """Unit and one-line meaning of every parameter name (for the notebooks'
 parameter cells and the book's parameter tables)."""
@@ -612,6 +655,7 @@ _CHOICES: dict[str, tuple] = {
     "inverter": INVERTER_MODELS,
     "reading": READINGS,
     "dead_time_comp": DEAD_TIME_COMPENSATIONS,
+    "plant": PLANT_MODELS,
     "current_delay": (0, 1),
 }
 _POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
@@ -621,11 +665,11 @@ _NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off", "t_dead", "
                            "manual_Kpi", "manual_Kii", "manual_Kpw", "manual_Kiw"})
 _INTEGERS = frozenset({"p", "encoder_counts"})
 _OPTIONAL = frozenset(FOLLOWS_MOTOR) | {f.name for f in fields(ManualGains)} \
-    | frozenset(READING_OPTIONS)
+    | frozenset(READING_OPTIONS) | {"fe_maps"}
 
 
 _RULES = ValueRules(choices=_CHOICES, positive=_POSITIVE, non_negative=_NON_NEGATIVE,
-                    integers=_INTEGERS, optional=_OPTIONAL)
+                    integers=_INTEGERS, optional=_OPTIONAL, strings=frozenset({"fe_maps"}))
 """The rules of every name (:func:`spmsm.model.values.coerce` applies them)."""
 
 

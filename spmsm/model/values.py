@@ -31,7 +31,7 @@ class ValueRules:
     numbers); ``positive`` / ``non_negative``: numbers that must be > 0 /
     >= 0; ``integers``: whole numbers; ``optional``: names that may be
     ``None`` (and, as text, any of ``none_words``); ``bools``: true or
-    false; ``notes``: a word after the name in messages (``Br`` →
+    false; ``strings``: free non-empty text (a folder path); ``notes``: a word after the name in messages (``Br`` →
     "(remanence)").
     """
 
@@ -41,6 +41,7 @@ class ValueRules:
     integers: frozenset = frozenset()
     optional: frozenset = frozenset()
     bools: frozenset = frozenset()
+    strings: frozenset = frozenset()
     none_words: tuple[str, ...] = ()
     notes: Mapping[str, str] = field(default_factory=dict)
 
@@ -50,6 +51,11 @@ def coerce(name: str, value: Any, rules: ValueRules) -> Any:
     parameter's type (float, int, str, bool or ``None`` where allowed)."""
     if value is None and name in rules.optional:
         return None
+    if name in rules.strings:
+        if not isinstance(value, str) or not value.strip():
+            raise ParameterError(f"parameter '{name}' must be a non-empty text (got {value!r})")
+        text = value.strip()
+        return None if name in rules.optional and text.lower() in rules.none_words else text
     if name in rules.bools:
         if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0"):
             return value.strip().lower() in ("true", "1")

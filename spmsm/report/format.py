@@ -455,6 +455,7 @@ PARAMETER_GROUP_TITLES = {
     "scenario": "Test scenario (Section 4)",
     "reading": "Reading of the discrete controller (not stated in the paper)",
     "manual": "Manual scheme gains (Table 4 for the paper's motor)",
+    "plant": "Motor model (dq, or a finite-element flux map)",
 }
 
 

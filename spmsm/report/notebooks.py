@@ -101,7 +101,8 @@ def parameters_cell_source(notebook: str | None = None) -> str:
               "scenario": "Test scenario (Section 4)",
               "reading": "Reading of the discrete controller (not stated in the paper)",
               "manual": "Manual scheme gains (Table 4 for the paper's motor)",
-              "inverter": "Inverter model: the paper's average model, or switching SVPWM"}
+              "inverter": "Inverter model: the paper's average model, or switching SVPWM",
+              "plant": "Motor model: the paper's dq model, or a finite-element flux map"}
     lines = ["# The paper's values; None follows the motor. Units and rules: spmsm.Parameters."]
     for group_field, group in zip(spar._GROUP_FIELDS, spar._GROUPS):
         lines.append(f"# {groups[group_field]}")

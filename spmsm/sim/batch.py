@@ -9,6 +9,7 @@ from typing import Iterable, Sequence
 import pandas as pd
 
 from spmsm.control.tuning import Gains
+from spmsm.model.flux_map import FluxMap
 from spmsm.model.parameters import Parameters
 from spmsm.sim.run import Perturbation, run_rows, scenario_rows
 from spmsm.sim.scaleout import run_rows_chunked
@@ -16,8 +17,10 @@ from spmsm.sim.scaleout import run_rows_chunked
 
 def simulate_batch(params: Parameters, gains: Sequence[Gains],
                    perturbs: Sequence[Perturbation | None] | None = None,
-                   **scale) -> pd.DataFrame:
-    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none.
+                   flux_map: FluxMap | None = None, **scale) -> pd.DataFrame:
+    """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none;
+    ``flux_map`` the plant of ``plant=fe`` when not read from ``fe_maps``
+    (:func:`spmsm.sim.run.resolve_flux_map`).
 
     Returns one row of metrics per scenario, in order.  ``scale``: the
     options of :func:`spmsm.sim.scaleout.run_rows_chunked` (``workers``,
@@ -25,8 +28,8 @@ def simulate_batch(params: Parameters, gains: Sequence[Gains],
     """
     rows = scenario_rows(params, gains, perturbs)
     if not scale:
-        return run_rows(params, rows)[0]
-    return run_rows_chunked(params, rows, **scale)
+        return run_rows(params, rows, flux_map=flux_map)[0]
+    return run_rows_chunked(params, rows, flux_map=flux_map, **scale)
 
 
 def product(gains: Iterable[Gains], perturbs: Iterable[Perturbation | None]

@@ -12,7 +12,12 @@ inlined by numba (so the split costs nothing at run time):
   average inverter; with ``inverter=switching``,
   :func:`spmsm.sim.inverter.plan_carrier` lays out each carrier period's
   switching instants and :func:`spmsm.sim.inverter.switching_step` advances
-  the plant over one plant step piece by piece between them;
+  the plant over one plant step piece by piece between them.  With
+  ``plant=fe`` the states are the flux linkages instead
+  (:mod:`spmsm.model.fe_plant`: :func:`~spmsm.model.fe_plant.fe_rk4_step`,
+  :func:`spmsm.sim.inverter.fe_switching_step`), and after each step the
+  currents and the torque are read from the inverse flux map ``inv``
+  (:func:`spmsm.model.fe_plant.lookup`), at the present rotor angle;
 * :func:`_speed_loop`, :func:`_current_loop` — the sampled cascade with its
   limits, built on :mod:`spmsm.control.pi`;
 * :func:`_startup_update`, :func:`_load_update`, :func:`_iq_error_update` —
@@ -102,9 +107,11 @@ import numpy as np
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
-from spmsm.model.options import InverterModel, SpeedMeasurement, SpeedObserver
+from spmsm.model.fe_plant import fe_rk4_step, lookup
+from spmsm.model.options import InverterModel, PlantModel, SpeedMeasurement, SpeedObserver
 from spmsm.model.plant import rk4_step, torque
-from spmsm.sim.inverter import EDGES_PER_PERIOD, alpha_beta, plan_carrier, poles, switching_step
+from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step, plan_carrier,
+                                poles, switching_step)
 from spmsm.sim.layout import C, M, O, R, T
 from spmsm.sim.metrics import band_entry_update, level_crossing_update
 from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND,
@@ -265,9 +272,11 @@ def _indicator(code, value):
 
 
 @compiled
-def _run_one(row, cfg, opt, metrics, trace, record):
+def _run_one(row, cfg, opt, metrics, trace, record, inv):
     """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
-    ``record``, ``trace`` (n_steps+1, len(TRACE))."""
+    ``record``, ``trace`` (n_steps+1, len(TRACE)).  ``inv``: the inverse
+    flux map (n_theta, n_psi_d, n_psi_q, 3) of ``plant=fe``
+    (:class:`spmsm.model.flux_map.InverseMap`; not read with ``plant=dq``)."""
     # the plant (true values) and the controller's nominal ones (its R_s, Rs_c,
     # is not used: the current PI's zero, not the decoupling, holds it)
     Rs, Ld, Lq, psi, J, B, p = (row[R.Rs], row[R.Ld], row[R.Lq], row[R.psi_f], row[R.J],
@@ -297,6 +306,9 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     aw, smeas, vlim = opt[O.anti_windup], opt[O.speed_measurement], opt[O.voltage_limit]
     switching = opt[O.inverter] == InverterModel.switching
     comp = opt[O.dead_time_comp]
+    fe = opt[O.plant] == PlantModel.fe
+    g0, g1, g2, g3, g4, g5 = (cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0],
+                              cfg[C.fe_dpsi_q], cfg[C.fe_theta0], cfg[C.fe_dtheta])
 
     Tsi = Ni * h
     Tsw = Nw * Tsi
@@ -329,6 +341,11 @@ def _run_one(row, cfg, opt, metrics, trace, record):
     i_q = 0.0
     w = 0.0
     theta = 0.0
+    psi_d = cfg[C.fe_psi_d_init]                  # plant=fe: the states, Wb ...
+    psi_q = cfg[C.fe_psi_q_init]
+    T_e = 0.0                                     # ... and the map's torque, N m
+    if fe:
+        i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
     # controller state
     I_w = 0.0
     e_w_prev = 0.0
@@ -513,7 +530,14 @@ def _run_one(row, cfg, opt, metrics, trace, record):
             trace[k, T.id_A] = i_d
             trace[k, T.iq_A] = i_q
             trace[k, T.iq_ref_A] = iq_ref
-            trace[k, T.Te_Nm] = torque(i_d, i_q, psi, Ld, Lq, p)
+            if fe:
+                trace[k, T.Te_Nm] = T_e
+                trace[k, T.psi_d_Wb] = psi_d
+                trace[k, T.psi_q_Wb] = psi_q
+            else:
+                trace[k, T.Te_Nm] = torque(i_d, i_q, psi, Ld, Lq, p)
+                trace[k, T.psi_d_Wb] = Ld * i_d + psi
+                trace[k, T.psi_q_Wb] = Lq * i_q
             trace[k, T.ud_V] = u_d
             trace[k, T.uq_V] = u_q
             trace[k, T.omega_m] = w
@@ -534,18 +558,28 @@ def _run_one(row, cfg, opt, metrics, trace, record):
         # ---------------- plant: one RK4 step of h -----------------------
         if switching:                                   # ... one per piece of constant voltage
             theta0 = theta
-            i_d, i_q, w, theta, de_dc, de_cu, q_w2, ua_mean = switching_step(
-                i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc, t, h, edges, bounds,
-                t_dead, latch_edge, latch_i)
+            if fe:
+                psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean = fe_switching_step(
+                    psi_d, psi_q, w, theta, T_L, Rs, J, B, p, Vdc, t, h, edges, bounds,
+                    t_dead, latch_edge, latch_i, inv, g0, g1, g2, g3, g4, g5)
+            else:
+                i_d, i_q, w, theta, de_dc, de_cu, q_w2, ua_mean = switching_step(
+                    i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc, t, h, edges,
+                    bounds, t_dead, latch_edge, latch_i)
             e_dc += de_dc
             e_cu += de_cu
             e_load += T_L * (theta - theta0)
             e_fric += B * q_w2
             if record:
                 trace[k, T.ua_V] = ua_mean
+        elif fe:
+            psi_d, psi_q, w, theta = fe_rk4_step(psi_d, psi_q, w, theta, u_d, u_q, T_L,
+                                                 Rs, J, B, p, h, inv, g0, g1, g2, g3, g4, g5)
         else:
             i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
                                           Rs, Ld, Lq, psi, J, B, p, h)
+        if fe:                                          # the currents of the new state
+            i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
         sq_all, sq_load, sq_steady = _iq_error_update(
             sq_all, sq_load, sq_steady, err_iq, i_q - iq_ref, h, k, k_on, k_off, k_steady0)
 
@@ -616,15 +650,16 @@ def _run_one(row, cfg, opt, metrics, trace, record):
 
 
 @compiled(parallel=True)
-def run_batch(rows, cfg, opt, metrics, trace, n_record):
+def run_batch(rows, cfg, opt, metrics, trace, n_record, inv):
     """Simulate every row of ``rows`` (shape (n, len(ROW)), the layout of
-    :mod:`spmsm.sim.layout`).
+    :mod:`spmsm.sim.layout`); ``inv`` the inverse flux map of ``plant=fe``
+    (shared by the batch; any (1, 2, 2, 3) array with ``plant=dq``).
 
     ``metrics`` (n, len(METRICS)) is filled in place; the first ``n_record``
     scenarios also fill ``trace[s]`` (shape (n_steps+1, len(TRACE))).
     """
     for s in prange(rows.shape[0]):
         if s < n_record:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[s], True)
+            _run_one(rows[s], cfg, opt, metrics[s], trace[s], True, inv)
         else:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[0], False)
+            _run_one(rows[s], cfg, opt, metrics[s], trace[0], False, inv)

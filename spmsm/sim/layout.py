@@ -38,7 +38,9 @@ link (V) and the current limit (A)."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
-       "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2")
+       "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
+       "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
+       "fe_psi_d_init", "fe_psi_q_init")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -47,11 +49,15 @@ n_ref), plant steps per carrier period (0 for the average inverter), the dead
 time (s), the encoder's counts per revolution, and the current samples from
 a speed sample to the first current sample that uses its i_q*
 (``speed_delay_s`` / Tsi); the load-torque observer's model and gains
-(:class:`spmsm.control.observer.ObserverDesign`: a, b, K_t, m1, m2)."""
+(:class:`spmsm.control.observer.ObserverDesign`: a, b, K_t, m1, m2); with
+``plant=fe`` the inverse flux map's grid (first node and step of psi_d and
+psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
+(Wb) (:class:`spmsm.model.flux_map.InverseMap`; zeros, and steps of 1, with
+``plant=dq``)."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
-       "dead_time_comp", "speed_observer")
+       "dead_time_comp", "speed_observer", "plant")
 """The options: codes of :mod:`spmsm.model.options` for the named ones, and
 the current loop's computation delay in samples."""
 
@@ -75,7 +81,7 @@ METRICS = ("status", *INDICATORS, *EVIDENCE, *ENERGIES)
 
 TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
          "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V",
-         "iq_int_A", "TL_hat_Nm")
+         "iq_int_A", "TL_hat_Nm", "psi_d_Wb", "psi_q_Wb")
 """Trace columns.  ``ud_V``, ``uq_V``: the controller's dq voltage command
 applied from that instant.  ``theta_m_rad``: mechanical rotor angle.
 ``ia_A``: phase-a current.  ``ua_V``: phase-a voltage against the neutral,
@@ -86,7 +92,9 @@ asked for (the command rotated to the stationary frame at the carrier
 period's centre; for the average model, at the instant).  ``iq_int_A``:
 the speed PI's integrator state after the last speed sample (A), what
 anti-windup keeps bounded.  ``TL_hat_Nm``: the load-torque observer's
-estimate in use (N m; 0 without the observer)."""
+estimate in use (N m; 0 without the observer).  ``psi_d_Wb``, ``psi_q_Wb``:
+the flux linkages (the states with ``plant=fe``; L i + psi_f with ``dq``).
+``Te_Nm``: Eq. 7, or the flux map's torque with ``plant=fe``."""
 
 STATIONARY_TRACE = ("ia_A", "ua_V", "ua_ref_V")
 """The stationary-frame columns of :data:`TRACE`.  Under the average

@@ -13,13 +13,22 @@ Each run has one status of :mod:`spmsm.sim.status` (``ok``, ``limited``,
 ``not_settled``, ``not_reached``, ``unstable``); the kernel decides it (its
 module text gives the rules) and :func:`previous_rule_status` gives what the
 project's earlier, coarser rule would have said.
+
+With ``plant=fe`` the plant is a flux map (:mod:`spmsm.model.flux_map`):
+either given to :func:`simulate`, :func:`run_rows` (and
+:func:`spmsm.sim.batch.simulate_batch`) as a
+:class:`~spmsm.model.flux_map.FluxMap`, or read from the folder of the
+parameter ``fe_maps`` (:func:`resolve_flux_map`).  Its inverse is computed
+once per map and shared by every scenario of a batch.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -27,6 +36,7 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
+from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.sim import kernel, layout, status
@@ -55,6 +65,61 @@ TRACE_COLUMNS = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm
 
 
 Perturbation = Mapping[str, float]
+
+FE_FIXED = ("Ld", "Lq", "psi_f")
+"""Plant values a flux map replaces: with ``plant=fe`` they cannot be
+perturbed (the controller's nominal values still come from the motor)."""
+_NO_MAP = np.zeros((1, 2, 2, 3))
+"""The kernel's flux-map argument with ``plant=dq`` (not read)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _read_cached(folder: str, stamp: tuple[int, int]) -> FluxMap:
+    """:func:`read_flux_map` once per file version (``stamp``: the CSV's
+    mtime in ns and size), so that a study of many runs reads and inverts the
+    map once."""
+    return read_flux_map(folder)
+
+
+def resolve_flux_map(params: Parameters, flux_map: FluxMap | None = None) -> FluxMap | None:
+    """The flux map a run of ``params`` uses: ``None`` with ``plant=dq``;
+    with ``plant=fe`` ``flux_map`` if given, else the one of the folder
+    ``fe_maps``; checked to cover ``iq_max``.  A one-line
+    :class:`ParameterError` when ``plant=fe`` has neither, or ``plant=dq``
+    is given a map."""
+    if not params.plant.fe:
+        if flux_map is not None:
+            raise ParameterError("a flux map was given but parameter 'plant' is dq "
+                                 "(set plant=fe to simulate it)")
+        return None
+    if flux_map is None:
+        folder = params.plant.fe_maps
+        if folder is None:
+            raise ParameterError("plant=fe needs fe_maps=FOLDER (a folder with flux_map.csv, "
+                                 "as `python -m spmsm fe-maps --out FOLDER` writes it)")
+        csv = Path(folder).expanduser() / "flux_map.csv"
+        try:
+            st = csv.stat()
+            stamp = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            stamp = (0, 0)                         # read_flux_map names what is missing
+        flux_map = _read_cached(str(Path(folder).expanduser().resolve()), stamp) \
+            if stamp != (0, 0) else read_flux_map(folder)
+    flux_map.check_covers(params.motor.iq_max)
+    return flux_map
+
+
+def _fe_config(inverse: InverseMap | None) -> dict[str, float]:
+    """The configuration's flux-map grid (:data:`spmsm.sim.layout.CFG`
+    ``fe_*``): zeros, and steps of 1, without a map."""
+    if inverse is None:
+        return {"fe_psi_d0": 0.0, "fe_dpsi_d": 1.0, "fe_psi_q0": 0.0, "fe_dpsi_q": 1.0,
+                "fe_theta0": 0.0, "fe_dtheta": 1.0, "fe_psi_d_init": 0.0,
+                "fe_psi_q_init": 0.0}
+    v = inverse
+    return {"fe_psi_d0": v.psi_d0_Wb, "fe_dpsi_d": v.dpsi_d_Wb, "fe_psi_q0": v.psi_q0_Wb,
+            "fe_dpsi_q": v.dpsi_q_Wb, "fe_theta0": v.theta0_rad, "fe_dtheta": v.dtheta_rad,
+            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb}
 
 
 def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
@@ -96,6 +161,9 @@ def scenario_row(params: Parameters, gains: Gains,
     ones, the gains, the limits."""
     m = params.motor
     f = check_perturbation(perturb)
+    if params.plant.fe and any(n in f for n in FE_FIXED):
+        raise ParameterError(f"plant=fe: the flux map replaces {', '.join(FE_FIXED)}; "
+                             f"they cannot be perturbed (got {', '.join(sorted(f))})")
     values = {n: getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES}
     values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
                   iq_max=m.iq_max, **check_gains(gains).as_dict())
@@ -112,10 +180,12 @@ def _observer_config(params: Parameters) -> dict[str, float]:
     return {"obs_a": d.a, "obs_b": d.b, "obs_kt": d.Kt, "obs_m1": d.m1, "obs_m2": d.m2}
 
 
-def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
+def kernel_config(params: Parameters, inverse: InverseMap | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
-    option as its code (:mod:`spmsm.model.options`)."""
+    option as its code (:mod:`spmsm.model.options`); ``inverse`` the
+    inverse flux map of ``plant=fe`` (its grid goes into the configuration)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -124,8 +194,9 @@ def kernel_config(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
         "k_off": round(s.t_load_off / t.h), "band": s.band,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
-        "speed_delay_i": params.speed_delay_samples, **_observer_config(params)})
-    words = {**vars(r), **vars(inv)}                  # the options' fields, by name
+        "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
+        **_fe_config(inverse)})
+    words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
         for name in layout.OPT}, dtype=np.int64)
@@ -235,34 +306,40 @@ class Run:
         return self.bounded
 
 
-def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0
-             ) -> tuple[pd.DataFrame, np.ndarray]:
-    """Low level: simulate kernel rows (n, len(layout.ROW)).
+def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
+             flux_map: FluxMap | None = None) -> tuple[pd.DataFrame, np.ndarray]:
+    """Low level: simulate kernel rows (n, len(layout.ROW)); ``flux_map``
+    for ``plant=fe`` (:func:`resolve_flux_map`).
 
     Returns the metrics frame (one row per scenario: ``status``, the
     indicators of :data:`spmsm.sim.layout.INDICATORS` with ``F`` before
     ``shortfall_rpm``, ``limit`` and :data:`spmsm.sim.layout.EVIDENCE`) and
     the traces, shape (max(n_record, 1), n_steps+1 or 1, len(layout.TRACE)).
     """
-    cfg, opt = kernel_config(params)
+    fmap = resolve_flux_map(params, flux_map)
+    inverse = None if fmap is None else fmap.inverse
+    cfg, opt = kernel_config(params, inverse)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
-    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record,
+                     _NO_MAP if inverse is None else inverse.table)
     return _metrics_frame(metrics), trace
 
 
 def simulate(params: Parameters = PAPER, gains: Gains | None = None,
-             perturb: Perturbation | None = None) -> Run:
+             perturb: Perturbation | None = None, flux_map: FluxMap | None = None) -> Run:
     """Simulate one scenario and keep its time series.
 
-    ``gains`` defaults to the matched scheme of ``params``.
+    ``gains`` defaults to the matched scheme of ``params``; ``flux_map``
+    the plant of ``plant=fe`` when not read from ``fe_maps``
+    (:func:`resolve_flux_map`).
     """
     from spmsm.control.tuning import matched
     gains = matched(params) if gains is None else gains
     row = scenario_row(params, gains, perturb)[None, :]
-    frame, trace = run_rows(params, row, n_record=1)
+    frame, trace = run_rows(params, row, n_record=1, flux_map=flux_map)
     tr = trace[0]
     if not params.inverter.switching:
         add_stationary_columns(tr, params.motor.p)

@@ -66,22 +66,24 @@ class Progress:
         sys.stderr.flush()
 
 
-def _run_chunk(params: Parameters, rows: np.ndarray) -> pd.DataFrame:
-    frame, _ = run_rows(params, rows)
+def _run_chunk(params: Parameters, rows: np.ndarray, flux_map=None) -> pd.DataFrame:
+    frame, _ = run_rows(params, rows, flux_map=flux_map)
     return frame
 
 
 def run_rows_chunked(params: Parameters, rows: np.ndarray, *, workers: int | None = None,
                      scheduler: str | None = None, chunk_size: int = DEFAULT_CHUNK,
-                     progress: bool | None = None, label: str = "simulating"
-                     ) -> pd.DataFrame:
-    """Metrics of every row of ``rows`` (shape (n, len(layout.ROW)), :mod:`spmsm.sim.layout`), in order."""
+                     progress: bool | None = None, label: str = "simulating",
+                     flux_map=None) -> pd.DataFrame:
+    """Metrics of every row of ``rows`` (shape (n, len(layout.ROW)), :mod:`spmsm.sim.layout`), in order.
+    ``flux_map``: the :class:`~spmsm.model.flux_map.FluxMap` of ``plant=fe``
+    when not read from ``fe_maps``."""
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     n = rows.shape[0]
     chunks = [rows[i:i + chunk_size] for i in range(0, n, chunk_size)] or [rows]
     bar = Progress(n, label, progress)
     if scheduler:
-        frames = _run_on_dask(params, chunks, scheduler, bar.update)
+        frames = _run_on_dask(params, chunks, scheduler, bar.update, flux_map)
     else:
         threads = check_workers(workers)
         before = numba.get_num_threads()
@@ -89,7 +91,7 @@ def run_rows_chunked(params: Parameters, rows: np.ndarray, *, workers: int | Non
         try:
             frames = []
             for chunk in chunks:
-                frames.append(_run_chunk(params, chunk))
+                frames.append(_run_chunk(params, chunk, flux_map))
                 bar.update(len(chunk))
         finally:
             numba.set_num_threads(before)
@@ -101,7 +103,7 @@ CONNECT_TIMEOUT_S = 10.0
 
 
 def _run_on_dask(params: Parameters, chunks: list[np.ndarray], address: str,
-                 on_done: Callable[[int], None]) -> list[pd.DataFrame]:
+                 on_done: Callable[[int], None], flux_map=None) -> list[pd.DataFrame]:
     try:
         from distributed import Client
     except ImportError:                                   # pragma: no cover
@@ -111,7 +113,8 @@ def _run_on_dask(params: Parameters, chunks: list[np.ndarray], address: str,
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"option '--scheduler': cannot reach '{address}' ({exc})") from None
     try:
-        futures = client.map(_run_chunk, [params] * len(chunks), chunks, pure=False)
+        futures = client.map(_run_chunk, [params] * len(chunks), chunks,
+                             [flux_map] * len(chunks), pure=False)
         frames = []
         for chunk, future in zip(chunks, futures):      # in order; the rest run meanwhile
             frames.append(client.gather(future))

@@ -1,0 +1,447 @@
+"""The finite-element motor as a flux map, and its inverse for the kernel.
+
+A flux map gives, on a regular grid of dq currents and rotor positions, the
+flux linkages and the torque the finite-element model computed:
+
+    psi_d(i_d, i_q, theta_e), psi_q(i_d, i_q, theta_e)   Wb (amplitude-invariant Park)
+    T(i_d, i_q, theta_e)                                  N m (Arkkio)
+
+``theta_e`` is the electrical rotor position over one period of the slot
+ripple (60 deg electrical for 24 slots and 4 poles), periodic.  It replaces
+Eq. 5-8's constants: the kernel's states become psi_d, psi_q (with theta),
+
+    d psi_d / dt = u_d - Rs i_d + omega_e psi_q
+    d psi_q / dt = u_q - Rs i_q - omega_e psi_d                 (Eq. 5-6 in flux form)
+    J d omega_m / dt = T(i, theta_e) - T_L - B omega_m           (Eq. 8, T from the map)
+
+and the currents come from the inverse of the map at the present theta_e.
+With psi_d = Ld i_d + psi_f, psi_q = Lq i_q and T of Eq. 7 these are Eq. 5-8
+exactly (:func:`flux_map_from_constants`).
+
+Interpolation and inversion
+---------------------------
+Forward map: on each theta slice, bilinear in (i_d, i_q), extended beyond
+the grid by the edge cells' own bilinear functions (linear extrapolation).
+Over one cell the Jacobian d psi / d i of a bilinear interpolant is the
+convex combination of its four corner values (the one-sided differences of
+the grid), so the check that the symmetric part of those is positive
+definite at every corner of every cell (:func:`check_invertible`) proves
+the symmetric part positive definite over the whole interpolant: the map is
+then strictly monotone, hence one-to-one and invertible (a magnetically
+stable material gives such a map; a map that fails is refused).
+
+Inverse map (:class:`InverseMap`), precomputed once per map: on a regular
+grid of (psi_d, psi_q) spanning the map's flux range, for each theta slice
+of the map, the currents are found by damped Newton on the forward
+interpolant (converged to 1e-12 Wb), and the torque is the forward
+interpolant at those currents.  The kernel (:mod:`spmsm.model.fe_plant`)
+then reads i_d, i_q and T by trilinear interpolation: bilinear in
+(psi_d, psi_q), linear and periodic in theta_e.  No iteration runs at run
+time, which keeps a run within 2x of the dq plant's cost.  A linear map is
+reproduced exactly by both steps (bilinear interpolation is exact for
+bilinear functions), which is what makes the dq plant's numbers come back
+to rounding through the whole ``plant=fe`` path.  For a nonlinear map the
+error is the interpolation's, O(delta psi^2) and O(delta theta^2).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from spmsm.model.values import ParameterError
+
+FLUX_MAP_FILE = "flux_map.csv"
+"""The map's file in a maps folder (written by ``python -m spmsm fe-maps``)."""
+COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
+"""The columns of :data:`FLUX_MAP_FILE`, exactly and in this order; rows
+sorted id-major, then iq, then theta."""
+GRID_RTOL = 1e-6
+"""Relative tolerance (of the axis span) within which a grid axis must be
+evenly spaced."""
+PERIOD_RTOL = 1e-6
+"""Relative tolerance within which 360 deg / period must be a whole number."""
+PSI_NODES = 81
+"""Nodes of the inverse map's flux grid along psi_d and along psi_q."""
+NEWTON_TOL_WB = 1e-12
+"""Flux residual (Wb) the inverse map's Newton iteration must reach at every
+node."""
+
+
+@dataclass(frozen=True, eq=False)
+class FluxMap:
+    """A flux map on a regular grid (see the module text).
+
+    Attributes
+    ----------
+    id_A, iq_A
+        Current grid, A, increasing and evenly spaced: shapes (n_id,), (n_iq,).
+    theta_e_deg
+        Electrical rotor positions, deg, increasing and evenly spaced,
+        shape (n_theta,); the map repeats with :attr:`period_deg`.
+    psi_d_Wb, psi_q_Wb
+        Flux linkages (amplitude-invariant Park), Wb, shape (n_id, n_iq, n_theta).
+    T_Nm
+        Torque, N m, shape (n_id, n_iq, n_theta).
+    period_deg
+        Electrical period of the theta dependence, deg: n_theta times the
+        step (360 for a single slice).
+    """
+
+    id_A: np.ndarray
+    iq_A: np.ndarray
+    theta_e_deg: np.ndarray
+    psi_d_Wb: np.ndarray
+    psi_q_Wb: np.ndarray
+    T_Nm: np.ndarray
+    period_deg: float
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(n_id, n_iq, n_theta)."""
+        return self.psi_d_Wb.shape  # type: ignore[return-value]
+
+    def check_covers(self, iq_max: float) -> None:
+        """The grid must cover the drive's current limit: i_q over
+        [-iq_max, iq_max] and i_d over an interval around 0 (the controller
+        holds i_d* = 0).  A one-line :class:`ParameterError` if not."""
+        lo, hi = self.iq_A[0], self.iq_A[-1]
+        if not (lo <= -iq_max and hi >= iq_max):
+            raise ParameterError(f"flux map: the i_q grid [{lo:g}, {hi:g}] A does not cover "
+                                 f"the current limit iq_max = {iq_max:g} A")
+        if not (self.id_A[0] < 0.0 < self.id_A[-1]):
+            raise ParameterError(f"flux map: the i_d grid [{self.id_A[0]:g}, "
+                                 f"{self.id_A[-1]:g}] A does not contain 0 inside")
+
+    @functools.cached_property
+    def inverse(self) -> "InverseMap":
+        """The inverse map the kernel reads (:func:`invert`), computed once."""
+        return invert(self)
+
+
+# ---------------------------------------------------------------------------
+# building, reading, writing
+# ---------------------------------------------------------------------------
+
+
+def _axis(values: np.ndarray, name: str) -> np.ndarray:
+    """The sorted distinct values of one grid column, checked evenly spaced."""
+    axis = np.unique(values)
+    if axis.size >= 2:
+        steps = np.diff(axis)
+        if np.ptp(steps) > GRID_RTOL * (axis[-1] - axis[0]):
+            raise ParameterError(f"flux map: the {name} grid is not evenly spaced "
+                                 f"(steps from {steps.min():g} to {steps.max():g})")
+    return axis
+
+
+def _period(theta: np.ndarray, psi_d: np.ndarray, psi_q: np.ndarray, T: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Drop a last theta slice that repeats the first one period on (a grid
+    written with both ends), and give the period, deg: n_theta steps, or 360
+    for a single slice.  360 / period must be a whole number."""
+    if theta.size == 1:
+        return theta, psi_d, psi_q, T, 360.0
+    step = theta[1] - theta[0]
+    if theta.size > 2 and all(np.allclose(a[..., -1], a[..., 0], rtol=1e-9, atol=1e-12)
+                              for a in (psi_d, psi_q, T)):
+        span = theta[-1] - theta[0]
+        if abs(360.0 / span - round(360.0 / span)) < PERIOD_RTOL * 360.0 / span:
+            theta, psi_d, psi_q, T = theta[:-1], psi_d[..., :-1], psi_q[..., :-1], T[..., :-1]
+    period = theta.size * step
+    ratio = 360.0 / period
+    if abs(ratio - round(ratio)) > PERIOD_RTOL * ratio:
+        raise ParameterError(f"flux map: the theta grid ({theta.size} x {step:g} deg = "
+                             f"{period:g} deg) is not a period that divides 360 deg")
+    return theta, psi_d, psi_q, T, float(period)
+
+
+def flux_map_from_table(table: np.ndarray) -> FluxMap:
+    """A :class:`FluxMap` from the rows of :data:`COLUMNS` (shape (n, 6)),
+    checked: finite, a full regular grid sorted id-major then iq then theta,
+    at least 2 currents per axis, and invertible (:func:`check_invertible`).
+    A one-line :class:`ParameterError` for each rule broken."""
+    table = np.asarray(table, dtype=float)
+    if table.ndim != 2 or table.shape[1] != len(COLUMNS) or table.shape[0] == 0:
+        raise ParameterError(f"flux map: needs rows of the {len(COLUMNS)} columns "
+                             f"{','.join(COLUMNS)}")
+    bad = ~np.isfinite(table)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise ParameterError(f"flux map: {int(bad.sum())} values are not finite numbers "
+                             f"(first: row {r + 1}, column {COLUMNS[c]})")
+    i_d = _axis(table[:, 0], "id_A")
+    i_q = _axis(table[:, 1], "iq_A")
+    theta = _axis(table[:, 2], "theta_e_deg")
+    shape = (i_d.size, i_q.size, theta.size)
+    if i_d.size < 2 or i_q.size < 2:
+        raise ParameterError(f"flux map: needs at least 2 values of id_A and of iq_A "
+                             f"(got {i_d.size} x {i_q.size})")
+    grid = np.stack(np.meshgrid(i_d, i_q, theta, indexing="ij"), axis=-1).reshape(-1, 3)
+    if table.shape[0] != grid.shape[0] or not np.allclose(
+            table[:, :3], grid, rtol=0, atol=GRID_RTOL * max(1.0, np.abs(grid).max())):
+        raise ParameterError(f"flux map: the rows are not a full regular grid {shape[0]} x "
+                             f"{shape[1]} x {shape[2]} (id_A, iq_A, theta_e_deg) sorted "
+                             f"id-major, then iq, then theta ({table.shape[0]} rows)")
+    psi_d, psi_q, T = (table[:, k].reshape(shape) for k in (3, 4, 5))
+    theta, psi_d, psi_q, T, period = _period(theta, psi_d, psi_q, T)
+    fmap = FluxMap(i_d, i_q, theta, np.ascontiguousarray(psi_d), np.ascontiguousarray(psi_q),
+                   np.ascontiguousarray(T), period)
+    check_invertible(fmap)
+    return fmap
+
+
+def read_flux_map(folder: str | os.PathLike, iq_max: float | None = None) -> FluxMap:
+    """The map of ``folder``/:data:`FLUX_MAP_FILE`, checked
+    (:func:`flux_map_from_table`; with ``iq_max``, A, also
+    :meth:`FluxMap.check_covers`).  A missing folder or file, other columns,
+    text that is not a number: a one-line :class:`ParameterError`."""
+    path = Path(folder).expanduser()
+    if not path.is_dir():
+        raise ParameterError(f"parameter 'fe_maps': no folder '{folder}'")
+    csv = path / FLUX_MAP_FILE
+    if not csv.is_file():
+        raise ParameterError(f"parameter 'fe_maps': no {FLUX_MAP_FILE} in '{folder}'")
+    with open(csv, encoding="utf-8") as fh:
+        header = fh.readline().strip()
+        if tuple(h.strip() for h in header.split(",")) != COLUMNS:
+            raise ParameterError(f"{csv}: the columns must be exactly {','.join(COLUMNS)} "
+                                 f"(got {header[:120]})")
+        try:
+            table = np.loadtxt(fh, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise ParameterError(f"{csv}: not a table of numbers "
+                                 f"({str(exc).splitlines()[0][:120]})") from None
+    fmap = flux_map_from_table(table)
+    if iq_max is not None:
+        fmap.check_covers(iq_max)
+    return fmap
+
+
+def flux_map_table(fmap: FluxMap) -> np.ndarray:
+    """The rows of :data:`COLUMNS` of ``fmap`` (shape (n_id n_iq n_theta, 6)),
+    sorted id-major, then iq, then theta."""
+    grid = np.stack(np.meshgrid(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, indexing="ij"),
+                    axis=-1).reshape(-1, 3)
+    return np.column_stack([grid, fmap.psi_d_Wb.ravel(), fmap.psi_q_Wb.ravel(),
+                            fmap.T_Nm.ravel()])
+
+
+def write_flux_map(fmap: FluxMap, folder: str | os.PathLike) -> Path:
+    """Write ``fmap`` as ``folder``/:data:`FLUX_MAP_FILE` (the folder made if
+    needed), atomically: a temporary file in the same folder, then renamed,
+    so a reader never sees half a file.  Values to 17 digits (exact
+    round trip).  Returns the file's path."""
+    path = Path(folder)
+    path.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".flux_map-", suffix=".csv", dir=path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            np.savetxt(fh, flux_map_table(fmap), delimiter=",", fmt="%.17g",
+                       header=",".join(COLUMNS), comments="")
+        os.replace(tmp, path / FLUX_MAP_FILE)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path / FLUX_MAP_FILE
+
+
+def default_current_grid(iq_max: float, n_id: int = 7, n_iq: int = 13
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The issue's current grid: i_d from -iq_max to +0.5 iq_max, i_q from
+    -1.2 iq_max to +1.2 iq_max (A), ``n_id`` x ``n_iq`` points."""
+    return (np.linspace(-iq_max, 0.5 * iq_max, n_id),
+            np.linspace(-1.2 * iq_max, 1.2 * iq_max, n_iq))
+
+
+def flux_map_from_constants(params, n_id: int = 7, n_iq: int = 13,
+                            theta_e_deg: tuple[float, ...] = (0.0,)) -> FluxMap:
+    """The dq model as a flux map: psi_d = Ld i_d + psi_f, psi_q = Lq i_q
+    (Wb) and T of Eq. 7 (N m), the same at every theta (``theta_e_deg``,
+    evenly spaced), on :func:`default_current_grid`.  ``params``:
+    :class:`spmsm.model.parameters.Parameters` (its motor values).  Through
+    ``plant=fe`` it gives the dq plant's results (the check of the path)."""
+    m = params.motor
+    i_d, i_q = default_current_grid(m.iq_max, n_id, n_iq)
+    theta = np.asarray(theta_e_deg, dtype=float)
+    I_d, I_q, _ = np.meshgrid(i_d, i_q, theta, indexing="ij")
+    psi_d = m.Ld * I_d + m.psi_f
+    psi_q = m.Lq * I_q
+    T = 1.5 * m.p * (m.psi_f * I_q + (m.Ld - m.Lq) * I_d * I_q)       # Eq. 7
+    table = np.column_stack([np.stack([I_d, I_q, np.broadcast_to(theta, I_d.shape)],
+                                      axis=-1).reshape(-1, 3),
+                             psi_d.ravel(), psi_q.ravel(), T.ravel()])
+    return flux_map_from_table(table)
+
+
+# ---------------------------------------------------------------------------
+# invertibility, forward interpolant, inverse map
+# ---------------------------------------------------------------------------
+
+
+def _cell_jacobians(fmap: FluxMap) -> np.ndarray:
+    """The Jacobian d psi / d i (H) of the bilinear interpolant at the four
+    corners of every cell: shape (n_id-1, n_iq-1, n_theta, 4, 2, 2).  Over a
+    cell the Jacobian is a convex combination of these four."""
+    dd, dq = np.diff(fmap.id_A)[:, None, None], np.diff(fmap.iq_A)[None, :, None]
+    out = []
+    for a in (fmap.psi_d_Wb, fmap.psi_q_Wb):
+        along_d = np.diff(a, axis=0) / dd             # (n_id-1, n_iq, n_theta)
+        along_q = np.diff(a, axis=1) / dq             # (n_id, n_iq-1, n_theta)
+        # corners (d0 q0), (d1 q0), (d0 q1), (d1 q1): d-slope on the cell's
+        # bottom / top edge, q-slope on its left / right edge
+        out.append(np.stack([np.stack([along_d[:, :-1], along_q[:-1]], -1),
+                             np.stack([along_d[:, :-1], along_q[1:]], -1),
+                             np.stack([along_d[:, 1:], along_q[:-1]], -1),
+                             np.stack([along_d[:, 1:], along_q[1:]], -1)], axis=3))
+    return np.stack(out, axis=-2)                     # rows psi_d, psi_q; columns d/di_d, d/di_q
+
+
+def check_invertible(fmap: FluxMap) -> None:
+    """The symmetric part of d psi / d i must be positive definite at every
+    corner of every cell (hence over the whole bilinear interpolant, see the
+    module text).  A one-line :class:`ParameterError` naming the first
+    place where it is not."""
+    Jc = _cell_jacobians(fmap)
+    a, d = Jc[..., 0, 0], Jc[..., 1, 1]
+    b = 0.5 * (Jc[..., 0, 1] + Jc[..., 1, 0])
+    bad = ~((a > 0) & (a * d - b * b > 0))
+    if bad.any():
+        i, j, k, _ = np.argwhere(bad)[0]
+        raise ParameterError(
+            f"flux map: not invertible, d psi/d i is not positive definite in the cell "
+            f"i_d = {fmap.id_A[i]:g}..{fmap.id_A[i + 1]:g} A, i_q = {fmap.iq_A[j]:g}.."
+            f"{fmap.iq_A[j + 1]:g} A, theta_e = {fmap.theta_e_deg[k]:g} deg")
+
+
+def _bilinear(fmap: FluxMap, i_d: np.ndarray, i_q: np.ndarray, k: np.ndarray):
+    """The forward interpolant on theta slice ``k`` (integer array) at the
+    currents ``i_d, i_q`` (A, same shape), with linear extrapolation by the
+    edge cells.  Returns psi_d, psi_q (Wb), T (N m) and the Jacobian
+    entries d psi_d/d i_d, d psi_d/d i_q, d psi_q/d i_d, d psi_q/d i_q (H)."""
+    gd, gq = fmap.id_A, fmap.iq_A
+    hd, hq = gd[1] - gd[0], gq[1] - gq[0]
+    jd = np.clip(np.floor((i_d - gd[0]) / hd).astype(int), 0, gd.size - 2)
+    jq = np.clip(np.floor((i_q - gq[0]) / hq).astype(int), 0, gq.size - 2)
+    x = (i_d - gd[jd]) / hd
+    y = (i_q - gq[jq]) / hq
+    out = []
+    for a in (fmap.psi_d_Wb, fmap.psi_q_Wb, fmap.T_Nm):
+        f00, f10 = a[jd, jq, k], a[jd + 1, jq, k]
+        f01, f11 = a[jd, jq + 1, k], a[jd + 1, jq + 1, k]
+        val = (f00 * (1 - x) * (1 - y) + f10 * x * (1 - y) + f01 * (1 - x) * y + f11 * x * y)
+        dx = ((f10 - f00) * (1 - y) + (f11 - f01) * y) / hd
+        dy = ((f01 - f00) * (1 - x) + (f11 - f10) * x) / hq
+        out.append((val, dx, dy))
+    (pd_, pd_x, pd_y), (pq_, pq_x, pq_y), (T, _, _) = out
+    return pd_, pq_, T, pd_x, pd_y, pq_x, pq_y
+
+
+def forward(fmap: FluxMap, i_d, i_q, theta_e_deg):
+    """The forward interpolant at currents (A) and an electrical position
+    (deg, any, reduced by the period): bilinear in current, linear and
+    periodic in theta.  Returns ``(psi_d Wb, psi_q Wb, T N m)``, arrays of
+    the broadcast shape.  (For tests and plots; the kernel reads the
+    inverse.)"""
+    i_d, i_q, th = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                         for v in (i_d, i_q, theta_e_deg)))
+    n = fmap.theta_e_deg.size
+    step = fmap.period_deg / n
+    u = np.mod((th - fmap.theta_e_deg[0]) / step, n)
+    k0 = np.minimum(np.floor(u).astype(int), n - 1)
+    w = u - k0
+    k1 = (k0 + 1) % n
+    a = _bilinear(fmap, i_d, i_q, k0)[:3]
+    b = _bilinear(fmap, i_d, i_q, k1)[:3]
+    return tuple((1 - w) * x0 + w * x1 for x0, x1 in zip(a, b))
+
+
+@dataclass(frozen=True, eq=False)
+class InverseMap:
+    """The map inverted on a regular flux grid, as the kernel reads it.
+
+    Attributes
+    ----------
+    table
+        Shape (n_theta, n_psi_d, n_psi_q, 3): i_d (A), i_q (A), T (N m) at
+        each theta slice and flux node; C-contiguous, the three values of a
+        node side by side.
+    psi_d0_Wb, dpsi_d_Wb, psi_q0_Wb, dpsi_q_Wb
+        First node and step of the flux grid, Wb.
+    theta0_rad, dtheta_rad
+        First slice and step of theta, electrical rad (period n_theta
+        dtheta_rad).
+    psi_d_init_Wb, psi_q_init_Wb
+        The flux linkages of zero current at theta_e = 0 (the run's
+        initial state), Wb.
+    """
+
+    table: np.ndarray
+    psi_d0_Wb: float
+    dpsi_d_Wb: float
+    psi_q0_Wb: float
+    dpsi_q_Wb: float
+    theta0_rad: float
+    dtheta_rad: float
+    psi_d_init_Wb: float
+    psi_q_init_Wb: float
+
+
+def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
+    """Invert ``fmap`` onto an ``n_psi`` x ``n_psi`` flux grid spanning the
+    map's range of psi_d and psi_q, at each of its theta slices, by damped
+    Newton on the forward interpolant from a linear first guess (module
+    text).  A node that does not reach :data:`NEWTON_TOL_WB` raises a
+    one-line :class:`ParameterError`."""
+    pd_axis = np.linspace(fmap.psi_d_Wb.min(), fmap.psi_d_Wb.max(), n_psi)
+    pq_axis = np.linspace(fmap.psi_q_Wb.min(), fmap.psi_q_Wb.max(), n_psi)
+    n_th = fmap.theta_e_deg.size
+    K, PD, PQ = np.meshgrid(np.arange(n_th), pd_axis, pq_axis, indexing="ij")
+    # first guess: the map's mean inductances about its no-load point
+    _, j0 = np.argmin(np.abs(fmap.id_A)), np.argmin(np.abs(fmap.iq_A))
+    Ld = np.mean(np.diff(fmap.psi_d_Wb, axis=0)) / (fmap.id_A[1] - fmap.id_A[0])
+    Lq = np.mean(np.diff(fmap.psi_q_Wb, axis=1)) / (fmap.iq_A[1] - fmap.iq_A[0])
+    psi0 = np.mean(fmap.psi_d_Wb[:, j0, :]) - Ld * np.mean(fmap.id_A)
+    i_d = (PD - psi0) / Ld
+    i_q = PQ / Lq
+
+    def residual(i_d, i_q):
+        pd_, pq_, _, a, b, c, d = _bilinear(fmap, i_d, i_q, K)
+        return pd_ - PD, pq_ - PQ, a, b, c, d
+
+    rd, rq, a, b, c, d = residual(i_d, i_q)
+    for _ in range(60):
+        norm = np.hypot(rd, rq)
+        if norm.max() < NEWTON_TOL_WB:
+            break
+        det = a * d - b * c
+        sd = -(d * rd - b * rq) / det
+        sq = -(-c * rd + a * rq) / det
+        step = np.ones_like(norm)
+        new = residual(i_d + sd, i_q + sq)
+        for _ in range(8):                       # halve where the residual grew
+            worse = np.hypot(new[0], new[1]) > norm
+            if not worse.any():
+                break
+            step = np.where(worse, 0.5 * step, step)
+            new = residual(i_d + step * sd, i_q + step * sq)
+        i_d, i_q = i_d + step * sd, i_q + step * sq
+        rd, rq, a, b, c, d = new
+    worst = float(np.hypot(rd, rq).max())
+    if not worst < NEWTON_TOL_WB:
+        raise ParameterError(f"flux map: not invertible, Newton left a flux residual of "
+                             f"{worst:.3g} Wb")
+    T = _bilinear(fmap, i_d, i_q, K)[2]
+    table = np.ascontiguousarray(np.stack([i_d, i_q, T], axis=-1))
+    psi_init = forward(fmap, 0.0, 0.0, 0.0)
+    n = fmap.theta_e_deg.size
+    return InverseMap(table, float(pd_axis[0]), float(pd_axis[1] - pd_axis[0]),
+                      float(pq_axis[0]), float(pq_axis[1] - pq_axis[0]),
+                      math.radians(fmap.theta_e_deg[0]), math.radians(fmap.period_deg / n),
+                      float(psi_init[0]), float(psi_init[1]))
