@@ -5,7 +5,8 @@ kernel is compiled and warm (median of ``repeats``), with and without the
 time series kept, and the throughput of a batch of ``n_batch`` scenarios
 (gain sets of the paper's sweep times plant perturbations) in
 scenario-steps per second; then the same for the switching inverter, with
-the ratios to the average model measured in the same run.  And, in fresh
+the ratios to the average model measured in the same run, and for the
+flux-map plant (``plant=fe``, :func:`fe_bench_map`).  And, in fresh
 processes (:func:`compile_times`), what the compiled cache
 (:mod:`spmsm.model.jit`) saves: the first run of a process with an empty
 cache (numba compiles the kernel) against the first run with the cache
@@ -28,21 +29,39 @@ import numpy as np
 
 from spmsm.paper import inputs
 from spmsm.control import tuning
+from spmsm.model.flux_map import FluxMap, flux_map_from_constants
 from spmsm.model.parameters import PAPER
 from spmsm.sim.run import scenario_row, run_rows, simulate
 
 
+FE_BENCH_THETA_STEP_DEG = 2.5
+"""The theta step of :func:`fe_bench_map`, electrical deg: 24 slices over
+the 60 deg slot-ripple period, the size a finite-element map has."""
+
+
+def fe_bench_map(params) -> FluxMap:
+    """The flux map of the ``plant=fe`` timings: the dq model's constants
+    (:func:`spmsm.model.flux_map.flux_map_from_constants`) on the issue's
+    current grid and 24 positions over 60 deg electrical.  The kernel's
+    work per step does not depend on the values, only on the grid's size,
+    and the sim layer cannot reach the FE's own maps."""
+    theta = tuple(np.arange(0.0, 60.0, FE_BENCH_THETA_STEP_DEG))
+    return flux_map_from_constants(params, theta_e_deg=theta)
+
+
 def _batch_rows(params, gains, n_batch: int) -> np.ndarray:
     """``n_batch`` scenarios: the paper's sweep gain sets times random plant
-    perturbations (seed 0)."""
+    perturbations (seed 0); with ``plant=fe``, of Rs and J only (the map
+    replaces Ld, Lq and psi_f)."""
     rng = np.random.default_rng(0)
     grid = [(a, b) for a in inputs.SWEEP_SPEED_SCALES for b in inputs.SWEEP_CURRENT_SCALES]
     rows = []
     for i in range(n_batch):
         a, b = grid[i % len(grid)]
         f = rng.uniform([0.8, 0.8, 0.9, 1.0], [1.2, 1.2, 1.0, 1.5])
-        rows.append(scenario_row(params, gains.scaled(a, b),
-                                 {"Rs": f[0], "Ldq": f[1], "psi_f": f[2], "J": f[3]}))
+        perturb = {"Rs": f[0], "J": f[3]} if params.plant.fe else \
+            {"Rs": f[0], "Ldq": f[1], "psi_f": f[2], "J": f[3]}
+        rows.append(scenario_row(params, gains.scaled(a, b), perturb))
     return np.array(rows)
 
 
@@ -55,10 +74,10 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _batch_time(params, rows) -> float:
-    run_rows(params, rows[:2])                                # compile / load cache
+def _batch_time(params, rows, flux_map=None) -> float:
+    run_rows(params, rows[:2], flux_map=flux_map)             # compile / load cache
     t0 = time.perf_counter()
-    run_rows(params, rows)
+    run_rows(params, rows, flux_map=flux_map)
     return time.perf_counter() - t0
 
 
@@ -100,7 +119,11 @@ def compile_times() -> dict:
 def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) -> dict:
     """Times of the average model (the paper's), then of the switching
     inverter (``inverter=switching``, 10 kHz, 2 us dead time) on a quarter of
-    the batch, and their ratios measured in this one run; with ``compile``,
+    the batch, and their ratios measured in this one run; then of the
+    flux-map plant (``plant=fe`` on :func:`fe_bench_map`, a quarter of the
+    batch) and its ratios to the dq plant on the same number of scenarios,
+    timed right after (``fe_over_dq_time``: > 1 is slower;
+    ``fe_over_dq_throughput``: < 1 is slower); with ``compile``,
     the cold compile and warm load of :func:`compile_times` too (about 40 s
     more)."""
     params = PAPER
@@ -124,6 +147,16 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     t_sw_batch = _batch_time(sw, _batch_rows(sw, gains, n_sw))
     throughput = n_batch * steps / t_batch
     sw_throughput = n_sw * steps / t_sw_batch
+
+    fe = params.updated({"plant": "fe"})
+    fmap = fe_bench_map(params)
+    run_rows(fe, row, flux_map=fmap)                          # inverts the map once
+    fe_metrics_only = _median_time(lambda: run_rows(fe, row, flux_map=fmap), repeats)
+    dq_again = _median_time(lambda: run_rows(params, row), repeats)   # same minute, same load
+    n_fe = max(n_batch // 4, 2)
+    t_fe_batch = _batch_time(fe, _batch_rows(fe, gains, n_fe), fmap)
+    t_dq_batch = _batch_time(params, _batch_rows(params, gains, n_fe))
+    fe_throughput = n_fe * steps / t_fe_batch
     out = {
         "single_run_s": single,
         "single_run_metrics_only_s": metrics_only,
@@ -138,6 +171,12 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
         "switching_batch_scenario_steps_per_s": sw_throughput,
         "switching_over_average_time": sw_metrics_only / metrics_only,
         "switching_over_average_throughput": sw_throughput / throughput,
+        "fe_single_run_metrics_only_s": fe_metrics_only,
+        "fe_batch_scenarios": n_fe,
+        "fe_batch_s": t_fe_batch,
+        "fe_batch_scenario_steps_per_s": fe_throughput,
+        "fe_over_dq_time": fe_metrics_only / dq_again,
+        "fe_over_dq_throughput": t_dq_batch / t_fe_batch,
         "threads": int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)),
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }

@@ -45,7 +45,7 @@ import math
 import numpy as np
 from spmsm.model.frames import clarke, dq_to_abc, inverse_clarke, inverse_park_cs
 from spmsm.model.jit import compiled
-from spmsm.model.fe_plant import fe_rk4_step_stationary, lookup
+from spmsm.model.fe_plant import fe_rk4_step_stationary
 from spmsm.model.options import DeadTimeCompensation
 from spmsm.model.plant import rk4_step_stationary
 
@@ -251,15 +251,17 @@ def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
     return i_d, i_q, w, theta, e_dc, e_cu, q_w2, va_int / h
 
 
-@compiled(inline=True)
-def fe_switching_step(psi_d, psi_q, w, theta, T_L, Rs, J, B, p, Vdc, t_a, h, edges, bounds,
-                      t_dead, latch_edge, latch_i, inv, g0, g1, g2, g3, g4, g5):
+@compiled
+def fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B, p, Vdc, t_a, h,
+                      edges, bounds, t_dead, latch_edge, latch_i, inv, g0, g1, g2, g3, g4, g5):
     """:func:`switching_step` for the flux-map plant (``plant=fe``): the
     state is ``(psi_d, psi_q, omega_m, theta_m)`` (Wb, Wb, rad/s, rad), each
     piece one step of :func:`spmsm.model.fe_plant.fe_rk4_step_stationary`,
     the phase currents that decide a dead interval read from the inverse map
-    (``inv``, grid ``g0..g5``) at the piece's start.  Returns what
-    :func:`switching_step` does, with the flux linkages for the currents."""
+    (``inv``, grid ``g0..g5``) at the piece's start; ``i_d, i_q, T_e`` (A,
+    A, N m) the map's values at the initial state.  Returns what
+    :func:`switching_step` does, with the flux linkages for the currents,
+    then the map's i_d, i_q, T_e at the final state."""
     n = piece_bounds(edges, t_a, t_a + h, bounds)
     e_dc = 0.0
     e_cu = 0.0
@@ -270,21 +272,20 @@ def fe_switching_step(psi_d, psi_q, w, theta, T_L, Rs, J, B, p, Vdc, t_a, h, edg
         dt = bounds[j + 1] - t0
         if dt <= 0.0:
             continue
-        i_d, i_q, _ = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
         i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
         t_mid = t0 + 0.5 * dt
         s_a = latched_pole(0, t_mid, edges, t_dead, i_a, latch_edge, latch_i)
         s_b = latched_pole(1, t_mid, edges, t_dead, i_b, latch_edge, latch_i)
         s_c = latched_pole(2, t_mid, edges, t_dead, i_c, latch_edge, latch_i)
         u_alpha, u_beta = alpha_beta(s_a, s_b, s_c, Vdc)
-        psi_d, psi_q, w, theta, q_a, q_b, q_c, cu, w2 = fe_rk4_step_stationary(
-            psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p, dt, inv,
+        psi_d, psi_q, w, theta, q_a, q_b, q_c, cu, w2, i_d, i_q, T_e = fe_rk4_step_stationary(
+            psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_beta, T_L, Rs, J, B, p, dt, inv,
             g0, g1, g2, g3, g4, g5)
         e_dc += Vdc * (s_a * q_a + s_b * q_b + s_c * q_c)
         e_cu += cu
         q_w2 += w2
         va_int += u_alpha * dt
-    return psi_d, psi_q, w, theta, e_dc, e_cu, q_w2, va_int / h
+    return psi_d, psi_q, w, theta, e_dc, e_cu, q_w2, va_int / h, i_d, i_q, T_e
 
 
 def period_edges(u_alpha: float, u_beta: float, Vdc: float, t0: float, Tp: float,

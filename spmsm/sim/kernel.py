@@ -15,9 +15,10 @@ inlined by numba (so the split costs nothing at run time):
   the plant over one plant step piece by piece between them.  With
   ``plant=fe`` the states are the flux linkages instead
   (:mod:`spmsm.model.fe_plant`: :func:`~spmsm.model.fe_plant.fe_rk4_step`,
-  :func:`spmsm.sim.inverter.fe_switching_step`), and after each step the
-  currents and the torque are read from the inverse flux map ``inv``
-  (:func:`spmsm.model.fe_plant.lookup`), at the present rotor angle;
+  :func:`spmsm.sim.inverter.fe_switching_step`), and each step also gives
+  the currents and the torque of its final state, read from the inverse
+  flux map ``inv`` (:func:`spmsm.model.fe_plant.lookup`) at that state's
+  rotor angle;
 * :func:`_speed_loop`, :func:`_current_loop` — the sampled cascade with its
   limits, built on :mod:`spmsm.control.pi`;
 * :func:`_startup_update`, :func:`_load_update`, :func:`_iq_error_update` —
@@ -107,7 +108,7 @@ import numpy as np
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
-from spmsm.model.fe_plant import fe_rk4_step, lookup
+from spmsm.model.fe_plant import fe_rk4_step, grid_args, lookup
 from spmsm.model.options import InverterModel, PlantModel, SpeedMeasurement, SpeedObserver
 from spmsm.model.plant import rk4_step, torque
 from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step, plan_carrier,
@@ -307,8 +308,8 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     switching = opt[O.inverter] == InverterModel.switching
     comp = opt[O.dead_time_comp]
     fe = opt[O.plant] == PlantModel.fe
-    g0, g1, g2, g3, g4, g5 = (cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0],
-                              cfg[C.fe_dpsi_q], cfg[C.fe_theta0], cfg[C.fe_dtheta])
+    g0, g1, g2, g3, g4, g5 = grid_args(cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0],
+                                       cfg[C.fe_dpsi_q], cfg[C.fe_theta0], cfg[C.fe_dtheta])
 
     Tsi = Ni * h
     Tsw = Nw * Tsi
@@ -559,9 +560,10 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
         if switching:                                   # ... one per piece of constant voltage
             theta0 = theta
             if fe:
-                psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean = fe_switching_step(
-                    psi_d, psi_q, w, theta, T_L, Rs, J, B, p, Vdc, t, h, edges, bounds,
-                    t_dead, latch_edge, latch_i, inv, g0, g1, g2, g3, g4, g5)
+                (psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean, i_d, i_q,
+                 T_e) = fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B,
+                                          p, Vdc, t, h, edges, bounds, t_dead, latch_edge,
+                                          latch_i, inv, g0, g1, g2, g3, g4, g5)
             else:
                 i_d, i_q, w, theta, de_dc, de_cu, q_w2, ua_mean = switching_step(
                     i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc, t, h, edges,
@@ -572,14 +574,13 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
             e_fric += B * q_w2
             if record:
                 trace[k, T.ua_V] = ua_mean
-        elif fe:
-            psi_d, psi_q, w, theta = fe_rk4_step(psi_d, psi_q, w, theta, u_d, u_q, T_L,
-                                                 Rs, J, B, p, h, inv, g0, g1, g2, g3, g4, g5)
+        elif fe:                                        # with the map's i, T of the new state
+            psi_d, psi_q, w, theta, i_d, i_q, T_e = fe_rk4_step(
+                psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, p, h, inv,
+                g0, g1, g2, g3, g4, g5)
         else:
             i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
                                           Rs, Ld, Lq, psi, J, B, p, h)
-        if fe:                                          # the currents of the new state
-            i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
         sq_all, sq_load, sq_steady = _iq_error_update(
             sq_all, sq_load, sq_steady, err_iq, i_q - iq_ref, h, k, k_on, k_off, k_steady0)
 
