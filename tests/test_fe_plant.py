@@ -199,13 +199,17 @@ def test_a_map_runs_the_same_in_a_batch_and_under_the_switching_inverter():
     fmap = synthetic_map(params)
     gains = [schemes.scheme(s, PAPER) for s in ("manual", "matched")]
     batch = simulate_batch(params, gains, flux_map=fmap)
-    single = simulate(params, gains[1], flux_map=fmap).metrics
-    for col in TABLE5_METRICS:
-        assert batch.loc[1, col] == single[col] or (math.isnan(single[col])
-                                                   and math.isnan(batch.loc[1, col]))
+    run = simulate(params, gains[1], flux_map=fmap)
+    for col in ("status", *TABLE5_METRICS, "osc_speed_pp_rpm"):
+        a, b = batch.loc[1, col], run.metrics[col]
+        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), col
     sw = simulate(params.updated({"inverter": "switching"}), gains[1], flux_map=fmap)
-    assert sw.metrics["diverged"] == 0.0 and sw.metrics["load_drop_rpm"] == pytest.approx(
-        single["load_drop_rpm"], rel=0.1)
+    assert sw.metrics["diverged"] == 0.0
+
+    def load_drop(r):                     # from the trace: unstable runs carry no indicators
+        tr = r.trace
+        return 1500.0 - tr.n_rpm[(tr.t_s >= 0.2) & (tr.t_s < 0.4)].min()
+    assert load_drop(sw) == pytest.approx(load_drop(run), rel=0.1)
 
 
 def test_a_perturbation_the_map_replaces_is_refused():
