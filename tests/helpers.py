@@ -49,7 +49,8 @@ def assert_book_style(fig):
 
 def _points_under_legends(fig) -> list[tuple[str, int]]:
     """(curve label, number of its data points) for every curve of more than
-    two points or scatter whose points a legend box covers, the legend drawn
+    two points, scatter, or bar series (the bars' top centres) whose points a
+    legend box covers, the legend drawn
     in its axes or in the figure: a reader cannot see data under a legend."""
     renderer = fig.canvas.get_renderer()
     legends = [(leg, [ax]) for ax in fig.axes if (leg := ax.get_legend()) is not None]
@@ -64,6 +65,14 @@ def _points_under_legends(fig) -> list[tuple[str, int]]:
             data += [(c.get_label(), c.get_offset_transform().transform(c.get_offsets()))
                      for c in ax.collections
                      if c.get_visible() and len(c.get_offsets()) > 2]
+            # bars (histograms, bar charts): the top centre of each bar
+            from matplotlib.container import BarContainer
+            for cont in ax.containers:
+                if isinstance(cont, BarContainer) and len(cont.patches) > 2:
+                    tops = [(r.get_x() + r.get_width() / 2, r.get_y() + r.get_height())
+                            for r in cont.patches if r.get_visible() and r.get_height() != 0]
+                    if tops:
+                        data.append((cont.get_label(), ax.transData.transform(np.array(tops))))
             for name, xy in data:
                 xy = np.asarray(xy, float)
                 xy = xy[np.isfinite(xy).all(axis=1)]

@@ -273,7 +273,12 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
             ax.set_ylabel("plants (count)")
             ax.set_title(f"{_SHORT.get(scheme, scheme)}: {len(v)} of {len(g)} runs")
             ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper right")
+    handles = [Patch(color="0.55", alpha=0.8, label="random plants (scheme colour)")]
+    if nominal is not None:
+        handles.append(Line2D([], [], color="k", lw=1.8, label="nominal plant"))
+    if paper is not None:
+        handles.append(Line2D([], [], color="k", lw=1.5, ls="--", label="paper (Table 5)"))
+    plots.legend_below(fig, handles=handles, ncol=len(handles))
     return fig
 
 
