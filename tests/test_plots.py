@@ -263,10 +263,11 @@ def test_the_later_chapters_figures_have_the_book_style(runs):
 
 
 def test_the_shipping_and_perturbation_figures_have_the_book_style():
-    """Chapter 05's combined-case scatter and chapter 09's delay-margin and
-    anti-windup figures in the book style, no legend over data (about 6 s)."""
-    from spmsm.report import figures_ship
-    from spmsm.studies import anti_windup, gains_to_ship
+    """Chapter 05's combined-case scatter, 07d's FE-inductance bars and
+    chapter 09's delay-margin and anti-windup figures in the book style, no
+    legend over data (about 8 s)."""
+    from spmsm.report import figures_beyond, figures_ship
+    from spmsm.studies import anti_windup, fe_inductance, gains_to_ship
     from spmsm.model.parameters import READINGS
 
     with matplotlib.rc_context(plots.BOOK_STYLE):
@@ -278,7 +279,9 @@ def test_the_shipping_and_perturbation_figures_have_the_book_style():
         g = schemes.scheme("matched", PAPER)
         step = {s: simulate(PAPER.updated({"t_ramp": PAPER.timing.Tsw, "anti_windup": s}), g)
                 for s in anti_windup.STRATEGIES}
+        fe = fe_inductance.fe_inductance_study(PAPER)
         figs = [plots.combined_scatter(cases, reference.TABLE6.loc["combined"], cases.index[0]),
+                figures_beyond.fe_variant_bars(fe.table5, {v: v for v in fe_inductance.FE_VARIANTS}),
                 figures_ship.delay_margin_figure(sweep, delays),
                 figures_ship.anti_windup_figure(step)]
         assert_all_book_style(figs)
