@@ -14,6 +14,7 @@ import pytest
 
 from spmsm.model import flux_map as fm
 from spmsm.model.parameters import PAPER, ParameterError
+from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import TABLE5_METRICS, simulate
 from spmsm.studies import schemes
@@ -171,10 +172,7 @@ def test_the_power_balance_of_a_cogging_saturated_map_closes():
     of the inverse nor 2x more theta slices move it (the trapezoid's own
     error is 1e-7).  The anti-test: the same map with its torque missing
     the cogging term (so T is no longer 3/2 p psi x i + p dW'/dtheta) misses
-    the balance by more than 3e-5 (measured 8e-5).  The speed ripple of
-    cogging does not diverge, but the status rules call it a sustained
-    oscillation (``unstable``), so the test does not ask for ``ok``.
-    (About 1.5 s.)"""
+    the balance by more than 3e-5 (measured 8e-5).  (About 1.5 s.)"""
     params = PAPER.updated(FE)
     gains = schemes.scheme("matched", PAPER)
     good = synthetic_map(params, n_id=25, n_iq=49)
@@ -188,6 +186,45 @@ def test_the_power_balance_of_a_cogging_saturated_map_closes():
     wrong = fm.FluxMap(good.id_A, good.iq_A, good.theta_e_deg, good.psi_d_Wb, good.psi_q_Wb,
                        good.T_Nm - 0.4 * np.sin(COGGING * th), good.period_deg)
     assert _energy_residual(simulate(params, gains, flux_map=wrong), params.motor)[1] > 3e-5
+
+
+def cogging_map(params, T_cog=1.25) -> fm.FluxMap:
+    """:func:`synthetic_map` with the FE motor's cogging: 2 T_cog = 2.5 N m
+    p-p (26 % of rated torque) at 24x the rotation frequency."""
+    m = params.motor
+    i_d, i_q = fm.default_current_grid(m.iq_max, 13, 25)
+    theta = np.arange(24) * 60.0 / 24
+    I_d, I_q, TH = np.meshgrid(i_d, i_q, theta, indexing="ij")
+    _, psi_d, psi_q, T = coenergy_parts(I_d, I_q, np.radians(TH), m, T_cog=T_cog)
+    return fm.flux_map_from_table(np.column_stack([I_d.ravel(), I_q.ravel(), TH.ravel(),
+                                                   psi_d.ravel(), psi_q.ravel(), T.ravel()]))
+
+
+def test_the_cogging_ripple_is_not_instability_but_a_limit_cycle_still_is():
+    """The status rule of spmsm.sim.oscillation with plant=fe, on a map with
+    2.5 N m p-p cogging at 24x the rotation frequency: the paper's three
+    schemes in the paper's scenario settle, ``ok`` or ``limited``, with
+    every Table 5 metric finite, although their speed ripple at the end
+    (5.3-6.0 r/min p-p, measured) is far above the dq floor of 0.003 r/min;
+    its work per period is 2 A/N within 3 % (the map's linear theta
+    interpolation, measured -2.3 %).  The same map with the speed gains x10
+    (a speed-loop limit cycle, 145 r/min swing measured) and with the current
+    gains x20 (a current-loop limit cycle held by the voltage limit) is still
+    ``unstable``.  (About 1 s: one batch of five runs.)"""
+    params = PAPER.updated(FE)
+    fmap = cogging_map(params)
+    assert fm.ripple_work(fmap, params.motor.p) == pytest.approx(2 * 1.25 / 24, rel=0.03)
+    base = [schemes.scheme(s, PAPER) for s in ("manual", "matched", "optimized")]
+    wild = [base[1].scaled(speed_scale=10.0), base[1].scaled(current_scale=20.0)]
+    batch = simulate_batch(params, base + wild, flux_map=fmap)
+    assert list(batch["status"][:3].map(status.is_valid)) == [True] * 3, list(batch["status"])
+    assert np.isfinite(batch.loc[:2, list(TABLE5_METRICS)].to_numpy()).all()
+    run = simulate(params, base[1], flux_map=fmap)
+    end = run.trace[run.trace.t_s > 0.5]
+    assert np.ptp(end.n_rpm) > 4.0                      # the cogging does reach the speed
+    assert list(batch["status"][3:]) == ["unstable", "unstable"]
+    assert batch.loc[3, "osc_speed_pp_rpm"] > 50.0
+    assert batch.loc[4, "osc_iq_pp_A"] > 0.0
 
 
 def test_a_map_runs_the_same_in_a_batch_and_under_the_switching_inverter():

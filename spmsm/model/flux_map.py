@@ -393,6 +393,34 @@ class InverseMap:
     psi_q_init_Wb: float
 
 
+RIPPLE_SUBSTEPS = 16
+"""Points per theta step at which :func:`ripple_work` integrates the map's
+(piecewise linear) torque."""
+
+
+def ripple_work(fmap: FluxMap, p: int) -> float:
+    """Peak-to-peak over one period of the work W(theta_m) = int (T - mean T)
+    d theta_m (J) of the map's torque at zero current (the cogging torque,
+    and whatever else of the torque is locked to the rotor position there),
+    for a motor of ``p`` pole pairs.
+
+    Physically: at a speed omega_m, so fast that the speed loop does not
+    act, the rotor's kinetic energy swings by this work, J omega_m
+    d omega_m = (T - mean T) d theta_m, so the speed ripple the position
+    torque forces on the inertia J is W_pp / (J omega_m) (rad/s, to first
+    order in the ripple), whatever the torque's waveform.  For
+    T = A sin(N theta_m): W_pp = 2 A / N.  Integrated by the trapezoid on
+    :data:`RIPPLE_SUBSTEPS` points per theta step of the interpolant."""
+    n = fmap.theta_e_deg.size
+    th = fmap.theta_e_deg[0] + np.arange(n * RIPPLE_SUBSTEPS + 1) * (
+        fmap.period_deg / (n * RIPPLE_SUBSTEPS))
+    T = forward(fmap, 0.0, 0.0, th)[2]
+    T = T - np.mean(T[:-1])
+    dth_m = math.radians(fmap.period_deg / (n * RIPPLE_SUBSTEPS)) / p
+    W = np.concatenate([[0.0], np.cumsum(0.5 * dth_m * (T[1:] + T[:-1]))])
+    return float(np.ptp(W))
+
+
 def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
     """Invert ``fmap`` onto an ``n_psi`` x ``n_psi`` flux grid spanning the
     map's range of psi_d and psi_q, at each of its theta slices, by damped

@@ -75,7 +75,10 @@ Oscillation test
 ----------------
 The swing tracker of :mod:`spmsm.sim.oscillation` follows the speed error
 and i_q over the second half of the unloaded end; its module text gives the
-windows, floors and thresholds, and how they were checked.
+windows, floors and thresholds, and how they were checked; with
+``plant=fe`` the speed floor also covers the ripple the map's
+position-locked torque forces (``fe_ripple_work_J``), which is bounded and
+locked to the rotor position, so not an instability.
 
 Bookkeeping
 -----------
@@ -115,7 +118,7 @@ from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step,
                                 poles, switching_step)
 from spmsm.sim.layout import C, M, O, R, T
 from spmsm.sim.metrics import band_entry_update, level_crossing_update
-from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND,
+from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND, OSC_FORCED_MARGIN,
                                    OSC_FLOOR_SWITCHING_OF_BAND, OSC_IQ_FLOOR_OF_MAX, OSC_WINDOWS,
                                    osc_close_window, osc_sample, osc_start, osc_verdict)
 from spmsm.sim.status import (CODE_LIMITED, CODE_NOT_REACHED, CODE_NOT_SETTLED, CODE_OK,
@@ -335,6 +338,9 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
         * band * n_ref                            # r/min
     if smeas == SpeedMeasurement.encoder:         # the encoder's dither is not an oscillation
         delta_n = max(delta_n, rad_s_to_rpm(OSC_ENCODER_STEPS * count_rad / Tsw))
+    if fe:                                        # the map's position-locked ripple is not either
+        delta_n = max(delta_n, OSC_FORCED_MARGIN * rad_s_to_rpm(
+            cfg[C.fe_ripple_work_J] / (J * max(w_ref_final, 1.0))))
     delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
 
     # plant state

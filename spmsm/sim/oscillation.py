@@ -41,6 +41,35 @@ The speed floor is then at least :data:`OSC_ENCODER_STEPS` = 2 such steps
 (12 r/min), still well below the 30 r/min of the smallest speed-loop limit
 cycles met.
 
+With the flux-map plant (``plant=fe``) the speed floor is at least
+:data:`OSC_FORCED_MARGIN` = 2 times the speed ripple that the map's
+position-locked torque forces on the inertia at the reference speed,
+
+    Delta n_forced = W_pp / (J omega_ref)      (rad/s; shown in r/min)
+
+with W_pp the peak-to-peak work of the zero-current torque over one theta
+period of the map (:func:`spmsm.model.flux_map.ripple_work`; 2 A/N for a
+cogging A sin(N theta_m)).  The physical ground: J omega dw = (T - mean T)
+d theta_m, so a ripple forced by the rotor position is bounded by that work
+and locked to the position (its fundamental at the map's theta period times
+the rotation frequency: 24x for 24 slots), and it neither grows nor decays;
+it is a forced response, not an oscillation of the loop, exactly as the
+carrier ripple above.  The margin 2 covers the speed loop's amplification of
+the forced ripple and the torque of the currents the EMF harmonics drive:
+on synthetic maps with 0.8 and 2.5 N m p-p cogging at 24x and a 6th flux
+harmonic, the swing met is 1.0-1.13 Delta n_forced for the paper's three
+schemes (5.3-6.0 r/min against 5.3 r/min at 2.5 N m).  What stays
+``unstable``: every swing above the floor that does not decay -- a
+speed-loop limit cycle (not locked to the position, and at 30-470 r/min
+well above the 2 Delta n_forced = 10.6 r/min of 2.5 N m p-p cogging at 1500
+r/min; with the Kpw, Kiw x 5-20 on that map it swings by 120-190 r/min) --
+and the current test, unchanged (a current-loop limit cycle is held by the
+voltage limit, which a forced ripple in the linear range is not).  A map
+without theta dependence has W_pp = 0, and the test is that of ``plant=dq``.
+The floor grows as 1/omega_ref: at low speed, where the speed loop rejects
+the cogging, it is a loose bound, and a limit cycle smaller than it goes
+unseen there.
+
 The run oscillates when, for either signal, every window holds at least
 :data:`OSC_MIN_REVERSALS` = 2 reversals (a full period per window: 40 Hz
 and faster here, the speed loop's crossover is 95 Hz, its limit cycles met
@@ -87,6 +116,7 @@ OSC_FLOOR_OF_BAND = 1e-4
 OSC_IQ_FLOOR_OF_MAX = 2.5e-4
 OSC_FLOOR_SWITCHING_OF_BAND = 0.05
 OSC_ENCODER_STEPS = 2.0
+OSC_FORCED_MARGIN = 2.0
 
 
 @compiled(inline=True)

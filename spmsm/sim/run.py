@@ -36,7 +36,7 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
-from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map
+from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, ripple_work
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.sim import kernel, layout, status
@@ -109,17 +109,19 @@ def resolve_flux_map(params: Parameters, flux_map: FluxMap | None = None) -> Flu
     return flux_map
 
 
-def _fe_config(inverse: InverseMap | None) -> dict[str, float]:
+def _fe_config(inverse: InverseMap | None, ripple_work_J: float = 0.0) -> dict[str, float]:
     """The configuration's flux-map grid (:data:`spmsm.sim.layout.CFG`
-    ``fe_*``): zeros, and steps of 1, without a map."""
+    ``fe_*``): zeros, and steps of 1, without a map; ``ripple_work_J`` the
+    map's :func:`~spmsm.model.flux_map.ripple_work` (J)."""
     if inverse is None:
         return {"fe_psi_d0": 0.0, "fe_dpsi_d": 1.0, "fe_psi_q0": 0.0, "fe_dpsi_q": 1.0,
                 "fe_theta0": 0.0, "fe_dtheta": 1.0, "fe_psi_d_init": 0.0,
-                "fe_psi_q_init": 0.0}
+                "fe_psi_q_init": 0.0, "fe_ripple_work_J": 0.0}
     v = inverse
     return {"fe_psi_d0": v.psi_d0_Wb, "fe_dpsi_d": v.dpsi_d_Wb, "fe_psi_q0": v.psi_q0_Wb,
             "fe_dpsi_q": v.dpsi_q_Wb, "fe_theta0": v.theta0_rad, "fe_dtheta": v.dtheta_rad,
-            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb}
+            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb,
+            "fe_ripple_work_J": float(ripple_work_J)}
 
 
 def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
@@ -180,12 +182,14 @@ def _observer_config(params: Parameters) -> dict[str, float]:
     return {"obs_a": d.a, "obs_b": d.b, "obs_kt": d.Kt, "obs_m1": d.m1, "obs_m2": d.m2}
 
 
-def kernel_config(params: Parameters, inverse: InverseMap | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def kernel_config(params: Parameters, inverse: InverseMap | None = None,
+                  ripple_work_J: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
     option as its code (:mod:`spmsm.model.options`); ``inverse`` the
-    inverse flux map of ``plant=fe`` (its grid goes into the configuration)."""
+    inverse flux map of ``plant=fe`` (its grid goes into the configuration),
+    ``ripple_work_J`` its map's :func:`~spmsm.model.flux_map.ripple_work`
+    (J)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -195,7 +199,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse)})
+        **_fe_config(inverse, ripple_work_J)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
@@ -318,7 +322,8 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     """
     fmap = resolve_flux_map(params, flux_map)
     inverse = None if fmap is None else fmap.inverse
-    cfg, opt = kernel_config(params, inverse)
+    work = 0.0 if fmap is None else ripple_work(fmap, params.motor.p)
+    cfg, opt = kernel_config(params, inverse, work)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
