@@ -249,7 +249,7 @@ def test_a_map_runs_the_same_in_a_batch_and_under_the_switching_inverter():
     assert load_drop(sw) == pytest.approx(load_drop(run), rel=0.1)
 
 
-def test_a_perturbation_the_map_replaces_is_refused():
+def test_a_perturbation_the_map_replaces_is_refused_by_a_single_run():
     """With plant=fe, Ld, Lq and psi_f come from the map.  (No run.)"""
     with pytest.raises(ParameterError, match="flux map replaces"):
         simulate(PAPER.updated(FE), flux_map=fm.flux_map_from_constants(PAPER),
@@ -313,3 +313,38 @@ def test_each_bad_map_exits_2_with_one_line_and_writes_nothing(tmp_path, cli):
     r = cli("simulate", "--scheme", "matched", "--set", "plant=fem", "--out", out)
     assert r.returncode == 2 and "parameter 'plant' must be one of dq, fe" in r.stderr
     assert not out.exists()
+
+
+# -- plant=fe in the study commands --------------------------------------------------
+def test_every_study_command_runs_the_fe_plant_and_names_what_it_skips(tmp_path, cli):
+    """``tables``, ``sweep``, ``map``, ``worst-case`` and ``montecarlo`` with
+    ``--set plant=fe --set fe_maps=DIR`` on a 7 x 13 constants map: each
+    exits 0 and writes its output; Table 6 leaves out its psi_f, Ldq and
+    combined cases with one stated line (the map replaces them) and keeps
+    Rs and J; the worst case and Monte Carlo box keeps Rs and J and says so.
+    On the constants map Table 6's nominal row is the dq plant's (1e-9).
+    (About 4 s: ~150 short runs.)"""
+    maps = tmp_path / "maps"
+    fm.write_flux_map(fm.flux_map_from_constants(PAPER), maps)
+    fe = ("--set", "plant=fe", "--set", f"fe_maps={maps}")
+    r = cli("tables", *fe, "--out", tmp_path / "t")
+    assert r.returncode == 0, r.stderr
+    assert "table6: skipped Ldq+20%, Ldq-20%, psi_f-10%, combined: plant=fe" in r.stdout
+    t6 = (tmp_path / "t" / "table6.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in t6[1:]] == ["nominal", "Rs+20%", "Rs-20%", "J+50%"]
+    nominal = float(t6[1].split(",")[2])
+    assert nominal == pytest.approx(studies.table6(PAPER).loc["nominal", "matched_drop_rpm"],
+                                    rel=1e-9)
+    r = cli("sweep", *fe, "--speed-scales", "0.8:1.2:2", "--current-scales", "1:1:1",
+            "--out", tmp_path / "s.csv")
+    assert r.returncode == 0 and '"valid": 2' in r.stdout, r.stderr
+    r = cli("map", *fe, "--speed-scales", "0.5:2:2", "--current-scales", "0.5:2:2",
+            "--out", tmp_path / "m.csv")
+    assert r.returncode == 0 and (tmp_path / "m.csv").exists(), r.stderr
+    r = cli("worst-case", "--scheme", "matched", *fe, "--out", tmp_path / "w.json")
+    assert r.returncode == 0, r.stderr
+    assert "box: skipped Ldq, psi_f (kept Rs, J): plant=fe" in r.stdout
+    r = cli("montecarlo", *fe, "--samples", "2", "--seed", "0", "--out", tmp_path / "mc.csv")
+    assert r.returncode == 0 and '"skipped": "box: skipped Ldq, psi_f' in r.stdout, r.stderr
+    header = (tmp_path / "mc.csv").read_text().splitlines()[0]
+    assert header.startswith("sample,scheme,Rs,J,status,")

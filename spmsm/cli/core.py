@@ -85,6 +85,9 @@ def cmd_tables(args) -> int:
     write_all({out / "table4.csv": csv_writer(t4), out / "table5.csv": csv_writer(t5_csv),
                out / "table6.csv": csv_writer(t6_csv),
                out / "sweep.csv": csv_writer(sweep_csv(sw), index=False)})
+    skipped = studies.table6_skipped(params)
+    if skipped:                               # plant=fe: the cases the map replaces
+        print(f"table6: skipped {', '.join(skipped)}: {studies.FE_SKIP_REASON}")
     print(f"wrote table4.csv, table5.csv, table6.csv, sweep.csv to {out}")
     return 0
 

@@ -31,13 +31,17 @@ def cmd_worst_case(args) -> int:
     doc = {
         "scheme": args.scheme,
         "gains": schemes.scheme(args.scheme, params).as_dict(),
-        "box": robustness.PAPER_BOX.as_dict(),
+        "box": robustness.PAPER_BOX.for_plant(params).as_dict(),
         "method": first.method,
         "nominal": first.nominal,
         "combined": first.combined,
         "objectives": {obj: wc.as_dict() for obj, wc in found.items()},
     }
+    if params.plant.fe:                       # the box's axes the map replaces
+        doc["skipped"] = _skipped_axes(params)
     write_all({out: json_writer(doc)})
+    if params.plant.fe:
+        print(doc["skipped"])
     print(to_json(({obj: {"factors": wc.factors, "status": wc.metrics["status"],
                                    "value": wc.value,
                                    "combined": wc.combined["metrics"][obj]}
@@ -45,11 +49,21 @@ def cmd_worst_case(args) -> int:
     return 0
 
 
-def mc_columns() -> tuple[str, ...]:
-    """The columns of the Monte Carlo CSV."""
+def _skipped_axes(params) -> str:
+    """The one line naming the box's axes left out under ``plant=fe``."""
+    from spmsm.sim.run import FE_SKIP_REASON
     from spmsm.studies import robustness
-    return ("sample", "scheme", *robustness.PAPER_BOX.names, "status",
-            *robustness.METRIC_COLUMNS)
+    kept = robustness.PAPER_BOX.for_plant(params).names
+    gone = [n for n in robustness.PAPER_BOX.names if n not in kept]
+    return f"box: skipped {', '.join(gone)} (kept {', '.join(kept)}): {FE_SKIP_REASON}"
+
+
+def mc_columns(params=None) -> tuple[str, ...]:
+    """The columns of the Monte Carlo CSV (the box's axes for the plant of
+    ``params``; the paper's box without)."""
+    from spmsm.studies import robustness
+    box = robustness.PAPER_BOX if params is None else robustness.PAPER_BOX.for_plant(params)
+    return ("sample", "scheme", *box.names, "status", *robustness.METRIC_COLUMNS)
 
 
 def cmd_montecarlo(args) -> int:
@@ -63,8 +77,10 @@ def cmd_montecarlo(args) -> int:
     mc = robustness.montecarlo(params, samples, seed, **scale)
     wall = time.perf_counter() - t0
     frame = mark_undefined(mc.frame, robustness.METRIC_COLUMNS, mc.frame["status"])
-    write_all({out: csv_writer(frame[list(mc_columns())], index=False)})
+    write_all({out: csv_writer(frame[list(mc_columns(params))], index=False)})
     summary = dict(mc.summary)
+    if params.plant.fe:
+        summary["skipped"] = _skipped_axes(params)
     summary["wall_time_s"] = round(wall, 3)
     print(to_json(summary))
     return 0

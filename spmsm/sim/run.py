@@ -69,6 +69,20 @@ Perturbation = Mapping[str, float]
 FE_FIXED = ("Ld", "Lq", "psi_f")
 """Plant values a flux map replaces: with ``plant=fe`` they cannot be
 perturbed (the controller's nominal values still come from the motor)."""
+FE_SKIP_REASON = ("plant=fe: the flux map replaces Ld, Lq and psi_f, and scaling a "
+                  "saturating, position-dependent map by a factor is not the motor the FE "
+                  "gives, so these perturbations are not run")
+"""The one line the studies print for the perturbations they leave out under
+``plant=fe`` (Table 6's psi_f, Ldq and combined cases; the box's Ldq and
+psi_f axes)."""
+
+
+def replaced_by_map(perturb: Perturbation | None) -> bool:
+    """Whether ``perturb`` moves a value the flux map replaces
+    (:data:`FE_FIXED`, aliases expanded)."""
+    return any(n in FE_FIXED for n in check_perturbation(perturb))
+
+
 _NO_MAP = np.zeros((1, 2, 2, 3))
 """The kernel's flux-map argument with ``plant=dq`` (not read)."""
 

@@ -84,6 +84,7 @@ def montecarlo(params: Parameters, samples: int, seed: int, box: Box = PAPER_BOX
     ``scheduler`` or ``chunk_size``.  Returns a :class:`MonteCarlo`; its
     frame is ordered by scheme, then sample.
     """
+    box = box.for_plant(params)                    # plant=fe: without the map's axes
     x = draw_plants(samples, seed, box)
     gains = [scheme(name, params) for name in schemes]
     perturbs = [box.perturbation(row) for row in x]

@@ -21,7 +21,8 @@ from spmsm.paper import inputs
 from spmsm.control import tuning
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.sim.scaleout import run_rows_chunked
-from spmsm.sim.run import (REPORTED_METRICS, Perturbation, check_perturbation, scenario_rows)
+from spmsm.sim.run import (FE_SKIP_REASON, REPORTED_METRICS, Perturbation, check_perturbation,
+                           replaced_by_map, scenario_rows)
 
 METRIC_COLUMNS = REPORTED_METRICS
 """The metrics reported per scenario (:data:`spmsm.sim.run.REPORTED_METRICS`)."""
@@ -77,6 +78,18 @@ class Box:
     def perturbation(self, x: Sequence[float]) -> dict[str, float]:
         """Factors ``x`` (in the order of :attr:`names`) as a perturbation."""
         return {n: float(v) for n, v in zip(self.names, x)}
+
+    def for_plant(self, params) -> "Box":
+        """This box for the plant of ``params``: with ``plant=fe`` without
+        the axes the flux map replaces (Ldq, Ld, Lq, psi_f; see
+        :data:`spmsm.sim.run.FE_SKIP_REASON`), so R_s and J stay; with
+        ``plant=dq`` itself."""
+        if not params.plant.fe:
+            return self
+        kept = {n: r for n, r in self.ranges.items() if not replaced_by_map({n: r[0]})}
+        if not kept:
+            raise ParameterError(f"{FE_SKIP_REASON}; the box has no other axis")
+        return Box(kept)
 
     def as_dict(self) -> dict[str, list[float]]:
         return {n: [float(lo), float(hi)] for n, (lo, hi) in self.ranges.items()}

@@ -23,7 +23,7 @@ from spmsm.model.parameters import PAPER, READINGS, Parameters, delay_seconds
 from spmsm.studies.schemes import ALL_SCHEMES, SCHEMES, scheme, schemes
 from spmsm.studies.sweep import SWEEP_COLUMNS, sweep, sweep_best  # noqa: F401 (re-exported)
 from spmsm.sim.batch import product, simulate_batch
-from spmsm.sim.run import TABLE5_METRICS, Perturbation
+from spmsm.sim.run import FE_SKIP_REASON, TABLE5_METRICS, Perturbation, replaced_by_map  # noqa: F401
 
 # -- Table 6 ----------------------------------------------------------------
 TABLE6_COLUMNS = ("manual_drop_rpm", "matched_drop_rpm",
@@ -83,11 +83,26 @@ def by_reading(params: Parameters = PAPER, names: Sequence[str] = ALL_SCHEMES,
     return out
 
 
+def table6_skipped(params: Parameters = PAPER,
+                   cases: Mapping[str, Perturbation] | None = None) -> list[str]:
+    """The Table 6 cases that :func:`table6` leaves out for the plant of
+    ``params``: none with ``plant=dq``; with ``plant=fe`` those that perturb
+    Ld, Lq or psi_f."""
+    cases = PERTURBATION_CASES if cases is None else cases
+    if not params.plant.fe:
+        return []
+    return [k for k, v in cases.items() if replaced_by_map(v)]
+
+
 def table6(params: Parameters = PAPER,
            cases: Mapping[str, Perturbation] | None = None) -> pd.DataFrame:
     """Table 6: load drop and recovery of the manual and matched schemes under
-    each plant perturbation (index ``case``)."""
+    each plant perturbation (index ``case``).  Under ``plant=fe`` the cases
+    that move what the flux map replaces (psi_f, Ldq, the combined case) are
+    left out (:data:`spmsm.sim.run.FE_SKIP_REASON`;
+    :func:`table6_skipped` names them)."""
     cases = PERTURBATION_CASES if cases is None else cases
+    cases = {k: v for k, v in cases.items() if k not in table6_skipped(params, cases)}
     gains = [tuning.manual(params), tuning.matched(params)]
     g, p = product(gains, list(cases.values()))
     df = simulate_batch(params, g, p)

@@ -17,6 +17,7 @@ from spmsm.studies import tables as studies
 from spmsm.studies.schemes import scheme
 from spmsm.model.parameters import Parameters
 from spmsm.sim import status
+from spmsm.sim.run import replaced_by_map
 from spmsm.studies.perturbation_box import PAPER_BOX, Box, metrics_dict, run_plants
 
 OBJECTIVES = ("load_drop_rpm", "recovery_time_s")
@@ -103,14 +104,17 @@ def worst_cases(params: Parameters, scheme_name: str,
     if points < 2 or starts < 1 or rounds < 0:
         raise ValueError("worst_case needs points >= 2, starts >= 1 and rounds >= 0")
 
+    box = box.for_plant(params)                    # plant=fe: without the map's axes
+    combined_factors = {n: f for n, f in studies.COMBINED.items()
+                        if not (params.plant.fe and replaced_by_map({n: f}))}
     grid = box.grid(points)
-    extra = [dict(studies.COMBINED), {}]
+    extra = [combined_factors, {}]
     res = run_plants(params, [gains] * (len(grid) + 2),
                       [box.perturbation(x) for x in grid] + extra,
                       f"worst case {scheme_name}: grid", **scale)
     combined_row, nominal_row = res.iloc[-2], res.iloc[-1]
     grid_res = res.iloc[:-2].reset_index(drop=True)
-    combined = {"factors": dict(studies.COMBINED), "metrics": metrics_dict(combined_row)}
+    combined = {"factors": combined_factors, "metrics": metrics_dict(combined_row)}
     nominal = metrics_dict(nominal_row)
     n_unst = int((grid_res["status"] == status.UNSTABLE).sum())
     n_ns = int(grid_res["status"].isin([status.NOT_SETTLED, status.NOT_REACHED]).sum())
