@@ -102,6 +102,36 @@ def test_an_edited_file_changes_the_package_hash(tmp_path: Path) -> None:
     assert hash_of(copy) not in (edited, hash_of(caching.PACKAGE_DIR))
 
 
+def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
+    """The finite-element studies' key is the hash of their import closure:
+    an edit outside it (a report module) leaves it, an edit of a file in it
+    (the mesher) or of its B-H data changes it; the studies of the rest of
+    the package keep the whole package's hash."""
+    copy = tmp_path / "spmsm"
+    shutil.copytree(caching.PACKAGE_DIR, copy,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    hash_of = caching.closure_source_hash.__wrapped__
+    names = {p.relative_to(copy).as_posix() for p in caching.import_closure("spmsm.fe.study", copy)}
+    assert {"fe/study.py", "fe/mesh.py", "model/frames.py"} <= names
+    assert not any(n.startswith(("report/", "studies/", "sim/", "cli/")) for n in names)
+    before = hash_of("spmsm.fe.study", copy)
+    assert before == hash_of("spmsm.fe.study", caching.PACKAGE_DIR)
+    report = copy / "report" / "format.py"
+    report.write_text(report.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    assert hash_of("spmsm.fe.study", copy) == before
+    mesh = copy / "fe" / "mesh.py"
+    mesh.write_text(mesh.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    edited = hash_of("spmsm.fe.study", copy)
+    assert edited != before
+    data = next((copy / "fe" / "data").glob("*.csv"))
+    data.write_bytes(data.read_bytes() + b"\n")
+    assert hash_of("spmsm.fe.study", copy) not in (edited, before)
+    from spmsm.fe import study as fe_study
+    from spmsm.studies import tables
+    assert cache._source_key(fe_study.run_fe).endswith(caching.closure_source_hash("spmsm.fe.study"))
+    assert cache._source_key(tables.table5) == caching.package_source_hash()
+
+
 def test_switched_off_computes_every_time(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     log = tmp_path / "c.log"
     study = cache.cached(_counted(log), location=tmp_path / "results")

@@ -135,6 +135,38 @@ def compiled_source_hash(package_dir: Path = PACKAGE_DIR) -> str:
     return source_hash(compiled_modules(package_dir), package_dir.parent)
 
 
+def import_closure(module: str, package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The files of ``module`` (a dotted name of the package) and of every
+    module of the package it imports, to the end, plus the data files of
+    their folders' ``data/`` subfolders (such as the steel's B-H table).
+    Sorted."""
+    known = _modules(package_dir)
+    if module not in known:
+        raise KeyError(f"no module {module} in {package_dir}")
+    seen: set[str] = set()
+    todo = [module]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        todo.extend(_imports(known[name], known) - seen)
+    files = {known[n] for n in seen}
+    for folder in {p.parent / "data" for p in files}:
+        if folder.is_dir():
+            files |= {p for p in folder.rglob("*") if p.is_file()
+                      and "__pycache__" not in p.parts}
+    return sorted(files)
+
+
+@functools.lru_cache(maxsize=None)
+def closure_source_hash(module: str, package_dir: Path = PACKAGE_DIR) -> str:
+    """:func:`source_hash` of :func:`import_closure` of ``module``: the key of
+    a result that only that code can change (the finite-element studies,
+    whose cost makes recomputing them after an unrelated edit expensive)."""
+    return source_hash(import_closure(module, package_dir), package_dir.parent)
+
+
 @functools.lru_cache(maxsize=None)
 def package_source_hash(package_dir: Path = PACKAGE_DIR) -> str:
     """The key of the study results: :func:`source_hash` of every file of the

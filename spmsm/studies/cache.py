@@ -17,7 +17,11 @@ that two chapters show is computed once.
   a set sorted, a mapping in its order, an array by its content;
 * :func:`spmsm.model.caching.package_source_hash`, the hash of every file of
   the package: joblib sees only the arguments, not the code a study calls,
-  so the code is an argument too, and an edit of any file misses;
+  so the code is an argument too, and an edit of any file misses; for the
+  finite-element studies (:data:`CLOSURE_KEYED_MODULES`) the hash of their
+  own import closure instead
+  (:func:`spmsm.model.caching.closure_source_hash`), so that an edit outside
+  the FE code does not recompute minutes of FE;
 * :func:`environment`: Python's and the numerical libraries' versions.
 
 Options that never change a result (:data:`RESULT_NEUTRAL`: ``workers``,
@@ -57,7 +61,7 @@ from typing import Any, Callable, Iterator, TypeVar
 from joblib import Memory
 from joblib import hash as joblib_hash
 
-from spmsm.model.caching import cache_root, package_source_hash
+from spmsm.model.caching import cache_root, closure_source_hash, package_source_hash
 
 try:                                   # POSIX; elsewhere two processes may compute twice
     import fcntl
@@ -182,8 +186,23 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
     return _key(func, _key_arguments(func, args, kwargs)[0])
 
 
+CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps")
+"""Modules whose cached studies are keyed on the source of their own import
+closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
+whole package's: the finite-element model, which costs tens of seconds to
+minutes and depends on no code outside that closure, is then computed once
+per set of inputs and FE code, not again after every edit elsewhere."""
+
+
+def _source_key(func: Callable) -> str:
+    module = getattr(func, "__module__", "")
+    if module in CLOSURE_KEYED_MODULES:
+        return f"{module}:{closure_source_hash(module)}"
+    return package_source_hash()
+
+
 def _key(func: Callable, keyed: dict) -> tuple:
-    return (_name(func), package_source_hash(), environment(),
+    return (_name(func), _source_key(func), environment(),
             tuple((k, canonical(v)) for k, v in sorted(keyed.items())))
 
 

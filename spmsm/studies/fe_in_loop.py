@@ -1,0 +1,226 @@
+"""The finite-element motor in the closed loop (issue 15's chapter): the
+paper's test on the flux-map plant (``plant=fe``) instead of Eq. 5-8's
+constants, with and without rotor skew, and what the constant-parameter
+dq model cannot show: the speed ripple the cogging torque forces at low
+speed, the torque ripple under load, and the torque per ampere as the iron
+saturates.
+
+The flux maps come from the open FE model (:func:`spmsm.fe.maps.flux_maps`
+through the results cache, once per set of FE inputs); the controllers keep
+the motor's nominal constants (Table 1), as a drive tuned from the data
+sheet would.
+
+* :func:`fe_flux_map` -- the FE model's map as the kernel's
+  :class:`~spmsm.model.flux_map.FluxMap`;
+* :func:`table5_on_plants` -- Table 5 on the dq plant and on the FE plant
+  without and with skew, with the deviation from the dq plant;
+* :func:`ranking_holds` -- the paper's ranking (manual > matched >
+  optimised on load drop and recovery) on each plant;
+* :func:`low_speed_ripple` -- speed ripple at no load at low speeds;
+* :func:`torque_per_ampere` -- position-mean torque against Eq. 7's line;
+* :func:`map_torque_ripple` -- the map's torque ripple at a current.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from spmsm.fe.parameters import FEParams
+from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward
+from spmsm.model.parameters import Parameters
+from spmsm.model.rated import rated_iq
+from spmsm.paper.compare import deviation_pct
+from spmsm.sim import status
+from spmsm.sim.batch import simulate_batch
+from spmsm.sim.run import TABLE5_METRICS, simulate
+from spmsm.studies import cache
+from spmsm.studies.schemes import SCHEMES, scheme
+
+SKEW_ONE_SLOT_PITCH_DEG = 15.0
+"""One cogging period of skew for 24 slots (360/24 deg mechanical): the
+skew of the chapter's skewed plant."""
+
+PLANTS = ("dq", "fe", "fe_skewed")
+"""The three plants of :func:`table5_on_plants`."""
+
+LOW_SPEEDS_RPM = (50.0, 100.0, 300.0)
+"""The speeds of the low-speed ripple study, r/min."""
+
+
+def fe_flux_map(params: Parameters, fe: FEParams | None = None,
+                skew_deg: float | None = None) -> FluxMap:
+    """The flux map of the FE model ``fe`` (default :class:`FEParams`) for
+    ``params``' motor, as the kernel reads it; ``skew_deg`` (deg mechanical)
+    replaces the FE model's skew when given.  Computed once per set of FE
+    inputs (:func:`spmsm.studies.cache.flux_maps`)."""
+    fe = FEParams() if fe is None else fe
+    if skew_deg is not None:
+        fe = dataclasses.replace(fe, skew_deg=float(skew_deg))
+    return flux_map_from_table(cache.flux_maps(params, fe).table())
+
+
+def plant_maps(params: Parameters, fe: FEParams | None = None,
+               skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> dict[str, FluxMap | None]:
+    """``{"dq": None, "fe": map without skew, "fe_skewed": map with
+    ``skew_deg``}``: the plants of :func:`table5_on_plants`."""
+    return {"dq": None, "fe": fe_flux_map(params, fe, 0.0),
+            "fe_skewed": fe_flux_map(params, fe, skew_deg)}
+
+
+def _on_plant(params: Parameters, fmap: FluxMap | None) -> Parameters:
+    return params.updated({"plant": "dq" if fmap is None else "fe"})
+
+
+def table5_on_plants(params: Parameters, fe: FEParams | None = None,
+                     skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
+                     names: Sequence[str] = SCHEMES) -> pd.DataFrame:
+    """Table 5 (``status`` and the five metrics, s, %, r/min, s, A) of each
+    scheme of ``names`` on each plant of :func:`plant_maps`, plus
+    ``<metric>_vs_dq_pct``, the deviation from the dq plant (%), and
+    ``wall_s_per_run``, the measured wall time per run of that plant (s,
+    this machine).  Index (``plant``, ``scheme``); the gains are the
+    schemes' for ``params`` on every plant."""
+    maps = plant_maps(params, fe, skew_deg)
+    gains = [scheme(n, params) for n in names]
+    parts = {}
+    for plant, fmap in maps.items():
+        p = _on_plant(params, fmap)
+        simulate_batch(p, gains[:1], flux_map=fmap)            # compile / warm the caches
+        t0 = time.perf_counter()
+        df = simulate_batch(p, gains, flux_map=fmap)
+        wall = (time.perf_counter() - t0) / len(gains)
+        df.index = pd.Index(list(names), name="scheme")
+        df = df[["status", *TABLE5_METRICS]].copy()
+        df["wall_s_per_run"] = wall
+        parts[plant] = df
+    out = pd.concat(parts, names=["plant"])
+    dq = out.xs("dq", level="plant")
+    for m in TABLE5_METRICS:
+        out[f"{m}_vs_dq_pct"] = [deviation_pct(out.loc[(pl, s), m], dq.loc[s, m])
+                                 for pl, s in out.index]
+    return out
+
+
+def ranking_holds(t5: pd.DataFrame) -> pd.DataFrame:
+    """For each plant of a :func:`table5_on_plants` frame: whether every run
+    is valid and whether the paper's ranking holds (matched below manual and
+    optimised below matched) on load drop and on recovery time.  Index
+    ``plant``, boolean columns."""
+    rows = {}
+    for plant, g in t5.groupby(level="plant", sort=False):
+        g = g.droplevel("plant")
+        row = {"all valid": bool(status.is_valid(g["status"]).all())}
+        for m in ("load_drop_rpm", "recovery_time_s"):
+            row[f"matched < manual, {m}"] = bool(g.loc["matched", m] < g.loc["manual", m])
+            row[f"optimized < matched, {m}"] = bool(g.loc["optimized", m] < g.loc["matched", m])
+        rows[plant] = row
+    return pd.DataFrame(rows).T.rename_axis("plant")
+
+
+def speed_ripple(run_trace: pd.DataFrame, window: tuple[float, float]) -> dict[str, float]:
+    """Speed ripple of a trace over ``window`` (s): peak-to-peak (r/min) and
+    the frequency of the largest spectral line of the speed less its mean
+    (Hz, resolution 1 / window length)."""
+    t0, t1 = window
+    w = run_trace[(run_trace["t_s"] >= t0) & (run_trace["t_s"] <= t1)]
+    n = w["n_rpm"].to_numpy(float)
+    t = w["t_s"].to_numpy(float)
+    x = n - n.mean()
+    spec = np.abs(np.fft.rfft(x * np.hanning(len(x))))
+    f = np.fft.rfftfreq(len(x), d=float(np.mean(np.diff(t))))
+    k = int(np.argmax(spec[1:]) + 1)
+    return {"pp_rpm": float(np.ptp(n)), "f_peak_Hz": float(f[k])}
+
+
+def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
+                     speeds_rpm: Sequence[float] = LOW_SPEEDS_RPM,
+                     skews_deg: Sequence[float] = (0.0, SKEW_ONE_SLOT_PITCH_DEG),
+                     inverters: Sequence[str] = ("average", "switching"),
+                     scheme_name: str = "matched", window_s: float = 0.2) -> pd.DataFrame:
+    """Speed ripple at no load (T_load = 0) and constant speed: for each
+    speed (r/min), skew (deg mechanical) and inverter model (the switching
+    one with ``params``' dead time), the peak-to-peak speed (r/min) over the
+    last ``window_s`` of the run and its main frequency against the
+    cogging's, lcm(slots, poles) x the rotation frequency (24 x here), plus the
+    dq plant's ripple for the same run (which has no position dependence).
+    One row per (speed, skew, inverter)."""
+    rows = []
+    g = scheme(scheme_name, params)
+    slots = (FEParams() if fe is None else fe).slots
+    cogging_per_turn = math.lcm(int(slots), 2 * params.motor.p)   # cogging periods per turn
+    for skew in skews_deg:
+        fmap = fe_flux_map(params, fe, skew)
+        for inv in inverters:
+            for n in speeds_rpm:
+                base = params.updated({"n_ref": float(n), "T_load": 0.0, "inverter": inv})
+                window = (base.scenario.t_end - window_s, base.scenario.t_end)
+                run_fe = simulate(base.updated({"plant": "fe"}), g, flux_map=fmap)
+                r = speed_ripple(run_fe.trace, window)
+                r_dq = speed_ripple(simulate(base, g).trace, window)
+                rows.append({"n_rpm": float(n), "skew_deg": float(skew), "inverter": inv,
+                             "status": run_fe.status, "pp_rpm": r["pp_rpm"],
+                             "f_peak_Hz": r["f_peak_Hz"],
+                             "f_cogging_Hz": cogging_per_turn * n / 60.0,
+                             "dq_pp_rpm": r_dq["pp_rpm"]})
+    return pd.DataFrame(rows)
+
+
+def torque_per_ampere(params: Parameters, fmap: FluxMap, n_points: int = 21) -> pd.DataFrame:
+    """Position-mean torque of the map at i_d = 0 for i_q from 0 to the
+    current limit (``n_points``), against Eq. 7's straight line
+    1.5 p psi_f i_q (N m) with the motor's psi_f; ``ratio`` = FE / Eq. 7."""
+    m = params.motor
+    iq = np.linspace(0.0, m.iq_max, n_points)
+    th = fmap.theta_e_deg
+    T = np.array([np.mean(forward(fmap, np.zeros_like(th), np.full_like(th, q), th)[2])
+                  for q in iq])
+    eq7 = 1.5 * m.p * m.psi_f * iq
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(iq > 0, T / np.where(eq7 == 0, 1.0, eq7), np.nan)
+    return pd.DataFrame({"iq_A": iq, "T_fe_Nm": T, "T_eq7_Nm": eq7, "ratio": ratio})
+
+
+def map_torque_ripple(params: Parameters, fmap: FluxMap, i_q: float | None = None,
+                      i_d: float = 0.0) -> dict[str, float]:
+    """The map's torque over one slot-ripple period at (``i_d``, ``i_q``) A
+    (default the rated current, Eq. 1): mean and peak-to-peak (N m) and the
+    ripple p-p / mean (%)."""
+    iq = rated_iq(params.motor) if i_q is None else float(i_q)
+    th = np.linspace(fmap.theta_e_deg[0], fmap.theta_e_deg[0] + fmap.period_deg, 241)
+    T = np.asarray(forward(fmap, np.full_like(th, i_d), np.full_like(th, iq), th)[2])
+    return {"i_q_A": iq, "T_mean_Nm": float(T.mean()), "T_pp_Nm": float(np.ptp(T)),
+            "ripple_pct": float(np.ptp(T) / abs(T.mean()) * 100)}
+
+
+def cogging_pp(fmap: FluxMap) -> float:
+    """Peak-to-peak torque of the map at zero current (N m): the cogging as
+    the kernel sees it."""
+    th = np.linspace(fmap.theta_e_deg[0], fmap.theta_e_deg[0] + fmap.period_deg, 241)
+    z = np.zeros_like(th)
+    return float(np.ptp(np.asarray(forward(fmap, z, z, th)[2])))
+
+
+def fe_in_loop_study(params: Parameters, fe: FEParams | None = None,
+                     skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> Mapping[str, object]:
+    """Everything the chapter shows, in one cached call: ``table5``
+    (:func:`table5_on_plants`), ``ranking`` (:func:`ranking_holds`),
+    ``ripple`` (:func:`low_speed_ripple`), ``torque_per_ampere`` and
+    ``torque_ripple`` / ``cogging_pp_Nm`` per FE plant."""
+    maps = plant_maps(params, fe, skew_deg)
+    t5 = table5_on_plants(params, fe, skew_deg)
+    return {
+        "table5": t5,
+        "ranking": ranking_holds(t5),
+        "ripple": low_speed_ripple(params, fe, skews_deg=(0.0, skew_deg)),
+        "torque_per_ampere": {k: torque_per_ampere(params, v) for k, v in maps.items()
+                              if v is not None},
+        "torque_ripple": {k: map_torque_ripple(params, v) for k, v in maps.items()
+                          if v is not None},
+        "cogging_pp_Nm": {k: cogging_pp(v) for k, v in maps.items() if v is not None},
+    }
