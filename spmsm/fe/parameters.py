@@ -137,6 +137,31 @@ class FEParams:
         Relative residual at which Newton's method stops: 1e-8.
     newton_maxit
         Most Newton iterations per solve: 40.
+    skew_deg
+        Rotor skew, deg mechanical: 0 (the paper states none).  Modelled
+        multi-slice 2-D: the rotor is cut axially into ``skew_slices``
+        slices of equal length, slice k (0 .. n-1) turned by
+        ((k + 0.5)/n - 0.5) x skew_deg from the rotor's mean position, each
+        slice solved in 2-D with the same phase currents, every output
+        (flux linkage, torque, EMF, cogging) the mean over the slices
+        (:mod:`spmsm.fe.skew`).  Each offset must be a whole rotor step.
+        With ``skew_deg = 0`` one slice is solved whatever ``skew_slices``.
+    skew_slices
+        Slices of the multi-slice skew model: 5.
+    map_n_id, map_n_iq, map_n_theta
+        Grid of the flux maps (``python -m spmsm fe-maps``,
+        :func:`spmsm.fe.maps.flux_maps`): 7 values of i_d, 13 of i_q, 24
+        rotor positions over 60 electrical degrees (2.5 deg elec steps, 12
+        per slot-ripple period of 30 deg elec).  The positions must be whole
+        rotor steps: ``band_steps / 3`` (the steps in 60 deg elec) must be a
+        multiple of ``map_n_theta``.
+    map_id_min, map_id_max
+        The grid's i_d range, in multiples of the drive's current limit
+        ``iq_max``: -1.0 to 0.5.  ``map_id_min`` must be at most -1 so that
+        the map covers field weakening to the current limit.
+    map_iq_max
+        The grid's i_q range is -map_iq_max .. +map_iq_max times ``iq_max``:
+        1.2; at least 1 so that the map covers the current limit.
     """
 
     Dso: float = 0.130
@@ -173,6 +198,14 @@ class FEParams:
     inductance_points: int = 5
     newton_tol: float = 1e-8
     newton_maxit: int = 40
+    skew_deg: float = 0.0
+    skew_slices: int = 5
+    map_n_id: int = 7
+    map_n_iq: int = 13
+    map_n_theta: int = 24
+    map_id_min: float = -1.0
+    map_id_max: float = 0.5
+    map_iq_max: float = 1.2
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -225,18 +258,41 @@ FE_DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "inductance_points": ("", "currents per axis of the Ld/Lq map"),
     "newton_tol": ("", "relative Newton residual"),
     "newton_maxit": ("", "most Newton iterations per solve"),
+    "skew_deg": ("deg", "rotor skew, mechanical (multi-slice 2-D)"),
+    "skew_slices": ("", "axial slices of the skew model"),
+    "map_n_id": ("", "flux-map grid: values of i_d"),
+    "map_n_iq": ("", "flux-map grid: values of i_q"),
+    "map_n_theta": ("", "flux-map grid: rotor positions over 60 deg elec"),
+    "map_id_min": ("x iq_max", "flux-map grid: lowest i_d (at most -1)"),
+    "map_id_max": ("x iq_max", "flux-map grid: highest i_d"),
+    "map_iq_max": ("x iq_max", "flux-map grid: i_q from -this to +this (at least 1)"),
 }
+
+MAP_AND_SKEW_NAMES: tuple[str, ...] = ("skew_deg", "skew_slices", "map_n_id", "map_n_iq",
+                                       "map_n_theta", "map_id_min", "map_id_max",
+                                       "map_iq_max")
+"""The names of the flux maps and the skew (issue 15)."""
+
+NOTEBOOK_NAMES: tuple[str, ...] = tuple(n for n in FE_NAMES if n not in MAP_AND_SKEW_NAMES)
+"""The FE names listed in the FE chapter's ``parameters`` cell
+(:func:`spmsm.report.notebooks.parameters_cell_source`).  The names of
+:data:`MAP_AND_SKEW_NAMES` are read from a notebook's namespace all the
+same (:func:`fe_from_namespace`); they join the cell with the chapter that
+shows them (then ``python -m spmsm book --sync-parameters``)."""
 
 _CHOICES = {"magnetisation": MAGNETISATIONS, "steel": STEELS, "layers": (1, 2),
             "sector_poles": (1, 2)}
 _INTEGERS = frozenset({"slots", "layers", "coil_pitch", "sector_poles", "band_steps",
-                       "load_positions", "inductance_points", "newton_maxit"})
+                       "load_positions", "inductance_points", "newton_maxit", "skew_slices",
+                       "map_n_id", "map_n_iq", "map_n_theta"})
 _OPTIONAL = frozenset({"mu_iron", "turns_per_phase"})
 _BOOLS = frozenset({"slotless"})
-_ANY_SIGN = frozenset({"T_winding"})
+_ANY_SIGN = frozenset({"T_winding", "skew_deg", "map_id_min"})
+_NON_NEGATIVE = frozenset({"skew_deg"})
 
 
 _RULES = ValueRules(choices=_CHOICES, positive=frozenset(FE_NAMES) - _ANY_SIGN,
+                    non_negative=_NON_NEGATIVE,
                     integers=_INTEGERS, optional=_OPTIONAL, bools=_BOOLS,
                     none_words=("none", "null", "~", ""), notes={"Br": "(remanence)"})
 """The rules of every FE name (:func:`spmsm.model.values.coerce` applies
@@ -285,6 +341,7 @@ def _rules(fe: FEParams, p: int) -> None:
     if fe.load_positions > round(K):
         raise ParameterError(f"parameter 'load_positions' must not exceed the sweep's "
                              f"{round(K)} rotor steps (got {fe.load_positions})")
+    _skew_and_map_rules(fe, p, step_deg)
     if fe.slotless:
         return
     if not fe.slot_depth > fe.slot_opening_depth + fe.tooth_tip_depth:
@@ -306,6 +363,47 @@ def _rules(fe: FEParams, p: int) -> None:
     if not fe.slot_opening < 2 * r_si * math.sin(half_pitch):
         raise ParameterError(f"parameter 'slot_opening' must be below the slot pitch at the "
                              f"bore ({2 * r_si * math.sin(half_pitch):g} m)")
+
+
+def skew_offsets_deg(skew_deg: float, slices: int) -> tuple[float, ...]:
+    """The slices' rotor offsets, deg mechanical: ((k + 0.5)/n - 0.5) x
+    ``skew_deg`` for k = 0 .. n-1 (evenly spaced, centred on the rotor's mean
+    position); ``(0.0,)`` without skew."""
+    if skew_deg == 0:
+        return (0.0,)
+    return tuple(((k + 0.5) / slices - 0.5) * skew_deg for k in range(slices))
+
+
+def _skew_and_map_rules(fe: FEParams, p: int, step_deg: float) -> None:
+    """Rules of the skew and of the flux-map grid (``step_deg``: one rotor
+    step, deg mechanical)."""
+    for k, off in enumerate(skew_offsets_deg(fe.skew_deg, fe.skew_slices)):
+        n = off / step_deg
+        if abs(n - round(n)) > 1e-6:
+            raise ParameterError(
+                f"parameter 'skew_deg' must put each of the {fe.skew_slices} slice offsets "
+                f"((k + 0.5)/skew_slices - 0.5) x skew_deg on a whole rotor step "
+                f"({step_deg:g} deg): slice {k} is at {off:g} deg (got {fe.skew_deg:g})")
+    if not fe.skew_deg <= 180.0 / p:
+        raise ParameterError(f"parameter 'skew_deg' must be at most one pole pitch "
+                             f"({180.0 / p:g} deg mech) (got {fe.skew_deg:g})")
+    for name in ("map_n_id", "map_n_iq"):
+        if getattr(fe, name) < 2:
+            raise ParameterError(f"parameter '{name}' must be at least 2 (a grid to "
+                                 f"interpolate in) (got {getattr(fe, name)})")
+    steps_60 = fe.band_steps // 3                 # rotor steps in 60 deg electrical
+    if steps_60 % fe.map_n_theta:
+        raise ParameterError(f"parameter 'map_n_theta' must divide the {steps_60} rotor steps "
+                             f"of 60 electrical degrees (band_steps / 3) (got "
+                             f"{fe.map_n_theta})")
+    if not fe.map_id_min <= -1:
+        raise ParameterError(f"parameter 'map_id_min' must be at most -1 (x iq_max): the map "
+                             f"must cover i_d down to -iq_max, the current limit (got "
+                             f"{fe.map_id_min:g})")
+    if not fe.map_iq_max >= 1:
+        raise ParameterError(f"parameter 'map_iq_max' must be at least 1 (x iq_max): the map "
+                             f"must cover i_q to +-iq_max, the current limit (got "
+                             f"{fe.map_iq_max:g})")
 
 
 def split_flat(values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

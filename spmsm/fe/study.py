@@ -10,6 +10,14 @@ with phi from the no-load flux linkage of phase a, so that
 psi_a = psi_f cos(theta_e) + harmonics.  Phase and dq values are related
 by the project's one amplitude-invariant Park transform
 (:mod:`spmsm.model.frames`: T = 1.5 p psi_f i_q, Eq. 7).
+
+Skew (``skew_deg`` > 0, :mod:`spmsm.fe.skew`): every no-load and load
+quantity (flux linkages, back-EMF, cogging, rated-load torque, the Ld/Lq
+map) is the mean over the slices.  The turns are calibrated on the
+unskewed rotor (a winding property: with the same turns, skew lowers the
+EMF fundamental by its skew factor), so with skew the reported ``psi_f_Wb``
+is the skewed machine's.  The virtual-work check, the energy split and the
+field plots are of the middle (unturned) slice's rotor position.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from spmsm.fe import post
+from spmsm.fe import skew as skewmod
 from spmsm.fe.mesh import REGIONS
 from spmsm.fe.parameters import FEParams
 from spmsm.fe.solver import Problem, Solution, build_problem, element_b, solve
@@ -83,7 +92,10 @@ def period_of_phase_a(pb: Problem, psi: np.ndarray) -> np.ndarray:
 class NoLoad:
     """No-load sweep.  ``k`` (K,) steps; ``torque`` (K,) N m; ``psi_per_turn``
     (K, 3) Wb per series turn; ``iterations`` (K,); ``residual`` (K,);
-    ``first`` the solution at k = 0 (for the field plots)."""
+    ``first`` the solution at k = 0 (for the field plots).  With skew,
+    ``torque`` and ``psi_per_turn`` are the means over the slices and
+    ``psi_per_turn_unskewed`` (K, 3) the unskewed rotor's (the calibration's);
+    without, both are the same array."""
 
     k: np.ndarray
     torque: np.ndarray
@@ -92,24 +104,39 @@ class NoLoad:
     residual: np.ndarray
     first: Solution
     seconds: float
+    psi_per_turn_unskewed: np.ndarray | None = None
 
 
 def no_load_sweep(pb: Problem, progress: Callable[[str], None] | None = None) -> NoLoad:
-    """Solve every rotor step of the sweep at no load (warm starts)."""
+    """Solve every rotor step of the sweep at no load (warm starts).
+
+    With skew, the steps are extended by the slices' offsets (o_min ..
+    o_max) and slice k's value at step j is the unskewed value at j + o_k:
+    at no load a slice *is* the unskewed machine turned by its offset, so
+    the means over the slices come from the one sweep, without a solve per
+    slice."""
     t0 = time.perf_counter()
     K = sweep_steps(pb)
+    offs = skewmod.offset_steps(pb)
+    lo, hi = min(offs), max(offs)
     T, psi, its, res = [], [], [], []
     sol, first = None, None
-    for k in range(K):
+    for k in range(lo, K + hi):
         sol = solve(pb, k, A0=None if sol is None else sol.A)
-        first = first or sol
+        if k == 0:
+            first = sol
         T.append(post.arkkio_torque(pb, sol))
         psi.append(post.flux_linkage(pb, sol, 1.0))
         its.append(sol.iterations), res.append(sol.residual)
-        if progress and (k + 1) % 20 == 0:
-            progress(f"no-load sweep {k + 1}/{K}")
-    return NoLoad(np.arange(K), np.array(T), np.array(psi), np.array(its), np.array(res),
-                  first, time.perf_counter() - t0)
+        if progress and (k - lo + 1) % 20 == 0:
+            progress(f"no-load sweep {k - lo + 1}/{K + hi - lo}")
+    T, psi = np.array(T), np.array(psi)
+    base = np.arange(K) - lo                        # index of step j in the extended sweep
+    T_sk = np.mean([T[base + o] for o in offs], axis=0)
+    psi_sk = np.mean([psi[base + o] for o in offs], axis=0)
+    psi_0 = psi[base]
+    return NoLoad(np.arange(K), T_sk, psi_sk, np.array(its), np.array(res), first,
+                  time.perf_counter() - t0, psi_0)
 
 
 @dataclass
@@ -125,8 +152,10 @@ class Calibration:
 
 def calibrate(pb: Problem, nl: NoLoad, psi_f: float, turns: float | None) -> Calibration:
     """The one calibration: turns = psi_f / (fundamental of psi_a per
-    turn), unless ``turns`` is given (flux linkage is proportional to turns)."""
-    per = period_of_phase_a(pb, nl.psi_per_turn)
+    turn), unless ``turns`` is given (flux linkage is proportional to turns).
+    On the unskewed rotor's flux linkage (see the module text)."""
+    unskewed = nl.psi_per_turn if nl.psi_per_turn_unskewed is None else nl.psi_per_turn_unskewed
+    per = period_of_phase_a(pb, unskewed)
     theta = np.arange(len(per)) * pb.step
     c = post.harmonic(theta, per, pb.p)
     psi1 = abs(c)                        # psi_a ~ psi1 cos(p theta + arg c)
@@ -179,17 +208,23 @@ def cogging(pb: Problem, nl: NoLoad, T_rated: float) -> dict:
             "sweep_torque_Nm": nl.torque, "sweep_angle_mech_deg": np.degrees(nl.k * pb.step)}
 
 
-def rated_load(pb: Problem, cal: Calibration, iq: float, A0: np.ndarray | None) -> dict:
+def rated_load(pb: Problem, cal: Calibration, iq: float,
+               A0: np.ndarray | list[np.ndarray] | None) -> dict:
     """Torque with i_d = 0, i_q = ``iq`` (currents turning with the rotor)
-    at ``load_positions`` positions over the sweep: mean, ripple."""
+    at ``load_positions`` positions over the sweep: mean, ripple.  ``A0``
+    a start for the first position (one, or one per skew slice)."""
     K = sweep_steps(pb)
     n = pb.fe.load_positions
     ks = np.unique(np.round(np.linspace(0, K, n, endpoint=False)).astype(int))
-    T, sol = [], None
+    T, sols = [], None
     for k in ks:
         i_abc = phase_currents(0.0, iq, theta_e(pb, cal, k))
-        sol = solve(pb, int(k), i_abc, cal.turns, A0=A0 if sol is None else sol.A)
-        T.append(post.arkkio_torque(pb, sol))
+        if sols is not None:
+            starts = [s.A for s in sols]
+        else:
+            starts = A0 if isinstance(A0, list) else [A0] * len(skewmod.offset_steps(pb))
+        sols = skewmod.solve_slices(pb, int(k), i_abc, cal.turns, starts)
+        T.append(skewmod.torque(pb, sols))
     T = np.array(T)
     mean = float(T.mean())
     return {"angle_mech_deg": np.degrees(ks * pb.step), "torque_Nm": T, "mean_Nm": mean,
@@ -209,15 +244,22 @@ def virtual_work_check(pb: Problem, cal: Calibration, iq: float, k: int = 10) ->
             "difference_pct": 100 * abs(T_a - T_v) / abs(T_v)}
 
 
-def frozen_inductances(pb: Problem, cal: Calibration, op: Solution, k: int) -> tuple[float,
-                                                                                    float]:
+def frozen_inductances(pb: Problem, cal: Calibration, op: Solution | list[Solution], k: int
+                       ) -> tuple[float, float]:
     """Ld, Lq, H, by frozen permeability: the reluctivities of the
-    operating point ``op``, magnets off, 1 A on d and then on q."""
+    operating point ``op``, magnets off, 1 A on d and then on q.  ``op`` a
+    list (one solution per skew slice): each slice frozen at its own
+    reluctivities, the flux linkages averaged over the slices."""
     out = []
     th = theta_e(pb, cal, k)
+    ops = op if isinstance(op, list) else [op]
+    offs = skewmod.offset_steps(pb) if isinstance(op, list) else (0,)
     for d, q in ((1.0, 0.0), (0.0, 1.0)):
-        s = solve(pb, k, phase_currents(d, q, th), cal.turns, magnets=0.0, frozen_nu=op.nu)
-        psi_d, psi_q = dq_flux(post.flux_linkage(pb, s, cal.turns), th)
+        i_abc = phase_currents(d, q, th)
+        psi = np.mean([post.flux_linkage(pb, solve(pb, k + o, i_abc, cal.turns, magnets=0.0,
+                                                   frozen_nu=s.nu), cal.turns)
+                       for o, s in zip(offs, ops)], axis=0)
+        psi_d, psi_q = dq_flux(psi, th)
         out.append(psi_d if d else psi_q)
     return out[0], out[1]
 
@@ -247,22 +289,23 @@ def inductance_map(pb: Problem, cal: Calibration, i_rated: float, k: int = 0) ->
     permeability at each operating point.  Rows as dicts."""
     th = theta_e(pb, cal, k)
     currents = np.linspace(0, 2 * i_rated, pb.fe.inductance_points)
-    s0 = solve(pb, k, (0, 0, 0), cal.turns)
-    psi_d0, psi_q0 = dq_flux(post.flux_linkage(pb, s0, cal.turns), th)
+    s0 = skewmod.solve_slices(pb, k, (0, 0, 0), cal.turns)
+    psi_d0, psi_q0 = dq_flux(skewmod.flux_linkage(pb, s0, cal.turns), th)
     rows = []
     for axis in ("d", "q"):
         prev = s0
         for i in currents:
             d, q = (i, 0.0) if axis == "d" else (0.0, i)
-            s = solve(pb, k, phase_currents(d, q, th), cal.turns, A0=prev.A) if i else s0
+            s = skewmod.solve_slices(pb, k, phase_currents(d, q, th), cal.turns,
+                                     [a.A for a in prev]) if i else s0
             prev = s
-            psi_d, psi_q = dq_flux(post.flux_linkage(pb, s, cal.turns), th)
+            psi_d, psi_q = dq_flux(skewmod.flux_linkage(pb, s, cal.turns), th)
             Ld_fp, Lq_fp = frozen_inductances(pb, cal, s, k)
             app = ((psi_d - psi_d0) / i if axis == "d" else (psi_q - psi_q0) / i) if i \
                 else math.nan
             rows.append({"axis": axis, "i_A": float(i), "psi_d_Wb": psi_d, "psi_q_Wb": psi_q,
                          "Ld_H": Ld_fp, "Lq_H": Lq_fp, "L_apparent_H": app,
-                         "iterations": s.iterations})
+                         "iterations": max(a.iterations for a in s)})
     return {"rows": rows, "psi_d0": psi_d0, "psi_q0": psi_q0}
 
 
@@ -314,11 +357,17 @@ def run_fe(params: Parameters, fe: FEParams, progress: Callable[[str], None] | N
     t_ind = time.perf_counter() - t1
     if progress:
         progress("inductance map done")
-    s_rated = solve(pb, 0, phase_currents(0.0, i_rated, theta_e(pb, cal, 0)), cal.turns)
-    Ld_r, Lq_r = frozen_inductances(pb, cal, s_rated, 0)
-    Ld_0, Lq_0 = frozen_inductances(pb, cal, nl.first, 0)
+    slices_rated = skewmod.solve_slices(pb, 0, phase_currents(0.0, i_rated, theta_e(pb, cal, 0)),
+                                        cal.turns)
+    skewed = len(slices_rated) > 1
+    # the unskewed rotor at its mean position (the energy split's operating point)
+    s_rated = solve(pb, 0, phase_currents(0.0, i_rated, theta_e(pb, cal, 0)), cal.turns,
+                    A0=slices_rated[len(slices_rated) // 2].A) if skewed else slices_rated[0]
+    Ld_r, Lq_r = frozen_inductances(pb, cal, slices_rated, 0)
+    Ld_0, Lq_0 = frozen_inductances(pb, cal, skewmod.solve_slices(pb, 0) if skewed
+                                    else [nl.first], 0)
     t2 = time.perf_counter()
-    load = rated_load(pb, cal, i_rated, s_rated.A)
+    load = rated_load(pb, cal, i_rated, [s.A for s in slices_rated])
     t_load = time.perf_counter() - t2
     vw = virtual_work_check(pb, cal, i_rated)
     energy = energy_split(pb, cal, s_rated, 0)
@@ -347,8 +396,10 @@ def run_fe(params: Parameters, fe: FEParams, progress: Callable[[str], None] | N
         "newton_iterations_mean": float(nl.iterations.mean()),
         "newton_residual_max": float(nl.residual.max()),
         "sweep_positions": len(nl.k), "step_deg": math.degrees(pb.step),
+        "skew_deg": fe.skew_deg, "skew_slices_solved": len(skewmod.offset_steps(pb)),
     }
-    inputs = {**asdict(fe), "p": motor.p, "turns_per_phase": cal.turns,
+    inputs = {**asdict(fe), "p": motor.p,
+              "skew_offsets_deg": [float(o) for o in skewmod.offsets_deg(pb)], "turns_per_phase": cal.turns,
               "turns_calibrated": fe.turns_per_phase is None, "psi_f_target_Wb": motor.psi_f,
               "n_N_rpm": motor.n_N}
     timing = {"mesh_s": t_mesh, "no_load_sweep_s": nl.seconds, "inductance_map_s": t_ind,

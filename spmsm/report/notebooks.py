@@ -71,7 +71,7 @@ PARAMETERS_TAG = "parameters"
 
 FE_NOTEBOOKS = ("fe_check",)
 """Chapters whose parameters cell also holds the finite-element model's names
-(:data:`spmsm.fe.parameters.FE_NAMES`)."""
+(:data:`spmsm.fe.parameters.NOTEBOOK_NAMES`)."""
 
 BUDGET_NOTEBOOKS = ("07_beyond", "07b_optimum", "07c_robustness", "intro")
 """Chapters whose parameters cell also holds :data:`BUDGET_NAME`: their
@@ -111,7 +111,7 @@ def parameters_cell_source(notebook: str | None = None) -> str:
     if notebook in FE_NOTEBOOKS:
         from spmsm.fe import parameters as fepar
         lines.append("# Finite-element model: geometry, materials, winding, mesh (spmsm.fe)")
-        for name in fepar.FE_NAMES:
+        for name in fepar.NOTEBOOK_NAMES:
             lines.append(_parameter_line(name, fepar.FE_DEFAULTS[name],
                                          *fepar.FE_DESCRIPTIONS[name]))
     if notebook in BUDGET_NOTEBOOKS:
