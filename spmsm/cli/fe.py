@@ -1,5 +1,7 @@
-"""Command ``fe``: the open finite-element check of the motor (Sections
-2.2-2.3 of the paper), and its timing with ``--bench``.
+"""Commands ``fe``: the open finite-element check of the motor (Sections
+2.2-2.3 of the paper), and its timing with ``--bench``; ``fe-maps``: the
+flux maps psi_d, psi_q, T over i_d x i_q x rotor position
+(:mod:`spmsm.fe.maps`), and their timing with ``--bench``.
 
 Only the parser is built at import (``python -m spmsm --help`` stays fast):
 the FE model, numpy and pandas are imported by the command when it runs.
@@ -88,8 +90,41 @@ def bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fe_maps(args: argparse.Namespace) -> int:
+    """Compute the flux maps and write ``flux_map.csv`` and ``fe_maps.json``
+    to ``--out`` (both or neither); with ``--bench`` print the step times as
+    JSON (and write the files too when ``--out`` is given)."""
+    from spmsm.cli.common import output_path, to_json, whole_number
+    if not args.out and not args.bench:
+        raise UsageError("option '--out' is required (or --bench)")
+    out = output_path(args.out, kind="dir") if args.out else None
+    workers = whole_number(args.workers, "--workers", 1) if args.workers is not None else None
+    params, fe = fe_inputs(args)
+    fe.check_maps(params.motor.p)                 # the grid's rules, before anything is meshed
+    from spmsm.fe.maps import flux_maps, write_maps
+    progress = (lambda m: print(m, file=sys.stderr, flush=True)) if args.progress else None
+    t = time.perf_counter()
+    data = flux_maps(params, fe, workers=workers, progress=progress)
+    if out is not None:
+        try:
+            write_maps(data, out)
+        except OSError as exc:
+            raise UsageError(f"cannot write '{out}' ({exc.strerror or exc})") from None
+    if args.bench:
+        print(to_json({**{k: round(v, 2) for k, v in data.timing.items()},
+                       "grid": list(data.grid.shape), "solves": data.solver["solves"],
+                       "newton_iterations_mean": round(data.solver["newton_iterations_mean"], 2),
+                       "workers": data.solver["workers"], "nodes": data.solver["nodes"],
+                       "slices": data.skew["slices_solved"],
+                       "wall_s": round(time.perf_counter() - t, 2)}))
+    if out is not None:
+        print(f"wrote flux_map.csv, fe_maps.json to {out}", file=sys.stderr if args.bench
+              else sys.stdout)
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``fe``."""
+    """Add ``fe`` and ``fe-maps``."""
     p = sub.add_parser("fe", help="open finite-element check: psi_f, Ld, Lq, back-EMF, cogging")
     add_params_args(p, help="YAML file of motor and FE parameter names and values "
                             "(the rest keep the paper's and the model's defaults)")
@@ -97,3 +132,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--progress", action="store_true", help="progress lines on stderr")
     p.add_argument("--bench", action="store_true", help="print the times of the steps as JSON")
     p.set_defaults(func=cmd_fe)
+
+    m = sub.add_parser(
+        "fe-maps",
+        help="finite-element flux maps psi_d, psi_q, T over i_d x i_q x rotor position",
+        description="Flux maps of the FE motor (the model of 'fe': same mesh, band, Newton "
+                    "solver and turns calibration) on the grid of the FE names map_n_id "
+                    "(default 7 values, i_d from map_id_min=-1 to map_id_max=0.5 x iq_max), "
+                    "map_n_iq (13, i_q from -1.2 to 1.2 x iq_max, map_iq_max) and "
+                    "map_n_theta (24 rotor positions over 60 deg electrical); skew by "
+                    "skew_deg and skew_slices.  Writes flux_map.csv (id_A, iq_A, "
+                    "theta_e_deg, psi_d_Wb, psi_q_Wb, T_Nm; id-major, then iq, then theta) "
+                    "and fe_maps.json (grid, turns, skew, inputs, times).  The default grid "
+                    "takes about a minute on two cores.")
+    add_params_args(m, help="YAML file of motor and FE parameter names and values "
+                            "(the rest keep the paper's and the model's defaults)")
+    m.add_argument("--out", metavar="DIR", help="folder for flux_map.csv and fe_maps.json")
+    m.add_argument("--workers", default=None, metavar="N",
+                   help="processes for the i_d rows (default: all cores; the result does "
+                        "not depend on it)")
+    m.add_argument("--progress", action="store_true", help="progress lines on stderr")
+    m.add_argument("--bench", action="store_true", help="print the times of the steps as JSON")
+    m.set_defaults(func=cmd_fe_maps)

@@ -216,6 +216,12 @@ class FEParams:
         one-line :class:`ParameterError` naming the broken rule."""
         _rules(self, p)
 
+    def check_maps(self, p: int) -> None:
+        """The rules of the flux-map grid (``map_*``), checked by
+        :func:`spmsm.fe.maps.flux_maps` and ``fe-maps`` only, so that the
+        other studies may use any ``band_steps``; :meth:`check` first."""
+        _map_rules(self, p)
+
     def updated(self, **values: Any) -> "FEParams":
         return replace(self, **values)
 
@@ -341,7 +347,7 @@ def _rules(fe: FEParams, p: int) -> None:
     if fe.load_positions > round(K):
         raise ParameterError(f"parameter 'load_positions' must not exceed the sweep's "
                              f"{round(K)} rotor steps (got {fe.load_positions})")
-    _skew_and_map_rules(fe, p, step_deg)
+    _skew_rules(fe, p, step_deg)
     if fe.slotless:
         return
     if not fe.slot_depth > fe.slot_opening_depth + fe.tooth_tip_depth:
@@ -374,9 +380,8 @@ def skew_offsets_deg(skew_deg: float, slices: int) -> tuple[float, ...]:
     return tuple(((k + 0.5) / slices - 0.5) * skew_deg for k in range(slices))
 
 
-def _skew_and_map_rules(fe: FEParams, p: int, step_deg: float) -> None:
-    """Rules of the skew and of the flux-map grid (``step_deg``: one rotor
-    step, deg mechanical)."""
+def _skew_rules(fe: FEParams, p: int, step_deg: float) -> None:
+    """Rules of the skew (``step_deg``: one rotor step, deg mechanical)."""
     for k, off in enumerate(skew_offsets_deg(fe.skew_deg, fe.skew_slices)):
         n = off / step_deg
         if abs(n - round(n)) > 1e-6:
@@ -387,6 +392,10 @@ def _skew_and_map_rules(fe: FEParams, p: int, step_deg: float) -> None:
     if not fe.skew_deg <= 180.0 / p:
         raise ParameterError(f"parameter 'skew_deg' must be at most one pole pitch "
                              f"({180.0 / p:g} deg mech) (got {fe.skew_deg:g})")
+
+
+def _map_rules(fe: FEParams, p: int) -> None:
+    """Rules of the flux-map grid (see :meth:`FEParams.check_maps`)."""
     for name in ("map_n_id", "map_n_iq"):
         if getattr(fe, name) < 2:
             raise ParameterError(f"parameter '{name}' must be at least 2 (a grid to "

@@ -286,6 +286,7 @@ STUDIES: dict[str, tuple[str, str]] = {
        for name in ("delay_sweep", "preset_margins", "preset_runs", "ship_table",
                     "free_fall_options")},
     "fe_sensitivity": ("spmsm.fe.study", "sensitivity"),
+    "flux_maps": ("spmsm.fe.maps", "flux_maps"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``
 of ``STUDIES[NAME]``, :func:`cached` (see that function for its arguments and
