@@ -58,3 +58,22 @@ def run_cli(*args: str, cwd: str | os.PathLike | None = None) -> CliResult:
 def cli():
     """:func:`run_cli` as a fixture."""
     return run_cli
+
+
+REDUCED_MAP = {"band_steps": 120, "mesh_scale": 2.0, "map_n_id": 4, "map_n_iq": 5,
+               "map_n_theta": 8}
+"""The flux maps' reduced test grid: rotor steps of 0.75 deg (band_steps 120),
+elements twice the default's, i_d in {-1, -0.5, 0, 0.5} x iq_max, i_q in
+{-1.2, -0.6, 0, 0.6, 1.2} x iq_max, 8 positions over 60 deg electrical
+(7.5 deg elec apart): 160 solves of a 930-unknown model."""
+
+
+@pytest.fixture(scope="session")
+def fe_maps_reduced():
+    """The paper's motor's flux maps on :data:`REDUCED_MAP`, through the
+    book's cache (``spmsm.studies.cache.flux_maps``): about 5 s the first
+    time (mesh, no-load sweep and calibration, 160 solves), a load after."""
+    from spmsm.fe.parameters import FEParams
+    from spmsm.model.parameters import PAPER
+    from spmsm.studies import cache
+    return cache.flux_maps(PAPER, FEParams(**REDUCED_MAP), workers=1)

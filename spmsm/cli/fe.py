@@ -139,7 +139,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Flux maps of the FE motor (the model of 'fe': same mesh, band, Newton "
                     "solver and turns calibration) on the grid of the FE names map_n_id "
                     "(default 7 values, i_d from map_id_min=-1 to map_id_max=0.5 x iq_max), "
-                    "map_n_iq (13, i_q from -1.2 to 1.2 x iq_max, map_iq_max) and "
+                    "map_n_iq (9, i_q from -1.2 to 1.2 x iq_max, map_iq_max) and "
                     "map_n_theta (24 rotor positions over 60 deg electrical); skew by "
                     "skew_deg and skew_slices.  Writes flux_map.csv (id_A, iq_A, "
                     "theta_e_deg, psi_d_Wb, psi_q_Wb, T_Nm; id-major, then iq, then theta) "

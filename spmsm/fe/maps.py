@@ -9,8 +9,8 @@ The grid (:class:`MapGrid`, FE names ``map_*`` of
   ``map_id_max`` x iq_max (default 7, -iq_max .. +0.5 iq_max, steps of
   0.25 iq_max, i_d = 0 among them);
 * i_q: ``map_n_iq`` values evenly from -``map_iq_max`` x iq_max to
-  +``map_iq_max`` x iq_max (default 13, -1.2 .. 1.2 iq_max, steps of
-  0.2 iq_max, i_q = 0 among them);
+  +``map_iq_max`` x iq_max (default 9, -1.2 .. 1.2 iq_max, steps of
+  0.3 iq_max, i_q = 0 among them);
 * theta_e: ``map_n_theta`` positions of the rotor's d axis (electrical)
   evenly over [0, 60) deg, the end left out: 60 deg elec is the period of
   every dq quantity of a symmetric three-phase winding (its 6k-th

@@ -150,7 +150,7 @@ class FEParams:
         Slices of the multi-slice skew model: 5.
     map_n_id, map_n_iq, map_n_theta
         Grid of the flux maps (``python -m spmsm fe-maps``,
-        :func:`spmsm.fe.maps.flux_maps`): 7 values of i_d, 13 of i_q, 24
+        :func:`spmsm.fe.maps.flux_maps`): 7 values of i_d, 9 of i_q, 24
         rotor positions over 60 electrical degrees (2.5 deg elec steps, 12
         per slot-ripple period of 30 deg elec).  The positions must be whole
         rotor steps: ``band_steps / 3`` (the steps in 60 deg elec) must be a
@@ -201,7 +201,7 @@ class FEParams:
     skew_deg: float = 0.0
     skew_slices: int = 5
     map_n_id: int = 7
-    map_n_iq: int = 13
+    map_n_iq: int = 9
     map_n_theta: int = 24
     map_id_min: float = -1.0
     map_id_max: float = 0.5
