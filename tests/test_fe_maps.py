@@ -3,7 +3,8 @@
 The maps are checked on the reduced grid of the session fixture
 ``fe_maps_reduced`` (tests/conftest.py, :data:`conftest.REDUCED_MAP`: 0.75 deg
 rotor steps, elements twice the default's, 4 x 5 currents x 8 positions; about
-5 s once, then a load from the cache).  Each tolerance is just above what is
+5 s once, then a load from the cache), and the skew on tiny grids; about 13 s
+in all when cold.  Each tolerance is just above what is
 achieved there; the achieved value is in the comment.  The maps are
 position-averaged (``.mean(axis=2)``) where a check holds in the mean only.
 """
@@ -170,6 +171,31 @@ def test_skew_lowers_cogging_by_the_slices_factor():
     k = 7
     sols = skew.solve_slices(pb, k)
     assert abs(skew.torque(pb, sols) - nl.torque[k]) < 1e-6
+
+
+def test_skewed_map_solves_the_slices_under_load():
+    """The skewed map's own path (each point 5 slices solved with the currents
+    on, not shifted): with 15 deg of skew the no-load psi_d is the 5-slice
+    factor of the fundamental (0.98906, 2 cycles per revolution) times psi_f
+    (achieved -1.8e-4 relative: 5 positions alias the slot harmonics into the
+    mean), the mean torque is still Eq. 7 of the mean (achieved 0.13 % of the
+    largest) and psi_q odd in i_q (2e-11 Wb).  A 4 x 3 x 5 grid on 1.5 deg
+    steps and elements twice the default's, 300 solves: 6 s."""
+    fe = FEParams(band_steps=60, load_positions=4, mesh_scale=2.0, map_n_id=4, map_n_iq=3,
+                  map_n_theta=5, skew_deg=15.0)
+    m = flux_maps(PAPER, fe, workers=1)
+    assert m.skew["slice_offsets_deg"] == [-6.0, -3.0, 0.0, 3.0, 6.0]
+    g = m.grid
+    i0, j0 = list(g.i_d).index(0.0), list(g.i_q).index(0.0)
+    k_sk = skew.skew_factor_slices(PAPER.motor.p, math.radians(15.0), 5)
+    assert 1 - k_sk > 0.01                                   # the check can tell skew apart
+    assert abs(m.psi_d[i0, j0].mean() / (k_sk * PAPER.motor.psi_f) - 1) < 3e-4
+    ID, IQ = np.meshgrid(g.i_d, g.i_q, indexing="ij")
+    T_eq7 = 1.5 * PAPER.motor.p * (m.psi_d * IQ[..., None] - m.psi_q * ID[..., None]).mean(2)
+    T_mean = m.torque.mean(2)
+    assert np.abs(T_mean - T_eq7).max() < 0.002 * np.abs(T_mean).max()
+    pq = m.psi_q.mean(2)
+    assert np.abs(pq + pq[:, ::-1]).max() < 1e-8 * np.abs(pq).max()
 
 
 # -- the command line ------------------------------------------------------------------
