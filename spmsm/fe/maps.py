@@ -32,13 +32,15 @@ torque differs from it at each position by dW'/dtheta (cogging and
 ripple), and equals it in the mean over a period.
 
 Solutions are reused: the mesh, its element matrices and the no-load sweep
-(the calibration) once; each i_d row is a chain of warm starts, the first
-position of each i_q from the previous i_q's, the others from the bilinear
+(the calibration) once; each i_d row is two chains of warm starts, from
+i_q = 0 upwards and from just below it downwards; the first position of
+each i_q starts from the previous i_q's, the others from the bilinear
 predictor A(i_q', theta) + A(i_q, theta') - A(i_q', theta') of the three
 neighbours solved before (i_q' the previous current, theta' the previous
-position), which saves about one Newton iteration in five; rows run in
-parallel processes (``workers``), each from a fresh preconditioner, so the
-result does not depend on how the rows are spread.
+position), which saves about one Newton iteration in five.  The chains run
+in parallel processes (``workers``; forked, so the problem is not pickled),
+each from a fresh preconditioner, so the result does not depend on how
+they are spread.
 
 :func:`flux_maps` returns a :class:`FluxMapData`; :func:`write_maps` writes
 ``flux_map.csv`` (columns :data:`COLUMNS`, one row per grid point, sorted
@@ -173,18 +175,29 @@ _SHARED: dict = {}
 worker processes (inherited by fork, not pickled)."""
 
 
-def _row(a: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, list[int], float]:
-    """Solve the i_d row ``a``: (a, psi_d, psi_q, T (n_iq, n_theta),
-    Newton iterations, largest residual)."""
+def _chains(grid: MapGrid) -> list[tuple[int, tuple[int, ...]]]:
+    """The tasks: for each i_d row ``a`` two chains of i_q indices, from the
+    smallest i_q >= 0 upwards and from the one below it downwards, so that
+    each chain starts near no load and the tasks balance on the workers."""
+    n_iq = len(grid.i_q)
+    mid = int(np.searchsorted(grid.i_q, 0.0))
+    halves = [tuple(range(mid, n_iq)), tuple(range(mid - 1, -1, -1))]
+    return [(a, h) for a in range(len(grid.i_d)) for h in halves if h]
+
+
+def _chain(task: tuple[int, tuple[int, ...]]) -> tuple:
+    """Solve one chain (i_d row ``a``, i_q indices ``js``): (a, js, psi_d,
+    psi_q, T (len(js), n_theta), Newton iterations, largest residual)."""
+    a, js = task
     pb, cal, grid = _SHARED["pb"], _SHARED["cal"], _SHARED["grid"]
-    pb.__dict__["_lu"] = None                      # fresh preconditioner: row results alone
+    pb.__dict__["_lu"] = None                      # fresh preconditioner: chain results alone
     n_s = len(skewmod.offset_steps(pb))
-    n_iq, n_th = len(grid.i_q), len(grid.k)
-    psi_d, psi_q, T = (np.empty((n_iq, n_th)) for _ in range(3))
+    n_th = len(grid.k)
+    psi_d, psi_q, T = (np.empty((len(js), n_th)) for _ in range(3))
     its, res = [], 0.0
     i_d = float(grid.i_d[a])
     prev = None                                    # [theta][slice] potentials of the last i_q
-    for b, i_q in enumerate(grid.i_q):
+    for b, i_q in enumerate(grid.i_q[list(js)]):
         row: list[list[np.ndarray]] = []
         for j, k in enumerate(grid.k):
             th = theta_e(pb, cal, int(k))
@@ -202,15 +215,15 @@ def _row(a: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, list[int], fl
             res = max(res, max(s.residual for s in sols))
             row.append([s.A for s in sols])
         prev = row
-    return a, psi_d, psi_q, T, its, res
+    return a, js, psi_d, psi_q, T, its, res
 
 
-def _workers(workers: int | None, rows: int) -> int:
+def _workers(workers: int | None, tasks: int) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     n = (cores or 1) if workers is None else workers
     if n < 1:
         raise ParameterError(f"option 'workers' must be at least 1 (got {workers})")
-    return max(1, min(n, rows))
+    return max(1, min(n, tasks))
 
 
 def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
@@ -225,7 +238,7 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     motor = params.motor
     fe.check(motor.p)
     fe.check_maps(motor.p)
-    n_workers = _workers(workers, fe.map_n_id)
+    n_workers = _workers(workers, 2 * fe.map_n_id)
     t0 = time.perf_counter()
     pb = build_problem(fe, motor.p)
     t_mesh = time.perf_counter() - t0
@@ -242,21 +255,22 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     its: list[int] = []
     res = 0.0
     _SHARED.update(pb=pb, cal=cal, grid=grid)
+    tasks = _chains(grid)
     t1 = time.perf_counter()
     try:
         if n_workers == 1:
-            results = map(_row, range(shape[0]))
+            results = map(_chain, tasks)
         else:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
             pool = ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context("fork"))
-            results = pool.map(_row, range(shape[0]))
-        for done, (a, pd_, pq_, T_, it_, r_) in enumerate(results, 1):
-            psi_d[a], psi_q[a], T[a] = pd_, pq_, T_
+            results = pool.map(_chain, tasks)
+        for done, (a, js, pd_, pq_, T_, it_, r_) in enumerate(results, 1):
+            psi_d[a, list(js)], psi_q[a, list(js)], T[a, list(js)] = pd_, pq_, T_
             its.extend(it_)
             res = max(res, r_)
             if progress:
-                progress(f"flux map: i_d row {done}/{shape[0]}")
+                progress(f"flux map: chain {done}/{len(tasks)} (i_d row {a + 1})")
     finally:
         _SHARED.clear()
         if n_workers > 1:
