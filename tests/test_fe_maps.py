@@ -229,6 +229,27 @@ def test_fe_maps_command_writes_the_contract(tmp_path, cli):
     assert np.allclose(rows, one.table(), rtol=1e-9, atol=1e-12)
 
 
+def test_write_maps_is_all_or_nothing(fe_maps_reduced, tmp_path, monkeypatch):
+    """A failure while writing (here: the JSON) leaves neither file and no
+    temporary folder; a second write replaces both.  No solve: the fixture's."""
+    from spmsm.fe import maps
+
+    def fail(value):
+        raise OSError("disk full")
+
+    out = tmp_path / "maps"
+    monkeypatch.setattr(maps, "_json_ready", fail)
+    with pytest.raises(OSError):
+        maps.write_maps(fe_maps_reduced, out)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    maps.write_maps(fe_maps_reduced, out)
+    maps.write_maps(fe_maps_reduced, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["maps"]
+    rows, meta = read_maps(out)
+    assert np.allclose(rows, fe_maps_reduced.table(), rtol=1e-9, atol=1e-12)
+
+
 def test_fe_maps_bench_prints_times(cli):
     """``fe-maps --bench`` prints the step times as JSON (no file).  1 s."""
     r = cli("fe-maps", "--bench", "--workers", "1", *TINY)

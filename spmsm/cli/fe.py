@@ -144,7 +144,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "skew_deg and skew_slices.  Writes flux_map.csv (id_A, iq_A, "
                     "theta_e_deg, psi_d_Wb, psi_q_Wb, T_Nm; id-major, then iq, then theta) "
                     "and fe_maps.json (grid, turns, skew, inputs, times).  The default grid "
-                    "takes about a minute on two cores.")
+                    "(1512 solves) takes about 80 s on two idle cores; skew multiplies "
+                    "that by the slices solved.")
     add_params_args(m, help="YAML file of motor and FE parameter names and values "
                             "(the rest keep the paper's and the model's defaults)")
     m.add_argument("--out", metavar="DIR", help="folder for flux_map.csv and fe_maps.json")

@@ -256,6 +256,7 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     res = 0.0
     _SHARED.update(pb=pb, cal=cal, grid=grid)
     tasks = _chains(grid)
+    pool = None
     t1 = time.perf_counter()
     try:
         if n_workers == 1:
@@ -273,7 +274,7 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
                 progress(f"flux map: chain {done}/{len(tasks)} (i_d row {a + 1})")
     finally:
         _SHARED.clear()
-        if n_workers > 1:
+        if pool is not None:
             pool.shutdown()
     t_maps = time.perf_counter() - t1
     offs = skewmod.offsets_deg(pb)
