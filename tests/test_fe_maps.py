@@ -113,7 +113,7 @@ def test_symmetry_in_iq(fe_maps_reduced):
     (i_d, -i_q, -theta): after averaging over the positions psi_q and T are
     odd in i_q, psi_d even.  No solve: the fixture's.  Achieved 3e-10 of the
     largest value (solver tolerance: the mesh is built symmetric), and
-    position by position (theta -> -theta) 8e-10."""
+    position by position (theta -> -theta) 1.2e-9."""
     m = fe_maps_reduced
     pq, pd, T = m.psi_q.mean(2), m.psi_d.mean(2), m.torque.mean(2)
     assert np.abs(pq + pq[:, ::-1]).max() < 1e-8 * np.abs(pq).max()
@@ -137,11 +137,11 @@ def test_skew_factors():
     assert abs(skew.skew_factor_slices(12, a, 400) - skew.skew_factor(12, a)) < 1e-5
 
 
-def cogging_fundamental(pb, nl) -> complex:
-    """The cogging torque's fundamental (24 cycles per revolution, 15 deg
-    mech), N m, from a no-load sweep."""
+def cogging_harmonic(pb, nl, m: int = 1) -> complex:
+    """The cogging torque's m-th harmonic (24 m cycles per revolution; m = 1
+    the fundamental, period 15 deg mech), N m, from a no-load sweep."""
     theta = nl.k * pb.step
-    return complex(2 * np.mean(nl.torque * np.exp(-1j * 24 * theta)))
+    return complex(2 * np.mean(nl.torque * np.exp(-1j * 24 * m * theta)))
 
 
 def test_skew_lowers_cogging_by_the_slices_factor():
@@ -152,14 +152,17 @@ def test_skew_lowers_cogging_by_the_slices_factor():
     the continuous 0.6366 (achieved 8.5e-11 from the former, 1.7 % from the
     latter: what 5 slices allow).  The no-load sweeps shift one solution
     sweep per slice; the explicit multi-slice solve at one position (5
-    solves) gives the same torque (achieved 3.5e-9 N m).  The reduced mesh,
+    solves) gives the same torque (achieved 3.5e-9 N m).  The 2nd-4th cogging
+    harmonics vanish too and the 5th stays whole (factor 1): the residual
+    cogging the 5 slices allow (on the default mesh 0.116 of 2.48 N m p-p, all
+    of it the 5th harmonic's 0.058 N m amplitude).  The reduced mesh,
     3 sweeps of 40-56 steps: 2 s."""
     base = FEParams(band_steps=120, mesh_scale=2.0)
     out = {}
     for deg in (0.0, 15.0, 7.5):
         pb = build_problem(base.updated(skew_deg=deg), 2)
         nl = no_load_sweep(pb)
-        out[deg] = (pb, nl, cogging_fundamental(pb, nl))
+        out[deg] = (pb, nl, cogging_harmonic(pb, nl))
     c0 = abs(out[0.0][2])
     assert c0 > 0.2                                            # 0.53 N m unskewed
     a15, a75 = math.radians(15.0), math.radians(7.5)
@@ -168,6 +171,10 @@ def test_skew_lowers_cogging_by_the_slices_factor():
     assert abs(ratio - skew.skew_factor_slices(24, a75, 5)) < 1e-9
     assert abs(ratio.real / skew.skew_factor(24, a75) - 1) > 0.01   # the slices' own error
     pb, nl, _ = out[15.0]
+    pb0, nl0, _ = out[0.0]
+    for m in (2, 3, 4, 5):            # 5 slices keep only every 5th harmonic, whole
+        ratio_m = abs(cogging_harmonic(pb, nl, m)) / abs(cogging_harmonic(pb0, nl0, m))
+        assert abs(ratio_m - skew.skew_factor_slices(24 * m, a15, 5)) < 1e-8
     k = 7
     sols = skew.solve_slices(pb, k)
     assert abs(skew.torque(pb, sols) - nl.torque[k]) < 1e-6
