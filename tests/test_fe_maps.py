@@ -180,6 +180,40 @@ def test_skew_lowers_cogging_by_the_slices_factor():
     assert abs(skew.torque(pb, sols) - nl.torque[k]) < 1e-6
 
 
+SMALL = dict(band_steps=60, load_positions=4, mesh_scale=2.0, map_n_id=4, map_n_iq=3)
+"""A 4 x 3 current grid on 1.5 deg rotor steps with elements twice the default's."""
+
+
+def _skewed_small():
+    """The 15 deg, 5-slice FE map on :data:`SMALL` x 5 positions (300 solves,
+    about 6 s once, through the results cache so both skew tests share it)."""
+    from spmsm.studies import cache
+    return cache.flux_maps(PAPER, FEParams(**SMALL, map_n_theta=5, skew_deg=15.0), workers=1)
+
+
+def test_the_skew_of_a_map_is_the_fe_multi_slice_skew():
+    """:func:`spmsm.model.flux_map.skewed` (slices as the unskewed map turned
+    and shifted) against the FE model's own multi-slice solution under load:
+    on the same 4 x 3 current grid, at the FE map's five positions (exact
+    nodes of the unskewed map's 20, so no interpolation in theta), psi_d,
+    psi_q and T agree to 0.29 % of their largest value (achieved 0.25 %,
+    0.27 %, 0.23 %; what remains is the bilinear interpolation in current of
+    the turned currents on this coarse grid).  The unskewed map: 240 solves,
+    about 6 s."""
+    from spmsm.model.flux_map import flux_map_from_table, skewed
+    from spmsm.studies import cache
+    fe_sk = _skewed_small()
+    un = cache.flux_maps(PAPER, FEParams(**SMALL, map_n_theta=20), workers=1)
+    m = skewed(flux_map_from_table(un.table()), 15.0, 5, PAPER.motor.p)
+    nodes = [int(np.argmin(np.abs(m.theta_e_deg - t))) for t in fe_sk.grid.theta_e_deg]
+    assert np.allclose(m.theta_e_deg[nodes], fe_sk.grid.theta_e_deg, atol=1e-9)
+    for ours, fe in ((m.psi_d_Wb, fe_sk.psi_d), (m.psi_q_Wb, fe_sk.psi_q), (m.T_Nm, fe_sk.torque)):
+        assert np.abs(ours[:, :, nodes] - fe).max() < 0.0029 * np.abs(fe).max()
+    # and the test can tell: the unskewed map differs from the skewed FE by far more
+    flat = flux_map_from_table(un.table())
+    assert np.abs(flat.T_Nm[:, :, nodes] - fe_sk.torque).max() > 0.02 * np.abs(fe_sk.torque).max()
+
+
 def test_skewed_map_solves_the_slices_under_load():
     """The skewed map's own path (each point 5 slices solved with the currents
     on, not shifted): with 15 deg of skew the no-load psi_d is the 5-slice
@@ -188,9 +222,7 @@ def test_skewed_map_solves_the_slices_under_load():
     mean), the mean torque is still Eq. 7 of the mean (achieved 0.13 % of the
     largest) and psi_q odd in i_q (2e-11 Wb).  A 4 x 3 x 5 grid on 1.5 deg
     steps and elements twice the default's, 300 solves: 6 s."""
-    fe = FEParams(band_steps=60, load_positions=4, mesh_scale=2.0, map_n_id=4, map_n_iq=3,
-                  map_n_theta=5, skew_deg=15.0)
-    m = flux_maps(PAPER, fe, workers=1)
+    m = _skewed_small()
     assert m.skew["slice_offsets_deg"] == [-6.0, -3.0, 0.0, 3.0, 6.0]
     g = m.grid
     i0, j0 = list(g.i_d).index(0.0), list(g.i_q).index(0.0)

@@ -473,3 +473,61 @@ def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
                       float(pq_axis[0]), float(pq_axis[1] - pq_axis[0]),
                       math.radians(fmap.theta_e_deg[0]), math.radians(fmap.period_deg / n),
                       float(psi_init[0]), float(psi_init[1]))
+
+
+# ---------------------------------------------------------------------------
+# rotor skew from an unskewed map
+# ---------------------------------------------------------------------------
+
+
+def slice_offsets_deg(skew_deg: float, slices: int) -> np.ndarray:
+    """Axial slice offsets of a rotor skewed by ``skew_deg`` (deg mechanical)
+    in ``slices`` slices: ((k + 1/2)/n - 1/2) x skew, deg mechanical, the
+    same as the FE model's multi-slice skew (:mod:`spmsm.fe.skew`)."""
+    n = int(slices)
+    if n < 1:
+        raise ParameterError(f"parameter 'skew_slices' must be a whole number >= 1 (got {slices!r})")
+    if not (math.isfinite(skew_deg) and skew_deg >= 0):
+        raise ParameterError(f"parameter 'skew_deg' must be >= 0 deg (got {skew_deg!r})")
+    return ((np.arange(n) + 0.5) / n - 0.5) * float(skew_deg)
+
+
+def skewed(fmap: FluxMap, skew_deg: float, slices: int, p: int) -> FluxMap:
+    """The flux map of the same motor with its rotor skewed by ``skew_deg``
+    (deg mechanical) in ``slices`` axial slices, from the unskewed map
+    ``fmap`` of a machine of ``p`` pole pairs, on ``fmap``'s own grid.
+
+    Multi-slice 2-D: slice k is the unskewed 2-D machine with its rotor
+    turned by delta_k (:func:`slice_offsets_deg`), alpha_k = p delta_k
+    electrical.  All slices carry the same stator currents; in slice k's
+    own rotor frame they are the dq currents turned by -alpha_k, its flux
+    linkages are the unskewed map's there, at the position theta_e + alpha_k,
+    turned back by +alpha_k, and the machine's flux linkage and torque are
+    the means over the slices:
+
+        i^k   = R(-alpha_k) i,      psi = (1/n) sum_k R(alpha_k) psi0(i^k, theta_e + alpha_k)
+        T     = (1/n) sum_k T0(i^k, theta_e + alpha_k)
+
+    with R(a) the rotation by a.  This is what the FE model's multi-slice
+    skew solves (each slice is an independent 2-D problem), evaluated on the
+    unskewed map instead of by new FE solutions, so its only error is the
+    map's interpolation (:func:`forward`: bilinear in current, linear in
+    theta; linear extrapolation where a turned current leaves the grid).
+    At i = 0 it gives psi_d = psi_f times the n-slice skew factor of the
+    fundamental."""
+    offsets = slice_offsets_deg(skew_deg, slices)
+    I_d, I_q, TH = np.meshgrid(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, indexing="ij")
+    psi_d = np.zeros_like(I_d)
+    psi_q = np.zeros_like(I_d)
+    T = np.zeros_like(I_d)
+    for delta in offsets:
+        a = math.radians(p * delta)
+        c, s = math.cos(a), math.sin(a)
+        i_dk, i_qk = c * I_d + s * I_q, -s * I_d + c * I_q
+        pd_k, pq_k, T_k = forward(fmap, i_dk, i_qk, TH + p * delta)
+        psi_d += c * pd_k - s * pq_k
+        psi_q += s * pd_k + c * pq_k
+        T += T_k
+    n = len(offsets)
+    return FluxMap(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, psi_d / n, psi_q / n, T / n,
+                   fmap.period_deg)
