@@ -15,6 +15,7 @@ chapters:
   - file: book/07c_robustness
   - file: book/07d_fe_inductance
   - file: book/08_inverter
+  - file: book/08b_fe_in_loop
   - file: book/09_gains_to_ship
   - file: book/audit
   - file: book/api

@@ -43,7 +43,7 @@ INJECTED_TAG = "injected-parameters"
 HIDE_TAG = "remove-cell"
 KERNEL = "python3"
 
-EXECUTE_FIRST = ("07_beyond", "07c_robustness", "07b_optimum", "fe_check")
+EXECUTE_FIRST = ("07_beyond", "07c_robustness", "07b_optimum", "fe_check", "08b_fe_in_loop")
 """Chapters started first: the longest, and those that compute studies other
 chapters reuse (chapter 07's Monte Carlo and FE inductances, the FE model)."""
 EXECUTE_LAST = ("intro",)
@@ -69,7 +69,7 @@ PARAMETERS_TAG = "parameters"
 """Tag of the cell papermill injects the parameters after."""
 
 
-FE_NOTEBOOKS = ("fe_check",)
+FE_NOTEBOOKS = ("fe_check", "08b_fe_in_loop")
 """Chapters whose parameters cell also holds the finite-element model's names
 (:data:`spmsm.fe.parameters.NOTEBOOK_NAMES`)."""
 

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from spmsm.fe.parameters import FEParams
-from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward
+from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, skewed
 from spmsm.model.parameters import Parameters
 from spmsm.model.rated import rated_iq
 from spmsm.paper.compare import deviation_pct
@@ -46,6 +46,9 @@ SKEW_ONE_SLOT_PITCH_DEG = 15.0
 """One cogging period of skew for 24 slots (360/24 deg mechanical): the
 skew of the chapter's skewed plant."""
 
+SKEW_SLICES = 5
+"""Axial slices of the skewed rotor (the FE model's default)."""
+
 PLANTS = ("dq", "fe", "fe_skewed")
 """The three plants of :func:`table5_on_plants`."""
 
@@ -53,24 +56,28 @@ LOW_SPEEDS_RPM = (50.0, 100.0, 300.0)
 """The speeds of the low-speed ripple study, r/min."""
 
 
-def fe_flux_map(params: Parameters, fe: FEParams | None = None,
-                skew_deg: float | None = None) -> FluxMap:
-    """The flux map of the FE model ``fe`` (default :class:`FEParams`) for
-    ``params``' motor, as the kernel reads it; ``skew_deg`` (deg mechanical)
-    replaces the FE model's skew when given.  Computed once per set of FE
-    inputs (:func:`spmsm.studies.cache.flux_maps`)."""
+def fe_flux_map(params: Parameters, fe: FEParams | None = None) -> FluxMap:
+    """The flux map of the FE model ``fe`` (default :class:`FEParams`, no
+    skew) for ``params``' motor, as the kernel reads it.  Computed once per
+    set of FE inputs and FE code (:func:`spmsm.studies.cache.flux_maps`)."""
     fe = FEParams() if fe is None else fe
-    if skew_deg is not None:
-        fe = dataclasses.replace(fe, skew_deg=float(skew_deg))
     return flux_map_from_table(cache.flux_maps(params, fe).table())
+
+
+def skewed_map(params: Parameters, fmap: FluxMap, skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
+               slices: int = SKEW_SLICES) -> FluxMap:
+    """``fmap`` with the rotor skewed by ``skew_deg`` (deg mechanical) in
+    ``slices`` slices (:func:`spmsm.model.flux_map.skewed`: the FE model's
+    multi-slice skew evaluated on the unskewed map)."""
+    return skewed(fmap, skew_deg, slices, params.motor.p)
 
 
 def plant_maps(params: Parameters, fe: FEParams | None = None,
                skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> dict[str, FluxMap | None]:
-    """``{"dq": None, "fe": map without skew, "fe_skewed": map with
-    ``skew_deg``}``: the plants of :func:`table5_on_plants`."""
-    return {"dq": None, "fe": fe_flux_map(params, fe, 0.0),
-            "fe_skewed": fe_flux_map(params, fe, skew_deg)}
+    """``{"dq": None, "fe": the FE map, "fe_skewed": it with ``skew_deg``
+    of skew}``: the plants of :func:`table5_on_plants`."""
+    fmap = fe_flux_map(params, fe)
+    return {"dq": None, "fe": fmap, "fe_skewed": skewed_map(params, fmap, skew_deg)}
 
 
 def _on_plant(params: Parameters, fmap: FluxMap | None) -> Parameters:
@@ -123,19 +130,24 @@ def ranking_holds(t5: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).T.rename_axis("plant")
 
 
-def speed_ripple(run_trace: pd.DataFrame, window: tuple[float, float]) -> dict[str, float]:
-    """Speed ripple of a trace over ``window`` (s): peak-to-peak (r/min) and
+def speed_ripple(run_trace: pd.DataFrame, window: tuple[float, float],
+                 f_line_Hz: float | None = None) -> dict[str, float]:
+    """Speed ripple of a trace over ``window`` (s): peak-to-peak (r/min),
     the frequency of the largest spectral line of the speed less its mean
-    (Hz, resolution 1 / window length)."""
+    (Hz, resolution 1 / window length) and, with ``f_line_Hz``, the
+    amplitude (r/min) of the line nearest that frequency."""
     t0, t1 = window
     w = run_trace[(run_trace["t_s"] >= t0) & (run_trace["t_s"] <= t1)]
     n = w["n_rpm"].to_numpy(float)
     t = w["t_s"].to_numpy(float)
     x = n - n.mean()
-    spec = np.abs(np.fft.rfft(x * np.hanning(len(x))))
     f = np.fft.rfftfreq(len(x), d=float(np.mean(np.diff(t))))
-    k = int(np.argmax(spec[1:]) + 1)
-    return {"pp_rpm": float(np.ptp(n)), "f_peak_Hz": float(f[k])}
+    amp = np.abs(np.fft.rfft(x)) * 2 / len(x)
+    k = int(np.argmax(amp[1:]) + 1)
+    out = {"pp_rpm": float(np.ptp(n)), "f_peak_Hz": float(f[k])}
+    if f_line_Hz is not None:
+        out["line_rpm"] = float(amp[int(np.argmin(np.abs(f - f_line_Hz)))])
+    return out
 
 
 def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
@@ -154,8 +166,9 @@ def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
     g = scheme(scheme_name, params)
     slots = (FEParams() if fe is None else fe).slots
     cogging_per_turn = math.lcm(int(slots), 2 * params.motor.p)   # cogging periods per turn
+    flat = fe_flux_map(params, fe)
     for skew in skews_deg:
-        fmap = fe_flux_map(params, fe, skew)
+        fmap = skewed_map(params, flat, skew) if skew else flat
         for inv in inverters:
             for n in speeds_rpm:
                 base = params.updated({"n_ref": float(n), "T_load": 0.0, "inverter": inv})
