@@ -43,6 +43,10 @@ _API: dict[str, str] = {
     "STATUSES": "spmsm.sim.status",
     **dict.fromkeys(("sweep", "sweep_best"), "spmsm.studies.sweep"),
     **dict.fromkeys(("table4", "table5", "table6"), "spmsm.studies.tables"),
+    "Plant": "spmsm.model.parameters",
+    **dict.fromkeys(("FluxMap", "read_flux_map", "write_flux_map", "flux_map_from_constants",
+                     "skewed"), "spmsm.model.flux_map"),
+    "flux_maps": "spmsm.fe.maps",
 }
 """Each public name and the module it comes from.  They are imported on
 first use (PEP 562), so that ``python -m spmsm --help`` or a one-line
@@ -57,6 +61,8 @@ __all__ = [
     "ALL_SCHEMES",
     "simulate", "simulate_batch", "Run", "STATUSES",
     "sweep", "sweep_best", "table4", "table5", "table6",
+    "Plant", "FluxMap", "read_flux_map", "write_flux_map", "flux_map_from_constants", "skewed",
+    "flux_maps",
 ]
 
 
