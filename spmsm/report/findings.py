@@ -266,6 +266,7 @@ def _what_to_ship(params: Parameters, paper: bool) -> list[str]:
             f"Maxwell's 13.0 / 14.1 mH both lie above), a cogging torque of {fe.cogging_pct:.0f} % "
             f"of the rated torque peak to peak, and a winding resistance of "
             f"{fe.Rs_estimate:.2f} Ω against Table 1's {params.motor.Rs:g} Ω.")
+        lines.append(_fe_in_loop_line(params))
         dt = numbers.dead_time_findings(params)
         speed = ["start_time_s", "overshoot_pct", "load_drop_rpm", "recovery_time_s"]
         clean, dead = dt.loc["switching, no dead time"], dt.loc["switching, dead time"]
@@ -279,6 +280,30 @@ def _what_to_ship(params: Parameters, paper: bool) -> list[str]:
             f"includes the carrier ripple, by {dead['iq_error_A']:.0f} %. The boundary of "
             "average-value simulation is the dead time, not the switching.")
     return lines
+
+
+def _fe_in_loop_line(params: Parameters) -> str:
+    """One finding of chapter 08b (the FE flux-map plant in the loop), from
+    the chapter's own cached study."""
+    from spmsm.fe.parameters import FEParams
+
+    st = cache.fe_in_loop_study(params, FEParams())
+    t5, rk = st["table5"], st["ranking"]
+    claims = [c for c in rk.columns if c != "all valid"]
+    holds = bool(rk.loc["fe", "all valid"] and rk.loc["fe", claims].all())
+    drop = t5.xs("fe", level="plant")["load_drop_rpm_vs_dq_pct"]
+    rip = st["ripple"]
+    flat = rip[(rip["skew_deg"] == 0) & (rip["inverter"] == "average")]
+    skw = rip[(rip["skew_deg"] > 0) & (rip["inverter"] == "average")]
+    cut = flat["pp_rpm"].to_numpy() / skw["pp_rpm"].to_numpy()
+    return (f"**The finite-element motor in the loop** ({{doc}}`08b_fe_in_loop`): on the FE "
+            f"flux-map plant the paper's ranking of the three schemes "
+            + ("holds" if holds else "does not hold")
+            + f" and the load drops move by {drop.min():+.1f} % to {drop.max():+.1f} %; the "
+            f"cogging makes the speed ripple by {flat['pp_rpm'].min():.0f}-"
+            f"{flat['pp_rpm'].max():.0f} r/min peak to peak at no load and "
+            f"{flat['n_rpm'].min():g}-{flat['n_rpm'].max():g} r/min, where the dq model predicts "
+            f"none, and one slot pitch of skew cuts that {cut.min():.0f}-{cut.max():.0f} times.")
 
 
 def key_findings(params: Parameters = PAPER, paper: bool = True,
