@@ -132,6 +132,17 @@ def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
     assert cache._source_key(tables.table5) == caching.package_source_hash()
 
 
+def test_a_closure_keyed_study_reaches_no_study_by_name() -> None:
+    """Every module keyed on its own import closure reaches neither this
+    cache module nor the package's lazy top level, which import studies by
+    name (a closure through them would miss the code of those studies)."""
+    for module in cache.CLOSURE_KEYED_MODULES:
+        names = {p.relative_to(caching.PACKAGE_DIR).as_posix()
+                 for p in caching.import_closure(module)}
+        assert "studies/cache.py" not in names, module
+        assert "__init__.py" not in names, module
+
+
 def test_switched_off_computes_every_time(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     log = tmp_path / "c.log"
     study = cache.cached(_counted(log), location=tmp_path / "results")

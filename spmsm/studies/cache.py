@@ -186,12 +186,17 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
     return _key(func, _key_arguments(func, args, kwargs)[0])
 
 
-CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps")
+CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.studies.optimize",
+                         "spmsm.studies.stability_map")
 """Modules whose cached studies are keyed on the source of their own import
 closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
-whole package's: the finite-element model, which costs tens of seconds to
-minutes and depends on no code outside that closure, is then computed once
-per set of inputs and FE code, not again after every edit elsewhere."""
+whole package's: the finite-element model (tens of seconds to minutes), the
+optimiser (chapter 07b's five seeds, about a minute) and the stability map,
+which depend on no code outside that closure, are then computed once per
+set of inputs and of the code they run, not again after an edit of a
+figure or another study.  A module may be here only if its closure does not
+reach this module (which imports studies by name, so a closure through it
+would miss their code): ``tests/test_cache.py`` checks it."""
 
 
 def _source_key(func: Callable) -> str:
