@@ -38,3 +38,30 @@ def test_cogging_ripple_is_locked_to_24x_rotation_and_scales_as_one_over_J():
     assert abs(one["line_rpm"] / two["line_rpm"] - 2.0) < 0.1
     dq = simulate(PAPER.updated({"n_ref": n, "T_load": 0.0}), scheme("matched", PAPER))
     assert fl.speed_ripple(dq.trace, (0.5, 0.6))["pp_rpm"] < 1e-9
+
+
+def test_the_maps_inductances_are_the_slopes_and_ratios_of_its_flux():
+    """:func:`spmsm.model.flux_map.inductances`: on the dq model's own map
+    both the incremental and the apparent inductances are Ld and Lq to
+    rounding; on the synthetic map with q-axis saturation
+    psi_q = Lq (i_q - sat i_q^3 / I^2) the incremental one, taken in the
+    middle of a grid cell, is the secant of that cubic,
+    Lq (1 - sat (3 i_q^2 + h^2/4) / I^2), to rounding (the bilinear
+    interpolant's slope is exactly that secant), and below the apparent
+    Lq (1 - sat i_q^2 / I^2), as saturation makes it."""
+    import numpy as np
+    from spmsm.model.flux_map import flux_map_from_constants, inductances
+    from test_fe_plant import synthetic_map
+
+    m = PAPER.motor
+    L = inductances(flux_map_from_constants(PAPER), -3.0, 9.0)
+    for key, want in (("Ld_inc", m.Ld), ("Lq_inc", m.Lq), ("Ld_app", m.Ld), ("Lq_app", m.Lq)):
+        assert abs(L[key] - want) < 1e-15, key
+    fmap = synthetic_map(PAPER)
+    h = fmap.iq_A[1] - fmap.iq_A[0]
+    j = int(np.searchsorted(fmap.iq_A, 0.5 * m.iq_max))
+    iq = 0.5 * (fmap.iq_A[j] + fmap.iq_A[j + 1])             # the middle of a cell
+    sat, I = 0.15, m.iq_max
+    L = inductances(fmap, 0.0, iq)
+    assert abs(L["Lq_inc"] - m.Lq * (1 - sat * (3 * iq ** 2 + h ** 2 / 4) / I ** 2)) < 1e-12
+    assert L["Lq_inc"] < L["Lq_app"] < m.Lq

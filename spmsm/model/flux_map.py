@@ -531,3 +531,33 @@ def skewed(fmap: FluxMap, skew_deg: float, slices: int, p: int) -> FluxMap:
     n = len(offsets)
     return FluxMap(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, psi_d / n, psi_q / n, T / n,
                    fmap.period_deg)
+
+
+# ---------------------------------------------------------------------------
+# inductances of a map at an operating point
+# ---------------------------------------------------------------------------
+
+
+def inductances(fmap: FluxMap, i_d: float, i_q: float) -> dict[str, float]:
+    """Position-mean inductances (H) of the map at the operating point
+    (``i_d``, ``i_q``) A:
+
+    * ``Ld_inc``, ``Lq_inc`` -- incremental (differential) d psi_d / d i_d
+      and d psi_q / d i_q, the slopes of the bilinear interpolant: what a
+      current loop acting on small changes of current sees;
+    * ``Lq_app`` -- apparent psi_q / i_q (when i_q != 0), and ``Ld_app``
+      -- (psi_d - psi_d(0, 0)) / i_d (when i_d != 0; NaN otherwise): what a
+      constant-inductance model with the magnet flux of no load would need to
+      give the same flux linkage there.
+
+    With psi_d = Ld i_d + psi_f and psi_q = Lq i_q (the dq model) both are
+    Ld and Lq exactly."""
+    k = np.arange(fmap.theta_e_deg.size)
+    d = np.full(k.shape, float(i_d))
+    q = np.full(k.shape, float(i_q))
+    pd_, pq_, _, pd_x, _, _, pq_y = _bilinear(fmap, d, q, k)
+    pd0 = _bilinear(fmap, np.zeros_like(d), np.zeros_like(q), k)[0]
+    out = {"Ld_inc": float(np.mean(pd_x)), "Lq_inc": float(np.mean(pq_y)),
+           "Ld_app": float(np.mean((pd_ - pd0) / i_d)) if i_d != 0 else math.nan,
+           "Lq_app": float(np.mean(pq_ / i_q)) if i_q != 0 else math.nan}
+    return out

@@ -18,7 +18,8 @@ sheet would.
   optimised on load drop and recovery) on each plant;
 * :func:`low_speed_ripple` -- speed ripple at no load at low speeds;
 * :func:`torque_per_ampere` -- position-mean torque against Eq. 7's line;
-* :func:`map_torque_ripple` -- the map's torque ripple at a current.
+* :func:`map_torque_ripple` -- the map's torque ripple at a current;
+* :func:`tuning_from_fe` -- the matched gains from the FE's inductances.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from spmsm.fe.parameters import FEParams
-from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, skewed
+from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, inductances, skewed
 from spmsm.model.parameters import Parameters
 from spmsm.model.rated import rated_iq
 from spmsm.paper.compare import deviation_pct
@@ -40,7 +41,7 @@ from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import TABLE5_METRICS, simulate
 from spmsm.studies import cache
-from spmsm.studies.schemes import SCHEMES, scheme
+from spmsm.studies.schemes import ALL_SCHEMES, SCHEMES, scheme
 
 SKEW_ONE_SLOT_PITCH_DEG = 15.0
 """One cogging period of skew for 24 slots (360/24 deg mechanical): the
@@ -219,12 +220,47 @@ def cogging_pp(fmap: FluxMap) -> float:
     return float(np.ptp(np.asarray(forward(fmap, z, z, th)[2])))
 
 
+TUNING_INDUCTANCES = ("control", "fe_incremental", "fe_apparent")
+"""The inductances the matched gains can be tuned with (:func:`tuning_from_fe`)."""
+
+
+def tuning_from_fe(params: Parameters, fmap: FluxMap,
+                   names: Sequence[str] = ("matched", "optimized")) -> pd.DataFrame:
+    """Table 5 on the FE plant ``fmap`` with the controllers tuned from
+    each inductance of :data:`TUNING_INDUCTANCES`: ``control`` the motor's
+    Ld, Lq (Table 1); ``fe_incremental`` the map's position-mean incremental
+    inductances at the rated operating point (i_d = 0, i_q of Eq. 1;
+    :func:`spmsm.model.flux_map.inductances`); ``fe_apparent`` its apparent
+    psi_q / i_q there (Ld the incremental one: at i_d = 0 no apparent value
+    exists).  The inductance enters the current-loop gains (Eq. 13, the
+    modulus optimum) and the decoupling; each scheme's rule is applied to the
+    dq model with that inductance (the optimised one is its sweep's best
+    there), and the plant is the map either way.
+    Index (``tuning``, ``scheme``); columns ``Ld_H``, ``Lq_H``, ``Kpi``,
+    ``Kii``, ``status`` and the Table 5 metrics."""
+    L = inductances(fmap, 0.0, rated_iq(params.motor))
+    values = {"control": (params.motor.Ld, params.motor.Lq),
+              "fe_incremental": (L["Ld_inc"], L["Lq_inc"]),
+              "fe_apparent": (L["Ld_inc"], L["Lq_app"])}
+    parts = {}
+    for tuning, (Ld, Lq) in values.items():
+        tuned = params.updated({"Ld": float(Ld), "Lq": float(Lq), "plant": "dq"})
+        gains = [scheme(n, tuned) for n in names]        # each scheme's rule on that model
+        df = simulate_batch(tuned.updated({"plant": "fe"}), gains, flux_map=fmap)
+        df.index = pd.Index(list(names), name="scheme")
+        head = pd.DataFrame({"Ld_H": Ld, "Lq_H": Lq, "Kpi": [g.Kpi for g in gains],
+                             "Kii": [g.Kii for g in gains]}, index=df.index)
+        parts[tuning] = pd.concat([head, df[["status", *TABLE5_METRICS]]], axis=1)
+    return pd.concat(parts, names=["tuning"])
+
+
 def fe_in_loop_study(params: Parameters, fe: FEParams | None = None,
                      skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> Mapping[str, object]:
     """Everything the chapter shows, in one cached call: ``table5``
     (:func:`table5_on_plants`), ``ranking`` (:func:`ranking_holds`),
     ``ripple`` (:func:`low_speed_ripple`), ``torque_per_ampere`` and
-    ``torque_ripple`` / ``cogging_pp_Nm`` per FE plant."""
+    ``torque_ripple`` / ``cogging_pp_Nm`` per FE plant, and ``tuning``
+    (:func:`tuning_from_fe` on the unskewed map)."""
     maps = plant_maps(params, fe, skew_deg)
     t5 = table5_on_plants(params, fe, skew_deg)
     return {
@@ -236,4 +272,5 @@ def fe_in_loop_study(params: Parameters, fe: FEParams | None = None,
         "torque_ripple": {k: map_torque_ripple(params, v) for k, v in maps.items()
                           if v is not None},
         "cogging_pp_Nm": {k: cogging_pp(v) for k, v in maps.items() if v is not None},
+        "tuning": tuning_from_fe(params, maps["fe"]),
     }
