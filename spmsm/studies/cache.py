@@ -187,11 +187,13 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
 
 
 CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.studies.optimize",
-                         "spmsm.studies.stability_map")
+                         "spmsm.studies.stability_map", "spmsm.studies.montecarlo",
+                         "spmsm.studies.worst_case")
 """Modules whose cached studies are keyed on the source of their own import
 closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
 whole package's: the finite-element model (tens of seconds to minutes), the
-optimiser (chapter 07b's five seeds, about a minute) and the stability map,
+optimiser (chapter 07b's five seeds, about a minute), the stability map and
+the Monte Carlo and worst-case searches (most of chapter 07c),
 which depend on no code outside that closure, are then computed once per
 set of inputs and of the code they run, not again after an edit of a
 figure or another study.  A module may be here only if its closure does not

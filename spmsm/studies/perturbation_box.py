@@ -124,20 +124,18 @@ to twice (a lighter load raises a delayed loop's crossover, a heavier one
 slows it), the magnet flux +-10 % (stronger magnets too, not only weaker)."""
 
 
-def two_sided_box(params: Parameters, fe_result=None) -> Box:
+def two_sided_box(params: Parameters, fe_result) -> Box:
     """A box of plant perturbations on both sides of the nominal plant:
     :data:`TWO_SIDED_RANGES`, and L_d, L_q together from the open
     finite-element model's own range (``fe_result``: a
-    :class:`spmsm.fe.study.FEResult` of the paper's motor; its frozen-
+    :class:`spmsm.fe.study.FEResult` of the paper's motor, e.g.
+    ``spmsm.studies.cache.run_fe(PAPER, FEParams())``; its frozen-
     permeability Ld and Lq from no load to twice the rated current on each
     axis) relative to the paper's control value, up to 1 (the controller's
-    own value).  Without ``fe_result`` the paper's motor's FE model is run
-    (cached)."""
-    if fe_result is None:
-        from spmsm.fe.parameters import FEParams
-        from spmsm.model.parameters import PAPER
-        from spmsm.studies import cache
-        fe_result = cache.run_fe(PAPER, FEParams())
+    own value).  (The FE result is an argument, not looked up here, so that
+    this module and the robustness studies built on it reach no cached
+    study by name: they are keyed on their own code,
+    :data:`spmsm.studies.cache.CLOSURE_KEYED_MODULES`.)"""
     values = [v for row in fe_result.inductance["rows"] for v in (row["Ld_H"], row["Lq_H"])]
     low = min(values) / inputs.CONTROL_INDUCTANCE
     high = max(1.0, max(values) / inputs.CONTROL_INDUCTANCE)
