@@ -38,8 +38,8 @@ _API: dict[str, str] = {
     "designed": "spmsm.control.design",
     **dict.fromkeys(("optimized", "scheme", "schemes", "SCHEMES", "ALL_SCHEMES"),
                     "spmsm.studies.schemes"),
-    **dict.fromkeys(("simulate", "Run"), "spmsm.sim.run"),
-    "simulate_batch": "spmsm.sim.batch",
+    **dict.fromkeys(("simulate", "simulate_batch", "with_fe_maps"), "spmsm.studies.plant_maps"),
+    "Run": "spmsm.sim.run",
     "STATUSES": "spmsm.sim.status",
     **dict.fromkeys(("sweep", "sweep_best"), "spmsm.studies.sweep"),
     **dict.fromkeys(("table4", "table5", "table6"), "spmsm.studies.tables"),
@@ -62,7 +62,7 @@ __all__ = [
     "simulate", "simulate_batch", "Run", "STATUSES",
     "sweep", "sweep_best", "table4", "table5", "table6",
     "Plant", "FluxMap", "read_flux_map", "write_flux_map", "flux_map_from_constants", "skewed",
-    "flux_maps",
+    "flux_maps", "with_fe_maps",
 ]
 
 

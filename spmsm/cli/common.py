@@ -15,12 +15,14 @@ import json
 import math
 import os
 import socket
+import sys
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 from urllib.parse import urlsplit
 
-from spmsm.model.parameter_files import load_parameters, parse_assignment
+from spmsm.model.parameter_files import load_parameters, load_yaml, parse_assignment
+from spmsm.model.values import ParameterError
 
 if TYPE_CHECKING:
     import numpy as np
@@ -56,9 +58,30 @@ def add_params_args(p: argparse.ArgumentParser, help: str | None = None) -> None
 
 
 def params_from_args(args) -> Parameters:
-    """The paper's parameters, then the file, then the ``--set`` values."""
+    """The paper's parameters, then the file, then the ``--set`` values.
+
+    With ``plant=fe`` and ``fe_maps`` unset, the file and the ``--set``
+    values may also give the finite-element model's names, and ``fe_maps``
+    becomes the folder of that model's maps for this motor, solved once and
+    kept in the results cache (:func:`spmsm.studies.plant_maps.with_fe_maps`);
+    a motor the FE model cannot build is a one-line error before anything is
+    meshed."""
     overrides = dict(parse_assignment(s) for s in args.sets)
-    return load_parameters(args.params, overrides)
+    values = load_yaml(args.params) if args.params is not None else {}
+    values.update(overrides)
+    from spmsm.fe.parameters import FE_NAMES
+    fe_names = [k for k in values if k in FE_NAMES]
+    params = load_parameters({k: v for k, v in values.items() if k not in FE_NAMES})
+    if not (params.plant.fe and params.plant.fe_maps is None):
+        if fe_names:
+            raise ParameterError(f"parameter '{fe_names[0]}' is a finite-element name: it is "
+                                 f"read only with plant=fe and fe_maps unset (or by the fe "
+                                 f"and fe-maps commands)")
+        return params
+    from spmsm.fe.parameters import inputs_from_values
+    from spmsm.studies.plant_maps import with_fe_maps
+    params, fe = inputs_from_values(values)
+    return with_fe_maps(params, fe, note=lambda line: print(line, file=sys.stderr))
 
 
 # -- scale-out ----------------------------------------------------------------------

@@ -51,6 +51,7 @@ and ``fe_maps.json`` (grid, turns, skew, every input, times), atomically.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -229,7 +230,10 @@ def _workers(workers: int | None, tasks: int) -> int:
 def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
               progress: Callable[[str], None] | None = None) -> FluxMapData:
     """The flux maps of the motor ``params.motor`` (its ``p``, ``psi_f`` for
-    the turns calibration, ``iq_max`` for the grid) on the FE model ``fe``.
+    the turns calibration, ``iq_max`` for the grid) on the FE model ``fe``,
+    with the magnets at ``params.plant.T_magnet_C`` (remanence times
+    ``params.plant.Br_factor``; the turns calibrated on the 20 deg C magnets,
+    :mod:`spmsm.model.temperature`).
 
     ``workers``: processes for the i_d rows (``None``: every core this
     process may use; 1: this process); a result-neutral option.  Checks
@@ -244,6 +248,14 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     t_mesh = time.perf_counter() - t0
     nl = no_load_sweep(pb)
     cal = calibrate(pb, nl, motor.psi_f, fe.turns_per_phase)
+    k_br = params.plant.Br_factor
+    if k_br != 1.0:
+        # The hot magnets (T_magnet_C): the turns and the d-axis position are
+        # the cold motor's, calibrated above at 20 deg C; the magnets' source
+        # is linear in Br at a fixed recoil permeability (model.temperature).
+        # (a shallow copy keeps the assembled matrices the Problem caches)
+        pb = copy.copy(pb)
+        pb.fe, pb.f_mag = fe.updated(Br=fe.Br * k_br), pb.f_mag * k_br
     t_cal = time.perf_counter() - t0 - t_mesh
     grid = map_grid(params, fe, pb, cal)
     if progress:
@@ -285,7 +297,9 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
               "slices_solved": len(offs), "slice_offsets_deg": [float(o) for o in offs],
               "offsets_rule": "((k + 0.5)/n - 0.5) x skew_deg, k = 0 .. n-1"},
         inputs={"fe": asdict(fe), "motor": asdict(motor), "p": motor.p,
-                "turns_calibrated": fe.turns_per_phase is None},
+                "turns_calibrated": fe.turns_per_phase is None,
+                "T_magnet_C": params.plant.T_magnet_C, "alpha_Br": params.plant.alpha_Br,
+                "Br_at_T_magnet": fe.Br * k_br},
         solver={"nodes": pb.mesh.n_nodes, "dofs": pb.red.n_red, "solves": len(its),
                 "newton_iterations_mean": float(np.mean(its)),
                 "newton_iterations_max": int(np.max(its)), "newton_residual_max": res,

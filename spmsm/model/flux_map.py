@@ -59,6 +59,8 @@ from spmsm.model.values import ParameterError
 
 FLUX_MAP_FILE = "flux_map.csv"
 """The map's file in a maps folder (written by ``python -m spmsm fe-maps``)."""
+MAP_INFO_FILE = "fe_maps.json"
+"""The map's description beside it (grid, turns, skew, every input, times)."""
 COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
 """The columns of :data:`FLUX_MAP_FILE`, exactly and in this order; rows
 sorted id-major, then iq, then theta."""
@@ -222,6 +224,30 @@ def read_flux_map(folder: str | os.PathLike, iq_max: float | None = None) -> Flu
     if iq_max is not None:
         fmap.check_covers(iq_max)
     return fmap
+
+
+def recorded_magnet_temperature(folder: str | os.PathLike) -> float | None:
+    """The magnet temperature (deg C) that ``folder``/:data:`MAP_INFO_FILE`
+    records the map was solved at (``inputs.T_magnet_C``, written by
+    ``fe-maps``; 20 deg C for maps written before magnet temperatures
+    existed); ``None`` without that file (a map from elsewhere).  A file that
+    is not JSON: a one-line :class:`ParameterError`."""
+    import json
+
+    path = Path(folder).expanduser() / MAP_INFO_FILE
+    if not path.is_file():
+        return None
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ParameterError(f"{path}: not readable as JSON ({str(exc)[:100]})") from None
+    inputs = info.get("inputs", {}) if isinstance(info, dict) else {}
+    value = inputs.get("T_magnet_C", 20.0) if isinstance(inputs, dict) else 20.0
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{path}: inputs.T_magnet_C must be a number "
+                             f"(got {value!r})") from None
 
 
 def flux_map_table(fmap: FluxMap) -> np.ndarray:

@@ -46,6 +46,8 @@ from spmsm.model.options import (AntiWindup, DeadTimeCompensation, Integrator, I
                                  PlantModel, SpeedMeasurement, SpeedObserver, VoltageLimit,
                                  words)
 from spmsm.model.rated import rated_iq, rated_torque
+from spmsm.model.temperature import (ALPHA_BR_RANGE, ALPHA_BR_SMCO5, T_RANGE_C, T_REF_C,
+                                     remanence_factor, resistance_factor)
 from spmsm.model.values import ParameterError, ValueRules, coerce
 
 
@@ -428,16 +430,60 @@ class Plant:
     fe_maps
         With ``plant=fe``: the folder holding ``flux_map.csv`` (as
         ``python -m spmsm fe-maps --out DIR`` writes it).  ``None`` (the
-        default) with ``plant=fe`` is an error for now at the simulation
-        level (maps from the FE's own cache come later, at the studies
-        layer); ignored with ``plant=dq``.
+        default) with ``plant=fe``: the maps of the finite-element model
+        for this motor, computed once per set of FE inputs and kept in the
+        results cache (:func:`spmsm.studies.plant_maps.with_fe_maps`, which
+        the command line, the public :func:`spmsm.simulate` and the book
+        call); the simulation layer itself needs the folder or a map.
+        Ignored with ``plant=dq``.
+    T_winding_C
+        Winding temperature of the plant, deg C: 20 (the default) leaves
+        Rs as Table 1 gives it; else Rs (1 + 0.00393 (T - 20))
+        (:mod:`spmsm.model.temperature`).  On both plants.
+    T_magnet_C
+        Magnet temperature of the plant, deg C: 20 (the default) leaves the
+        magnets as given; else their remanence is (1 + alpha_Br (T - 20))
+        times its 20 deg C value: psi_f scaled so on the dq plant; with
+        ``plant=fe`` the maps solved again at that remanence (a given
+        ``fe_maps`` folder must record that magnet temperature).
+    alpha_Br
+        Reversible temperature coefficient of the magnets' remanence, 1/K:
+        -0.0004, sintered SmCo5 (the FE model's XG196/96 grade;
+        :mod:`spmsm.model.temperature` gives the source).  Sintered NdFeB:
+        about -0.001.
+
+    The controller always keeps the motor's 20 deg C values (Table 1):
+    the drive is tuned from the data sheet, the motor heats up.
     """
 
     plant: str = "dq"
     fe_maps: str | None = None
+    T_winding_C: float = T_REF_C
+    T_magnet_C: float = T_REF_C
+    alpha_Br: float = ALPHA_BR_SMCO5
 
     def __post_init__(self) -> None:
         _coerce_fields(self)
+        for name in ("T_winding_C", "T_magnet_C"):
+            _in_range(name, getattr(self, name), T_RANGE_C, "deg C",
+                      "where the linear temperature laws are used")
+        _in_range("alpha_Br", self.alpha_Br, ALPHA_BR_RANGE, "1/K",
+                  "a magnet's reversible remanence coefficient")
+
+    @property
+    def Rs_factor(self) -> float:
+        """The plant's Rs over Table 1's (copper at ``T_winding_C``)."""
+        return resistance_factor(self.T_winding_C)
+
+    @property
+    def Br_factor(self) -> float:
+        """The magnets' remanence over its 20 deg C value (at ``T_magnet_C``)."""
+        return remanence_factor(self.T_magnet_C, self.alpha_Br)
+
+    @property
+    def hot(self) -> bool:
+        """A temperature other than the 20 deg C of Table 1 is set."""
+        return self.T_winding_C != T_REF_C or self.T_magnet_C != T_REF_C
 
     @property
     def fe(self) -> bool:
@@ -638,7 +684,10 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "t_dead": ("s", "dead time of each leg (switching)"),
     "dead_time_comp": ("", "dead-time compensation: none or sign"),
     "plant": ("", "motor model: dq (Eq. 5-8, the paper's) or fe (a flux map)"),
-    "fe_maps": ("", "plant=fe: folder of flux_map.csv (fe-maps --out)"),
+    "fe_maps": ("", "plant=fe: folder of flux_map.csv (None: the FE model's, cached)"),
+    "T_winding_C": ("deg C", "winding temperature of the plant (Rs at 20 deg C)"),
+    "T_magnet_C": ("deg C", "magnet temperature of the plant (psi_f at 20 deg C)"),
+    "alpha_Br": ("1/K", "magnets' reversible Br coefficient (SmCo5: -0.0004)"),
 }
 """Unit and one-line meaning of every parameter name (for the notebooks'
 parameter cells and the book's parameter tables)."""
@@ -671,6 +720,15 @@ _OPTIONAL = frozenset(FOLLOWS_MOTOR) | {f.name for f in fields(ManualGains)} \
 _RULES = ValueRules(choices=_CHOICES, positive=_POSITIVE, non_negative=_NON_NEGATIVE,
                     integers=_INTEGERS, optional=_OPTIONAL, strings=frozenset({"fe_maps"}))
 """The rules of every name (:func:`spmsm.model.values.coerce` applies them)."""
+
+
+def _in_range(name: str, value: float, bounds: tuple[float, float], unit: str,
+              what: str) -> None:
+    """A one-line :class:`ParameterError` when ``value`` is outside ``bounds``."""
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        raise ParameterError(f"parameter '{name}' must be within {lo:g} to {hi:g} {unit}, "
+                             f"{what} (got {value:g})")
 
 
 def _coerce_fields(group: Any) -> None:

@@ -84,7 +84,10 @@ def read_parameters(path: str | Path) -> dict[str, Any]:
     one-line :class:`BookError` (status 2).  The names are those of the
     file; each value is the checked, converted one (``8e-3`` is a string to
     YAML's 1.1 rules, a float to the package), so the notebooks receive
-    numbers.
+    numbers.  With ``plant=fe`` and ``fe_maps`` unset, ``fe_maps`` is
+    injected too: the folder of the FE model's maps for this motor
+    (:func:`spmsm.studies.plant_maps.with_fe_maps`), so that every chapter
+    simulates the same FE plant.
     """
     from dataclasses import asdict
 
@@ -99,6 +102,12 @@ def read_parameters(path: str | Path) -> dict[str, Any]:
             params, fe = inputs_from_values(values)
         else:
             params, fe = from_flat(motor_values), FEParams()
+        if params.plant.fe and params.plant.fe_maps is None:
+            # every chapter runs on the FE model's maps: solved (or loaded) once
+            # here, not by each notebook side by side
+            from spmsm.studies.plant_maps import with_fe_maps
+            params = with_fe_maps(params, fe, note=lambda line: print(line, file=sys.stderr))
+            values = {**values, "fe_maps": params.plant.fe_maps}
     except ParameterError as exc:
         raise BookError(str(exc), 2) from None
     checked = {**params.flat(), **asdict(fe)}

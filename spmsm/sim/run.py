@@ -36,9 +36,11 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
-from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, ripple_work
+from spmsm.model.flux_map import (FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature,
+                                  ripple_work)
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
+from spmsm.model.temperature import T_REF_C
 from spmsm.sim import kernel, layout, status
 from spmsm.sim.metrics import cost_F
 
@@ -109,8 +111,10 @@ def resolve_flux_map(params: Parameters, flux_map: FluxMap | None = None) -> Flu
     if flux_map is None:
         folder = params.plant.fe_maps
         if folder is None:
-            raise ParameterError("plant=fe needs fe_maps=FOLDER (a folder with flux_map.csv, "
-                                 "as `python -m spmsm fe-maps --out FOLDER` writes it)")
+            raise ParameterError("plant=fe needs fe_maps=FOLDER here (a folder with "
+                                 "flux_map.csv, as `python -m spmsm fe-maps --out FOLDER` "
+                                 "writes it); spmsm.simulate and the command line solve the "
+                                 "FE model's maps themselves when it is unset")
         csv = Path(folder).expanduser() / "flux_map.csv"
         try:
             st = csv.stat()
@@ -119,8 +123,27 @@ def resolve_flux_map(params: Parameters, flux_map: FluxMap | None = None) -> Flu
             stamp = (0, 0)                         # read_flux_map names what is missing
         flux_map = _read_cached(str(Path(folder).expanduser().resolve()), stamp) \
             if stamp != (0, 0) else read_flux_map(folder)
+        check_magnet_temperature(params, folder)
     flux_map.check_covers(params.motor.iq_max)
     return flux_map
+
+
+def check_magnet_temperature(params: Parameters, folder: str) -> None:
+    """A flux map fixes the magnets' state: the folder ``folder`` must record
+    the magnet temperature ``T_magnet_C`` of ``params`` (a folder without
+    ``fe_maps.json`` is taken as at 20 deg C).  Else a one-line
+    :class:`ParameterError`."""
+    wanted = params.plant.T_magnet_C
+    recorded = recorded_magnet_temperature(folder)
+    if recorded is None and wanted != T_REF_C:
+        raise ParameterError(f"parameter 'T_magnet_C': the flux map in '{folder}' records no "
+                             f"magnet temperature (no fe_maps.json), so it cannot stand for "
+                             f"magnets at {wanted:g} deg C; leave fe_maps unset to solve the "
+                             f"FE maps at that temperature")
+    if recorded is not None and abs(recorded - wanted) > 1e-9:
+        raise ParameterError(f"parameter 'T_magnet_C': the flux map in '{folder}' was solved with "
+                             f"magnets at {recorded:g} deg C, not {wanted:g} deg C (fe-maps "
+                             f"--set T_magnet_C={wanted:g}, or leave fe_maps unset)")
 
 
 def _fe_config(inverse: InverseMap | None, ripple_work_J: float = 0.0) -> dict[str, float]:
@@ -173,14 +196,19 @@ def check_gains(gains: Gains) -> Gains:
 def scenario_row(params: Parameters, gains: Gains,
                  perturb: Perturbation | None = None) -> np.ndarray:
     """The kernel's input row, built by name (:data:`spmsm.sim.layout.ROW`):
-    the plant's motor values times ``perturb``, the controller's nominal
-    ones, the gains, the limits."""
+    the plant's motor values times ``perturb`` (and, for the temperatures
+    of ``params.plant``, Rs times its copper factor and, on the dq plant,
+    psi_f times the magnets' remanence factor: :mod:`spmsm.model.temperature`),
+    the controller's nominal ones, the gains, the limits."""
     m = params.motor
     f = check_perturbation(perturb)
     if params.plant.fe and any(n in f for n in FE_FIXED):
         raise ParameterError(f"plant=fe: the flux map replaces {', '.join(FE_FIXED)}; "
                              f"they cannot be perturbed (got {', '.join(sorted(f))})")
     values = {n: getattr(m, n) * f.get(n, 1.0) for n in PLANT_NAMES}
+    values["Rs"] *= params.plant.Rs_factor          # the hot winding (model.temperature)
+    if not params.plant.fe:                         # the hot magnets; a flux map has its own
+        values["psi_f"] *= params.plant.Br_factor
     values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
                   iq_max=m.iq_max, **check_gains(gains).as_dict())
     return layout.pack(layout.ROW, values)

@@ -41,6 +41,7 @@ from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import TABLE5_METRICS, simulate
 from spmsm.studies import cache
+from spmsm.studies import plant_maps as plant_maps_mod
 from spmsm.studies.schemes import ALL_SCHEMES, SCHEMES, scheme
 
 SKEW_ONE_SLOT_PITCH_DEG = 15.0
@@ -59,10 +60,10 @@ LOW_SPEEDS_RPM = (50.0, 100.0, 300.0)
 
 def fe_flux_map(params: Parameters, fe: FEParams | None = None) -> FluxMap:
     """The flux map of the FE model ``fe`` (default :class:`FEParams`, no
-    skew) for ``params``' motor, as the kernel reads it.  Computed once per
-    set of FE inputs and FE code (:func:`spmsm.studies.cache.flux_maps`)."""
-    fe = FEParams() if fe is None else fe
-    return flux_map_from_table(cache.flux_maps(params, fe).table())
+    skew) for ``params``' motor and magnet temperature, as the kernel reads
+    it.  Computed once per set of FE inputs and FE code
+    (:func:`spmsm.studies.plant_maps.fe_flux_map`)."""
+    return plant_maps_mod.fe_flux_map(params, fe)
 
 
 def skewed_map(params: Parameters, fmap: FluxMap, skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,

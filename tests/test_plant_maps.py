@@ -1,0 +1,87 @@
+"""``plant=fe`` with ``fe_maps`` left unset: the maps come from the FE
+parameters and the results cache, from the command line, ``import spmsm``
+and the book's parameter reading; a motor the FE model cannot build is a
+one-line exit 2 with nothing written.
+
+Cost: about 3 s with the session's reduced map in the cache (the fixture
+``fe_maps_reduced``, about 5 s the first time), two single runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import spmsm
+from spmsm.fe.parameters import FEParams
+from spmsm.model.flux_map import read_flux_map
+from spmsm.model.parameters import PAPER, ParameterError
+from spmsm.studies import plant_maps
+
+from conftest import REDUCED_MAP
+
+
+def test_map_inputs_keep_only_what_the_map_depends_on():
+    assert plant_maps.map_inputs(PAPER) == PAPER
+    other = PAPER.updated({"n_ref": 300, "plant": "fe", "T_winding_C": 90})
+    assert plant_maps.map_inputs(other) == PAPER
+    hot = plant_maps.map_inputs(PAPER.updated({"T_magnet_C": 80, "Rs": 1.0}))
+    assert hot.plant.T_magnet_C == 80 and hot.motor.Rs == 1.0
+
+
+def test_the_maps_folder_holds_the_cached_map(fe_maps_reduced):
+    fe = FEParams(**REDUCED_MAP)
+    params = PAPER.updated({"plant": "fe"})
+    resolved = plant_maps.with_fe_maps(params, fe)
+    folder = resolved.plant.fe_maps
+    assert folder is not None and plant_maps.with_fe_maps(params, fe) == resolved  # same folder
+    fmap = read_flux_map(folder)
+    np.testing.assert_allclose(fmap.psi_d_Wb, fe_maps_reduced.psi_d, rtol=1e-9, atol=0)  # %.10g
+    # a folder set by the user, and the dq plant, are left alone
+    assert plant_maps.with_fe_maps(resolved, fe) is resolved
+    assert plant_maps.with_fe_maps(PAPER, fe) is PAPER
+
+
+def test_public_simulate_solves_the_maps_it_is_not_given(fe_maps_reduced):
+    fe = FEParams(**REDUCED_MAP)
+    params = PAPER.updated({"plant": "fe"})
+    g = spmsm.schemes(PAPER)["matched"]
+    run = spmsm.simulate(params, g, fe=fe)
+    with_folder = plant_maps.with_fe_maps(params, fe)
+    same = spmsm.simulate(with_folder, g)
+    # the folder's CSV keeps 10 digits
+    np.testing.assert_allclose(same.trace["n_rpm"], run.trace["n_rpm"], rtol=0, atol=5e-8)  # 2.4e-8 r/min met
+    batch = spmsm.simulate_batch(params, [g], fe=fe)
+    assert batch["status"].iloc[0] == run.status
+    assert batch["osc_speed_pp_rpm"].iloc[0] == pytest.approx(run.metrics["osc_speed_pp_rpm"],
+                                                              rel=1e-12)
+
+
+def test_cli_simulate_with_fe_names_in_the_file(fe_maps_reduced, cli, tmp_path):
+    lines = ["plant: fe"] + [f"{k}: {v}" for k, v in REDUCED_MAP.items()]
+    (tmp_path / "motor.yaml").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "run.csv"
+    r = cli("simulate", "--scheme", "matched", "-f", tmp_path / "motor.yaml", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert out.is_file() and '"status"' in r.stdout
+
+
+def test_cli_plant_fe_with_a_motor_the_fe_cannot_build(cli, tmp_path):
+    out = tmp_path / "run.csv"
+    r = cli("simulate", "--scheme", "matched", "--set", "plant=fe", "--set", "p=3",
+            "--out", out)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "slots" in r.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_fe_names_are_refused_on_the_dq_plant(cli, tmp_path):
+    r = cli("simulate", "--scheme", "matched", "--set", "skew_deg=15", "--out",
+            tmp_path / "run.csv")
+    assert r.returncode == 2 and "skew_deg" in r.stderr and "plant=fe" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_simulation_layer_alone_still_asks_for_a_map():
+    from spmsm.sim.run import simulate
+    with pytest.raises(ParameterError, match="needs fe_maps"):
+        simulate(PAPER.updated({"plant": "fe"}))
