@@ -85,3 +85,16 @@ def test_the_simulation_layer_alone_still_asks_for_a_map():
     from spmsm.sim.run import simulate
     with pytest.raises(ParameterError, match="needs fe_maps"):
         simulate(PAPER.updated({"plant": "fe"}))
+
+
+def test_the_book_injects_the_fe_models_maps_once(fe_maps_reduced, tmp_path):
+    """``make book PARAMS=...`` with ``plant=fe`` and no ``fe_maps``: the
+    parameter reading solves (here: loads) the maps once and gives every
+    chapter the same folder."""
+    from spmsm.report.book import read_parameters
+    lines = ["plant: fe"] + [f"{k}: {v}" for k, v in REDUCED_MAP.items()]
+    (tmp_path / "motor.yaml").write_text("\n".join(lines) + "\n")
+    injected = read_parameters(tmp_path / "motor.yaml")
+    expected = plant_maps.with_fe_maps(PAPER.updated({"plant": "fe"}), FEParams(**REDUCED_MAP))
+    assert injected["fe_maps"] == expected.plant.fe_maps
+    assert injected["plant"] == "fe" and injected["map_n_theta"] == REDUCED_MAP["map_n_theta"]

@@ -19,7 +19,9 @@ sheet would.
 * :func:`low_speed_ripple` -- speed ripple at no load at low speeds;
 * :func:`torque_per_ampere` -- position-mean torque against Eq. 7's line;
 * :func:`map_torque_ripple` -- the map's torque ripple at a current;
-* :func:`tuning_from_fe` -- the matched gains from the FE's inductances.
+* :func:`tuning_from_fe` -- the matched gains from the FE's inductances;
+* :func:`hot_motor` -- Table 5 with the winding and the magnets hot;
+* :func:`table6_as_temperatures` -- Table 6's Rs and psi_f cases as temperatures.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import pandas as pd
 from spmsm.fe.parameters import FEParams
 from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, inductances, skewed
 from spmsm.model.parameters import Parameters
+from spmsm.model import temperature
 from spmsm.model.rated import rated_iq
 from spmsm.paper.compare import deviation_pct
 from spmsm.sim import status
@@ -253,6 +256,64 @@ def tuning_from_fe(params: Parameters, fmap: FluxMap,
                              "Kii": [g.Kii for g in gains]}, index=df.index)
         parts[tuning] = pd.concat([head, df[["status", *TABLE5_METRICS]]], axis=1)
     return pd.concat(parts, names=["tuning"])
+
+
+HOT_WINDING_C = 120.0
+"""Winding temperature of the hot motor, deg C (issue 15: Table 5 at 120 deg C
+winding and 100 deg C magnets; below class F insulation's 155 deg C)."""
+
+HOT_MAGNET_C = 100.0
+"""Magnet temperature of the hot motor, deg C."""
+
+HOT_CASES = ("cold", "winding", "magnets", "hot")
+"""The motors of :func:`hot_motor`: Table 1's (20 deg C), the hot winding
+only, the hot magnets only, both."""
+
+
+def hot_motor(params: Parameters, fe: FEParams | None = None,
+              T_winding_C: float = HOT_WINDING_C, T_magnet_C: float = HOT_MAGNET_C,
+              names: Sequence[str] = SCHEMES) -> pd.DataFrame:
+    """Table 5 (``status`` and the five metrics) of each scheme of ``names``
+    on the dq plant and on the unskewed FE plant, for each motor of
+    :data:`HOT_CASES`, the controllers tuned on Table 1 (20 deg C) in every
+    case; plus ``<metric>_vs_cold_pct`` (%, against the same plant's cold
+    motor), the plant's ``Rs_ohm`` and its no-load flux linkage ``psi_f_Wb``
+    (on the FE plant the position mean of psi_d at zero current of the map
+    solved at that magnet temperature).  Index (``plant``, ``motor``,
+    ``scheme``)."""
+    temps = {"cold": {}, "winding": {"T_winding_C": T_winding_C},
+             "magnets": {"T_magnet_C": T_magnet_C},
+             "hot": {"T_winding_C": T_winding_C, "T_magnet_C": T_magnet_C}}
+    gains = [scheme(n, params) for n in names]
+    parts = {}
+    for plant in ("dq", "fe"):
+        for case in HOT_CASES:
+            p = params.updated({**temps[case], "plant": plant})
+            fmap = None if plant == "dq" else fe_flux_map(p, fe)
+            df = simulate_batch(p, gains, flux_map=fmap)
+            df.index = pd.Index(list(names), name="scheme")
+            df = df[["status", *TABLE5_METRICS]].copy()
+            df["Rs_ohm"] = p.motor.Rs * p.plant.Rs_factor
+            df["psi_f_Wb"] = (p.motor.psi_f * p.plant.Br_factor if fmap is None
+                              else float(np.mean(forward(fmap, 0.0, 0.0, fmap.theta_e_deg)[0])))
+            parts[(plant, case)] = df
+    out = pd.concat(parts, names=["plant", "motor"])
+    for m in TABLE5_METRICS:
+        out[f"{m}_vs_cold_pct"] = [deviation_pct(out.loc[(pl, c, s), m],
+                                                 out.loc[(pl, "cold", s), m])
+                                   for pl, c, s in out.index]
+    return out
+
+
+def table6_as_temperatures(alpha_Br_ndfeb: float = -0.001) -> dict[str, float]:
+    """Table 6's resistance and flux cases read as temperatures (deg C):
+    Rs +20 % and -20 % as copper temperatures, psi_f -10 % as the
+    temperature of this motor's SmCo5 magnets and of sintered NdFeB
+    (``alpha_Br_ndfeb``, 1/K) on the dq plant (:mod:`spmsm.model.temperature`)."""
+    return {"Rs +20 %": temperature.winding_temperature_for(1.2),
+            "Rs -20 %": temperature.winding_temperature_for(0.8),
+            "psi_f -10 %, SmCo5": temperature.magnet_temperature_for(0.9),
+            "psi_f -10 %, NdFeB": temperature.magnet_temperature_for(0.9, alpha_Br_ndfeb)}
 
 
 def fe_in_loop_study(params: Parameters, fe: FEParams | None = None,
