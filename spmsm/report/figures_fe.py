@@ -189,3 +189,73 @@ def table3(result) -> pd.DataFrame:
     ]
     return pd.DataFrame(rows, columns=["parameter", "paper (Table 3)", "open FE",
                                        "source and use"]).set_index("parameter")
+
+
+# -- the inductance gap and the omitted geometry (issue 15, part 7) -------------------
+def sensitivity_trend_figure(sens: pd.DataFrame, units: dict[str, tuple[float, str]]) -> Figure:
+    """The turns-calibrated rated-point L_d against each varied input, one
+    panel per input: the 2-D value and with the end-winding leakage added,
+    beside the control value and Maxwell's L_d.  ``sens``: rows of
+    :func:`spmsm.fe.study.sensitivity` with ``Ld_mH`` and ``Ld_ew_mH``
+    columns; ``units``: input name -> (scale to the axis unit, unit)."""
+    names = [n for n in sens["parameter"].unique() if n != "base"]
+    fig, axes = plt.subplots(1, len(names), figsize=(FIGURE_WIDTH_IN, 3.7), sharey=True,
+                             layout="constrained")
+    axes = np.atleast_1d(axes)
+    base = sens[sens["parameter"] == "base"].iloc[0]
+    for ax, name in zip(axes, names):
+        d = sens[sens["parameter"] == name].sort_values("value")
+        scale, unit = units[name]
+        x = d["value"] * scale
+        ax.plot(x, d["Ld_mH"], "o-", ms=3.5, label="$L_d$, 2-D FE")
+        ax.plot(x, d["Ld_ew_mH"], "s--", ms=3.5, label="$L_d$ + end winding")
+        ax.axhline(1e3 * inputs.CONTROL_INDUCTANCE, color="k", ls=":", lw=1.0,
+                   label=f"control {1e3 * inputs.CONTROL_INDUCTANCE:.1f} mH")
+        ax.axhline(1e3 * inputs.MAXWELL_INDUCTANCE["Ld"], color="C3", ls=":", lw=1.0,
+                   label=f"Maxwell $L_d$ {1e3 * inputs.MAXWELL_INDUCTANCE['Ld']:.1f} mH")
+        ax.axvline(base[name] * scale if name in base else np.nan, color="0.6", lw=0.8)
+        ax.set_xlabel(f"{name} ({unit})" if unit else name)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("rated-point $L_d$ (mH)")
+    legend_below(fig, axes[0], ncol=2)
+    return fig
+
+
+def cogging_sweep_figure(rows: pd.DataFrame, default_pole_arc: float,
+                         default_opening_m: float) -> Figure:
+    """Cogging peak-to-peak against the pole arc, one curve per slot
+    opening (rows of :func:`spmsm.fe.cogging_sweep.cogging_sweep`), the
+    model's default geometry marked."""
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.9), layout="constrained")
+    for k, (b0, d) in enumerate(rows.groupby("slot_opening_m")):
+        d = d.sort_values("pole_arc")
+        ax.plot(d["pole_arc"], d["pp_Nm"], "o-", ms=3.5, color=plt.cm.viridis(k / 4.5),
+                label=f"slot opening {1e3 * b0:.1f} mm")
+    here = rows[np.isclose(rows["pole_arc"], default_pole_arc)
+                & np.isclose(rows["slot_opening_m"], default_opening_m)]
+    if len(here):
+        ax.plot(here["pole_arc"], here["pp_Nm"], "*", ms=13, color="C3", mfc="none",
+                label="the model's assumption")
+    ax.set_xlabel("pole arc (fraction of the pole pitch)")
+    ax.set_ylabel("cogging torque, peak to peak (N m)")
+    ax.grid(alpha=0.3)
+    ax.set_ylim(bottom=0)
+    legend_below(fig, ax, ncol=3)
+    return fig
+
+
+def load_sampling_figure(sampling: dict) -> Figure:
+    """The rated-load torque over the sweep sampled at each position count
+    (:func:`spmsm.fe.load_sampling.load_sampling`), with its ripple."""
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.9), layout="constrained")
+    runs = sorted(sampling["by_positions"].items())
+    for k, (n, r) in enumerate(runs[::-1]):
+        step = r["angle_mech_deg"][1] - r["angle_mech_deg"][0]
+        ax.plot(r["angle_mech_deg"], r["torque_Nm"], "-" if k == 0 else "o",
+                ms=4 if k else 2, lw=1.0, color=f"C{k}",
+                label=f"{n} positions, {step:.2f}° apart: ripple {r['ripple_pct']:.1f} %")
+    ax.set_xlabel("rotor angle (deg mech)")
+    ax.set_ylabel("torque at rated $i_q$ (N m)")
+    ax.grid(alpha=0.3)
+    legend_below(fig, ax, ncol=1)
+    return fig

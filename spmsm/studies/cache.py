@@ -186,12 +186,15 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
     return _key(func, _key_arguments(func, args, kwargs)[0])
 
 
-CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.studies.optimize",
+CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.fe.calibration",
+                         "spmsm.fe.cogging_sweep", "spmsm.fe.load_sampling",
+                         "spmsm.studies.optimize",
                          "spmsm.studies.stability_map", "spmsm.studies.montecarlo",
                          "spmsm.studies.worst_case")
 """Modules whose cached studies are keyed on the source of their own import
 closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
-whole package's: the finite-element model (tens of seconds to minutes), the
+whole package's: the finite-element model (tens of seconds to minutes; its
+studies of the inductance gap, the cogging sweep and the load sampling too), the
 optimiser (chapter 07b's five seeds, about a minute), the stability map and
 the Monte Carlo and worst-case searches (most of chapter 07c),
 which depend on no code outside that closure, are then computed once per
@@ -313,6 +316,10 @@ STUDIES: dict[str, tuple[str, str]] = {
                     "free_fall_options")},
     "fe_sensitivity": ("spmsm.fe.study", "sensitivity"),
     "flux_maps": ("spmsm.fe.maps", "flux_maps"),
+    "fe_inverse_calibration": ("spmsm.fe.calibration", "inverse_calibration"),
+    "fe_sensitivity_ranges": ("spmsm.fe.calibration", "sensitivity_with_end_winding"),
+    "fe_cogging_sweep": ("spmsm.fe.cogging_sweep", "cogging_sweep"),
+    "fe_load_sampling": ("spmsm.fe.load_sampling", "load_sampling"),
     "fe_in_loop_study": ("spmsm.studies.fe_in_loop", "fe_in_loop_study"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``
