@@ -154,8 +154,7 @@ def test_gap_figures_have_the_book_style():
     from spmsm.report import figures as plots
     from spmsm.report import figures_fe
 
-    rows = [{"parameter": "base", "value": math.nan, "Ld_mH": 6.5, "Ld_ew_mH": 6.8,
-             "magnet_thickness": 3.5e-3, "Br": 0.96}]
+    rows = [{"parameter": "base", "value": math.nan, "Ld_mH": 6.5, "Ld_ew_mH": 6.8}]
     for name, vals in (("magnet_thickness", (2e-3, 3.5e-3, 5e-3)), ("Br", (0.8, 0.96, 1.1))):
         rows += [{"parameter": name, "value": v, "Ld_mH": 5 + k, "Ld_ew_mH": 5.3 + k}
                  for k, v in enumerate(vals)]
@@ -167,7 +166,8 @@ def test_gap_figures_have_the_book_style():
                                  "ripple_pct": 20.0} for n in (30, 120)}}
     with matplotlib.rc_context(plots.BOOK_STYLE):
         figs = [figures_fe.sensitivity_trend_figure(
-                    pd.DataFrame(rows), {"magnet_thickness": (1e3, "mm"), "Br": (1.0, "T")}),
+                    pd.DataFrame(rows), {"magnet_thickness": (1e3, "mm"), "Br": (1.0, "T")},
+                    {"magnet_thickness": 3.5e-3, "Br": 0.96}),
                 figures_fe.cogging_sweep_figure(cog, 0.7, 2.5e-3),
                 figures_fe.load_sampling_figure(samp)]
         assert_all_book_style(figs)

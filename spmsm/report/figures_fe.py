@@ -192,17 +192,18 @@ def table3(result) -> pd.DataFrame:
 
 
 # -- the inductance gap and the omitted geometry (issue 15, part 7) -------------------
-def sensitivity_trend_figure(sens: pd.DataFrame, units: dict[str, tuple[float, str]]) -> Figure:
+def sensitivity_trend_figure(sens: pd.DataFrame, units: dict[str, tuple[float, str]],
+                             base_values: dict[str, float] | None = None) -> Figure:
     """The turns-calibrated rated-point L_d against each varied input, one
     panel per input: the 2-D value and with the end-winding leakage added,
     beside the control value and Maxwell's L_d.  ``sens``: rows of
     :func:`spmsm.fe.study.sensitivity` with ``Ld_mH`` and ``Ld_ew_mH``
-    columns; ``units``: input name -> (scale to the axis unit, unit)."""
+    columns; ``units``: input name -> (scale to the axis unit, unit);
+    ``base_values``: the model's value of each input, marked."""
     names = [n for n in sens["parameter"].unique() if n != "base"]
     fig, axes = plt.subplots(1, len(names), figsize=(FIGURE_WIDTH_IN, 3.7), sharey=True,
                              layout="constrained")
     axes = np.atleast_1d(axes)
-    base = sens[sens["parameter"] == "base"].iloc[0]
     for ax, name in zip(axes, names):
         d = sens[sens["parameter"] == name].sort_values("value")
         scale, unit = units[name]
@@ -213,7 +214,8 @@ def sensitivity_trend_figure(sens: pd.DataFrame, units: dict[str, tuple[float, s
                    label=f"control {1e3 * inputs.CONTROL_INDUCTANCE:.1f} mH")
         ax.axhline(1e3 * inputs.MAXWELL_INDUCTANCE["Ld"], color="C3", ls=":", lw=1.0,
                    label=f"Maxwell $L_d$ {1e3 * inputs.MAXWELL_INDUCTANCE['Ld']:.1f} mH")
-        ax.axvline(base[name] * scale if name in base else np.nan, color="0.6", lw=0.8)
+        if base_values and name in base_values:
+            ax.axvline(base_values[name] * scale, color="0.6", lw=0.8)
         ax.set_xlabel(f"{name} ({unit})" if unit else name)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("rated-point $L_d$ (mH)")
