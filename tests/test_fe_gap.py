@@ -115,10 +115,13 @@ def test_inverse_calibration_bad_input_one_line(kwargs, words):
 # -- cogging over one period ---------------------------------------------------------------
 def test_cogging_period_is_odd_zero_mean_and_matches_the_sweep():
     """One period (12 steps of 1.25 deg): T(0) = 0, T(-theta) = -T(theta),
-    mean 0, and the p-p of the chapter's own cogging study on the same
-    model (about 2 s)."""
+    mean 0, the p-p of the chapter's own cogging study on the same model,
+    and the half period mirrored gives the same torque (about 2 s)."""
     fe = FEParams(**ROUGH)
     c = cogging_period(fe, 2)
+    h = cogging_period(fe, 2, half_period=True)
+    assert h["solves"] == 7 and c["solves"] == 12
+    assert np.max(np.abs(h["torque_Nm"] - c["torque_Nm"])) < 3e-8 * c["pp_Nm"]   # 1.2e-8
     T, pp = c["torque_Nm"], c["pp_Nm"]
     assert len(T) == 12
     assert abs(T[0]) < 1e-12 * pp                                      # achieved 3e-14
@@ -137,11 +140,13 @@ def test_cogging_sweep_refuses_a_bad_geometry_before_solving():
 
 # -- load sampling -----------------------------------------------------------------------------
 def test_load_sampling_subsets_agree_and_counts_are_checked():
-    """6 and 24 positions over the 24-step sweep: the 6 are every 4th of the
-    24 and carry the same torque (about 3 s)."""
+    """6 and 24 positions over the 24-step sweep: the 6 taken from the 24's
+    solves carry the torque of the 6 solved on their own (about 3 s)."""
     r = load_sampling(PAPER, FEParams(**ROUGH), (6, 24))["by_positions"]
-    assert np.allclose(r[24]["angle_mech_deg"][::4], r[6]["angle_mech_deg"])
-    assert np.max(np.abs(r[24]["torque_Nm"][::4] - r[6]["torque_Nm"])) < 2e-9 * r[6]["mean_Nm"]
+    alone = load_sampling(PAPER, FEParams(**ROUGH), (6,))["by_positions"][6]
+    assert r[6]["solves"] == 0 and r[24]["solves"] == 24 and alone["solves"] == 6
+    assert np.allclose(r[6]["angle_mech_deg"], alone["angle_mech_deg"])
+    assert np.max(np.abs(r[6]["torque_Nm"] - alone["torque_Nm"])) < 2e-9 * alone["mean_Nm"]
     # achieved 6e-10 (Newton tolerance 1e-8, other warm starts)
     assert r[24]["ripple_pct"] >= r[6]["ripple_pct"]
     with pytest.raises(ParameterError, match="load_positions"):
