@@ -31,7 +31,9 @@ pole and phase.  The leading 2 counts the two ends of a turn, as it counts
 the two coil sides in the slot terms of the same formula (l_i the core
 length; it cancels here).  The factor 0.64 = 2/pi removes the part of the
 end connection that runs close to the core face, where the iron's image
-halves the field.
+halves the field.  (Read as the leakage of one end only, the formula would
+give twice this value; the cross-check below sides with the reading of
+both ends.)
 
 **Cross-check**, first principles (Hanselman, *Brushless Permanent Magnet
 Motor Design*, McGraw-Hill 1994, 2nd ed. 2006, chapter "Brushless motor

@@ -229,9 +229,11 @@ def cogging_sweep_figure(rows: pd.DataFrame, default_pole_arc: float,
     opening (rows of :func:`spmsm.fe.cogging_sweep.cogging_sweep`), the
     model's default geometry marked."""
     fig, ax = plt.subplots(figsize=(FIGURE_WIDTH_IN, 3.9), layout="constrained")
-    for k, (b0, d) in enumerate(rows.groupby("slot_opening_m")):
+    groups = list(rows.groupby("slot_opening_m"))
+    for k, (b0, d) in enumerate(groups):
         d = d.sort_values("pole_arc")
-        ax.plot(d["pole_arc"], d["pp_Nm"], "o-", ms=3.5, color=plt.cm.viridis(k / 4.5),
+        ax.plot(d["pole_arc"], d["pp_Nm"], "o-", ms=3.5,
+                color=plt.cm.viridis(0.9 * k / max(1, len(groups) - 1)),
                 label=f"slot opening {1e3 * b0:.1f} mm")
     here = rows[np.isclose(rows["pole_arc"], default_pole_arc)
                 & np.isclose(rows["slot_opening_m"], default_opening_m)]
