@@ -29,15 +29,14 @@ in this form Boldea and Nasar, *The Induction Machine Design Handbook*,
 so L_ew = 0.68 mu0 N^2 (l_f - 0.64 W) / p, with q = Q/(2 p m) slots per
 pole and phase.  The leading 2 counts the two ends of a turn, as it counts
 the two coil sides in the slot terms of the same formula (l_i the core
-length; it cancels here).  The factor 0.64 = 2/pi removes the part of the
-end connection that runs close to the core face, where the iron's image
-halves the field.  (Read as the leakage of one end only, the formula would
+length; it cancels here).  The coefficients 0.34 and 0.64 are the
+formula's own (empirical, for the usual shapes of end connection).  (Read as the leakage of one end only, the formula would
 give twice this value; the cross-check below sides with the reading of
 both ends.)
 
 **Cross-check**, first principles (Hanselman, *Brushless Permanent Magnet
-Motor Design*, McGraw-Hill 1994, 2nd ed. 2006, chapter "Brushless motor
-operation", end-turn inductance): the field
+Motor Design*, McGraw-Hill 1994, 2nd ed. 2006, its end-turn inductance):
+the field
 around the end bundle of one coil group is that around a long round
 conductor of n turns and cross-section A, out to half the span,
 
