@@ -296,6 +296,11 @@ def _fe_in_loop_line(params: Parameters) -> str:
     flat = rip[(rip["skew_deg"] == 0) & (rip["inverter"] == "average")]
     skw = rip[(rip["skew_deg"] > 0) & (rip["inverter"] == "average")]
     cut = flat["pp_rpm"].to_numpy() / skw["pp_rpm"].to_numpy()
+    from spmsm.studies import fe_in_loop
+    hot_w, hot_m = fe_in_loop.HOT_WINDING_C, fe_in_loop.HOT_MAGNET_C
+    hot = (cache.hot_motor(params, FEParams()).xs("fe", level="plant").xs("hot", level="motor")
+           ["load_drop_rpm_vs_cold_pct"])
+    t6 = fe_in_loop.table6_as_temperatures()
     return (f"**The finite-element motor in the loop** ({{doc}}`08b_fe_in_loop`): on the FE "
             f"flux-map plant the paper's ranking of the three schemes "
             + ("holds" if holds else "does not hold")
@@ -303,7 +308,11 @@ def _fe_in_loop_line(params: Parameters) -> str:
             f"cogging makes the speed ripple by {flat['pp_rpm'].min():.0f}-"
             f"{flat['pp_rpm'].max():.0f} r/min peak to peak at no load and "
             f"{flat['n_rpm'].min():g}-{flat['n_rpm'].max():g} r/min, where the dq model predicts "
-            f"none, and one slot pitch of skew cuts that {cut.min():.0f}-{cut.max():.0f} times.")
+            f"none, and one slot pitch of skew cuts that {cut.min():.0f}-{cut.max():.0f} times. "
+            f"Hot ({hot_w:g} °C winding, {hot_m:g} °C magnets), the load drops rise by "
+            f"{hot.min():.1f}-{hot.max():.1f} % on the FE plant; Table 6's $R_s$ +20 % is the "
+            f"winding at {t6['Rs +20 %']:.0f} °C, its $\\psi_f$ −10 % the SmCo5 magnets at "
+            f"{t6['psi_f -10 %, SmCo5']:.0f} °C.")
 
 
 def key_findings(params: Parameters = PAPER, paper: bool = True,
