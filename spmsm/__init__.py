@@ -13,7 +13,7 @@ The package is layered, each layer importing only those below it:
 * :mod:`spmsm.paper` — what the paper gives: its inputs and, for
   comparison only, its printed results;
 * :mod:`spmsm.model` — the parameters, the dq plant (Eq. 5-8), rated
-  relations (Eq. 1, 2, 11);
+  relations (Eq. 1, 2, 11), the steady-state operating envelope;
 * :mod:`spmsm.control` — the discrete PI, the tuning rules (Eq. 13), the
   linear loop models and their margins;
 * :mod:`spmsm.sim` — the compiled closed-loop kernel (with the average or a
@@ -47,6 +47,8 @@ _API: dict[str, str] = {
     **dict.fromkeys(("FluxMap", "read_flux_map", "write_flux_map", "flux_map_from_constants",
                      "skewed"), "spmsm.model.flux_map"),
     "flux_maps": "spmsm.fe.maps",
+    "envelope": "spmsm.studies.envelope",
+    "Envelope": "spmsm.model.envelope",
 }
 """Each public name and the module it comes from.  They are imported on
 first use (PEP 562), so that ``python -m spmsm --help`` or a one-line
@@ -63,6 +65,7 @@ __all__ = [
     "sweep", "sweep_best", "table4", "table5", "table6",
     "Plant", "FluxMap", "read_flux_map", "write_flux_map", "flux_map_from_constants", "skewed",
     "flux_maps", "with_fe_maps",
+    "envelope", "Envelope",
 ]
 
 

@@ -1,6 +1,7 @@
 """The command line, ``python -m spmsm COMMAND``: one entry point, one module
 per command group (:mod:`~spmsm.cli.core`, :mod:`~spmsm.cli.optimize`,
-:mod:`~spmsm.cli.robustness`, :mod:`~spmsm.cli.book`), shared helpers in
+:mod:`~spmsm.cli.robustness`, :mod:`~spmsm.cli.book`, :mod:`~spmsm.cli.fe`,
+:mod:`~spmsm.cli.envelope`), shared helpers in
 :mod:`~spmsm.cli.common`.
 
 Exit status: 0 on success; 2 with one line on stderr for bad input (an
@@ -12,11 +13,11 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from spmsm.cli import book, core, fe, optimize, robustness
+from spmsm.cli import book, core, envelope, fe, optimize, robustness
 from spmsm.cli.common import Parser, UsageError
 from spmsm.model.parameters import ParameterError
 
-GROUPS = (core, optimize, robustness, book, fe)
+GROUPS = (core, optimize, robustness, book, fe, envelope)
 """The command groups, each with ``register(subparsers)``."""
 
 

@@ -73,7 +73,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from spmsm.model.flux_map import FluxMap, forward, read_flux_map
+from spmsm.model.flux_map import FluxMap, read_flux_map
 from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.rated import rated_torque
 from spmsm.model.values import ParameterError
@@ -216,7 +216,7 @@ class Envelope:
                 "I_max_A": self.I_max_A, "T_rated_Nm": self.T_rated_Nm,
                 "n_base_rpm": self.n_base_rpm, "n_base_rated_rpm": self.n_base_rated_rpm,
                 "n_rated_max_rpm": self.n_rated_max_rpm, "n_max_rpm": self.n_max_rpm,
-                "T_max_at_base_Nm": self.points[0].T_max_Nm,
+                "T_max_standstill_Nm": self.points[0].T_max_Nm,
                 "binding": {r: list(b) for r, b in BINDING.items()}}
 
 
@@ -317,7 +317,8 @@ def field_weakening_currents(mot: SteadyMotor, w_e: float, I_A: float | None = N
 
 def _steady_u(mot: SteadyMotor, i_d, i_q, w_e, Rs):
     """|u| (V) of Eq. 5-6 in steady state with the dq constants."""
-    return np.hypot(Rs * i_d - w_e * mot.Lq_H * i_q, Rs * i_q + w_e * (mot.Ld_H * i_d + mot.psi_f_Wb))
+    return np.hypot(Rs * i_d - w_e * mot.Lq_H * i_q,
+                    Rs * i_q + w_e * (mot.Ld_H * i_d + mot.psi_f_Wb))
 
 
 def closed_form_envelope(params=None, speeds_rpm: Sequence[float] | None = None,
@@ -413,9 +414,22 @@ def position_mean(fmap: FluxMap) -> FluxMap:
 
 def map_flux(fmap: FluxMap) -> FluxFunction:
     """The position-mean flux linkages and torque of a flux map
-    (:func:`position_mean`, bilinear in current, :func:`spmsm.model.flux_map.forward`)."""
+    (:func:`position_mean`), bilinear in current with the edge cells'
+    linear extrapolation: :func:`spmsm.model.flux_map.forward` of the mean
+    map, evaluated here without its position interpolation."""
     mean = position_mean(fmap)
-    return lambda i_d, i_q: forward(mean, i_d, i_q, 0.0)
+    gd, gq = mean.id_A, mean.iq_A
+    hd, hq = gd[1] - gd[0], gq[1] - gq[0]
+    cube = np.stack([mean.psi_d_Wb[..., 0], mean.psi_q_Wb[..., 0], mean.T_Nm[..., 0]])
+
+    def flux(i_d, i_q):
+        jd = np.clip(np.floor((i_d - gd[0]) / hd).astype(int), 0, gd.size - 2)
+        jq = np.clip(np.floor((i_q - gq[0]) / hq).astype(int), 0, gq.size - 2)
+        x, y = (i_d - gd[jd]) / hd, (i_q - gq[jq]) / hq
+        v = (cube[:, jd, jq] * ((1 - x) * (1 - y)) + cube[:, jd + 1, jq] * (x * (1 - y))
+             + cube[:, jd, jq + 1] * ((1 - x) * y) + cube[:, jd + 1, jq + 1] * (x * y))
+        return v[0], v[1], v[2]
+    return flux
 
 
 @dataclass(frozen=True)
@@ -461,9 +475,14 @@ class _Steady:
         offs_d = np.array([0.0, h, -h, 0.0, 0.0])
         offs_q = np.array([0.0, 0.0, 0.0, h, -h])
 
-        def parts(x):
-            T, u = self.evaluate(x[0] + offs_d, x[1] + offs_q, w_e)
-            return T, u
+        memo: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+
+        def parts(x):                    # T, |u| at x and its four neighbours, once per x
+            key = (float(x[0]), float(x[1]))
+            if key not in memo:
+                memo.clear()
+                memo[key] = self.evaluate(x[0] + offs_d, x[1] + offs_q, w_e)
+            return memo[key]
 
         def grad(v):
             return np.array([(v[1] - v[2]) / (2 * h), (v[3] - v[4]) / (2 * h)])
@@ -472,8 +491,7 @@ class _Steady:
                  "jac": lambda x: -2.0 * x / self.I_lim ** 2}]
         if voltage:
             cons.append({"type": "ineq",
-                         "fun": lambda x: 1.0 - (self.evaluate(x[:1], x[1:], w_e)[1][0]
-                                                 / self.u_lim) ** 2,
+                         "fun": lambda x: 1.0 - (parts(x)[1][0] / self.u_lim) ** 2,
                          "jac": lambda x: -grad((parts(x)[1] / self.u_lim) ** 2)})
         best: _Solution | None = None
         for x0 in (self.seed(w_e) if voltage else np.array([0.0, self.I_lim]), *starts):
