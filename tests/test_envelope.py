@@ -243,3 +243,19 @@ def test_command_bad_input_exit_2_one_line_nothing_written(tmp_path, cli, args, 
     assert r.returncode == 2
     assert message in r.stderr and r.stderr.count("\n") == 1
     assert not out.exists()
+
+
+def test_id_at_the_voltage_limit_is_the_envelope_s_and_zero_below_base(paper_pair):
+    """For the envelope's i_q at each speed, the feedforward i_d of
+    ``id_at_voltage_limit`` is the envelope's i_d (achieved 2.3e-14 A), and
+    exactly 0 below the base speed (free)."""
+    m = E.steady_motor(PAPER)
+    for pt in paper_pair[0].points:
+        w_e = m.p * pt.n_rpm * math.pi / 30
+        i_d, reached = E.id_at_voltage_limit(m.Rs_ohm, m.Ld_H, m.Lq_H, m.psi_f_Wb, w_e,
+                                             pt.iq_A, m.u_max_V)
+        assert reached
+        if pt.n_rpm < paper_pair[0].n_base_rpm:
+            assert i_d == 0.0
+        else:
+            assert abs(i_d - pt.id_A) < 1e-13

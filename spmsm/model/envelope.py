@@ -61,8 +61,12 @@ The same steady-state equations, the torque maximised at each speed over
 (i_d, i_q) under both limits (SLSQP from the best point of a polar grid
 over the current disc), for the dq constants (Ld != Lq allowed) or a flux
 map.  The base speed is the voltage-limit speed of the maximum-torque point
-at standstill, the maximum speed the speed at which the largest torque
-reaches zero (bisection).
+at standstill (below it that point is the answer: |u| of a fixed motoring
+point grows with speed), the maximum speed the speed at which the largest
+torque reaches zero (bisection, then Brent), the rated-torque speed likewise.
+
+The torque is the electromagnetic torque (Eq. 7, or the map's); the shaft
+gives B omega_m less (Eq. 8).
 """
 
 from __future__ import annotations
@@ -313,6 +317,33 @@ def field_weakening_currents(mot: SteadyMotor, w_e: float, I_A: float | None = N
         return math.nan, math.nan
     s = math.sqrt(disc)
     return (k * w_e * L - Rs * s) / Z2, (k * Rs + w_e * L * s) / Z2
+
+
+def id_at_voltage_limit(Rs_ohm: float, Ld_H: float, Lq_H: float, psi_f_Wb: float,
+                        w_e: float, i_q_A: float, u_V: float) -> tuple[float, bool]:
+    """The d-axis current (A) that puts the steady state of Eq. 5-6 at
+    |u| = ``u_V`` for a given ``i_q_A`` at electrical speed ``w_e`` (rad/s),
+    dq constants (Ld != Lq allowed): 0 exactly while i_d = 0 stays within
+    ``u_V``, else the larger (least negative) root of the quadratic in i_d
+
+        (Rs^2 + (omega Ld)^2) i_d^2 + 2 (omega Ld (Rs i_q + omega psi_f)
+        - Rs omega Lq i_q) i_d + |u(i_d = 0)|^2 - u_V^2 = 0.
+
+    Returns ``(i_d, reached)``; where no i_d reaches ``u_V`` (``reached``
+    False) the i_d of least |u|.  What a feedforward field weakening
+    commands from i_q* and the measured speed (plain floats and ``math``
+    only, so that a compiled kernel can inline a copy)."""
+    a_ = w_e * Lq_H * i_q_A                      # -u_d at i_d = 0
+    b_ = Rs_ohm * i_q_A + w_e * psi_f_Wb         # u_q at i_d = 0
+    c = a_ * a_ + b_ * b_ - u_V * u_V
+    if c <= 0.0:
+        return 0.0, True
+    A = Rs_ohm * Rs_ohm + (w_e * Ld_H) ** 2
+    B = w_e * Ld_H * b_ - Rs_ohm * a_            # half the linear coefficient
+    disc = B * B - A * c
+    if disc < 0.0:
+        return -B / A, False
+    return (-B + math.sqrt(disc)) / A, True
 
 
 def _steady_u(mot: SteadyMotor, i_d, i_q, w_e, Rs):
@@ -650,5 +681,5 @@ def torque_error(reference: Envelope, other: Envelope) -> float:
 
 __all__ = ["REGIONS", "BINDING", "COLUMNS", "METHODS", "SteadyMotor", "steady_motor",
            "EnvelopePoint", "Envelope", "voltage_limit_speed", "id0_limit_speed",
-           "voltage_circle", "field_weakening_currents", "closed_form_envelope", "dq_flux",
+           "voltage_circle", "field_weakening_currents", "id_at_voltage_limit", "closed_form_envelope", "dq_flux",
            "position_mean", "map_flux", "numerical_envelope", "envelope", "torque_error"]
