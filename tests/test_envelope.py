@@ -259,3 +259,23 @@ def test_id_at_the_voltage_limit_is_the_envelope_s_and_zero_below_base(paper_pai
             assert i_d == 0.0
         else:
             assert abs(i_d - pt.id_A) < 1e-13
+
+
+@pytest.mark.parametrize("T_load", [0.0, 2.0, 9.55, 19.0, 19.2])
+def test_load_limit_is_where_the_envelope_meets_the_load_line(T_load):
+    """The highest speed that holds T_load + B omega (Eq. 8): the envelope's
+    torque equals it there (achieved 1.3e-13 N m), the limiting constraint is
+    the region's, and field weakening goes at least as far as the i_d = 0
+    limit of ``studies.operating_limits`` where the current allows it; a
+    load above K_t iq_max holds at no speed (closed form, free)."""
+    from spmsm.studies.operating_limits import max_speed_rpm
+    lim = E.load_limit(PAPER, T_load)
+    w_m = lim.n_rpm * math.pi / 30
+    Kt_Imax = torque_constant(PAPER.motor) * PAPER.motor.iq_max
+    if T_load > Kt_Imax:
+        assert lim.n_rpm == 0.0 and lim.binding == ("current",)
+        return
+    assert abs(lim.T_Nm - T_load - PAPER.motor.B * w_m) < 1e-12
+    assert lim.binding == E.envelope(PAPER, speeds_rpm=[lim.n_rpm]).points[0].binding
+    if lim.region == "field_weakening":
+        assert lim.n_rpm > max_speed_rpm(PAPER, T_load)

@@ -668,6 +668,54 @@ def envelope(params, flux_map: FluxMap | None = None, speeds_rpm: Sequence[float
     return closed_form_envelope(params, speeds_rpm, neglect_Rs=method == "textbook")
 
 
+@dataclass(frozen=True)
+class LoadLimit:
+    """The highest steady speed at which the envelope holds a load torque.
+
+    ``T_load_Nm``: the load; ``n_rpm``: the speed where the envelope's
+    torque equals T_load + B omega_m (Eq. 8 in steady state), 0 when even
+    standstill needs more than the current limit gives; ``T_Nm``: the
+    electromagnetic torque there; ``region``: the envelope's region there
+    (its :attr:`binding` names the limiting constraints); ``n_max_rpm``:
+    the envelope's maximum speed."""
+
+    T_load_Nm: float
+    n_rpm: float
+    T_Nm: float
+    region: str
+    n_max_rpm: float
+
+    @property
+    def binding(self) -> tuple[str, ...]:
+        """The limits that stop the speed: ``current``, ``voltage`` or both."""
+        return BINDING[self.region]
+
+
+def load_limit(params, T_load_Nm: float, flux_map: FluxMap | None = None,
+               method: str | None = None) -> LoadLimit:
+    """The :class:`LoadLimit` of ``params``' envelope (:func:`envelope`'s
+    ``flux_map`` and ``method``) under the load ``T_load_Nm`` (N m) and the
+    friction B omega_m of Eq. 8: the root in speed of
+    T_max(n) - T_load - B omega_m (Brent)."""
+    if not (math.isfinite(T_load_Nm) and T_load_Nm >= 0):
+        raise ParameterError(f"envelope: the load torque must be a finite number >= 0 N m "
+                             f"(got {T_load_Nm!r})")
+    B = params.motor.B
+    env = envelope(params, flux_map, [0.0], method)
+    margin = lambda pt: pt.T_max_Nm - T_load_Nm - B * rpm_to_rad_s(pt.n_rpm)
+    at = lambda n: envelope(params, flux_map, [n], method).points[0]
+    p0 = env.points[0]
+    if margin(p0) < 0:
+        return LoadLimit(float(T_load_Nm), 0.0, p0.T_max_Nm, p0.region, env.n_max_rpm)
+    top = env.n_max_rpm if math.isfinite(env.n_max_rpm) else MTPV_SPEED_SPAN * env.n_base_rpm
+    while not math.isfinite(env.n_max_rpm) and margin(at(top)) > 0:
+        top *= 2.0
+    from scipy.optimize import brentq
+    n = brentq(lambda n: margin(at(n)), 0.0, top, xtol=1e-9, rtol=1e-13)
+    pt = at(n)
+    return LoadLimit(float(T_load_Nm), float(n), pt.T_max_Nm, pt.region, env.n_max_rpm)
+
+
 def torque_error(reference: Envelope, other: Envelope) -> float:
     """The largest |T_other - T_reference| over the common speeds, as a
     fraction of the reference's largest torque (the two must share their
@@ -682,4 +730,4 @@ def torque_error(reference: Envelope, other: Envelope) -> float:
 __all__ = ["REGIONS", "BINDING", "COLUMNS", "METHODS", "SteadyMotor", "steady_motor",
            "EnvelopePoint", "Envelope", "voltage_limit_speed", "id0_limit_speed",
            "voltage_circle", "field_weakening_currents", "id_at_voltage_limit", "closed_form_envelope", "dq_flux",
-           "position_mean", "map_flux", "numerical_envelope", "envelope", "torque_error"]
+           "position_mean", "map_flux", "numerical_envelope", "envelope", "LoadLimit", "load_limit", "torque_error"]
