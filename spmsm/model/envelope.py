@@ -729,5 +729,6 @@ def torque_error(reference: Envelope, other: Envelope) -> float:
 
 __all__ = ["REGIONS", "BINDING", "COLUMNS", "METHODS", "SteadyMotor", "steady_motor",
            "EnvelopePoint", "Envelope", "voltage_limit_speed", "id0_limit_speed",
-           "voltage_circle", "field_weakening_currents", "id_at_voltage_limit", "closed_form_envelope", "dq_flux",
-           "position_mean", "map_flux", "numerical_envelope", "envelope", "LoadLimit", "load_limit", "torque_error"]
+           "voltage_circle", "field_weakening_currents", "id_at_voltage_limit",
+           "closed_form_envelope", "dq_flux", "position_mean", "map_flux", "numerical_envelope",
+           "envelope", "LoadLimit", "load_limit", "torque_error"]
