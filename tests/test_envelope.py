@@ -3,7 +3,7 @@ form against the numerical maximisation, the limits binding where the
 region says, continuity at the base speed, P = T omega, the flux-map
 envelope against the dq one, and the ``envelope`` command.
 
-About 3 s in all when the reduced FE maps are cached (``fe_maps_reduced``,
+About 4 s in all when the reduced FE maps are cached (``fe_maps_reduced``,
 tests/conftest.py: 5 s more the first time).  Each tolerance is just above
 what is achieved; the achieved value is in the comment.
 """
@@ -279,3 +279,18 @@ def test_load_limit_is_where_the_envelope_meets_the_load_line(T_load):
     assert lim.binding == E.envelope(PAPER, speeds_rpm=[lim.n_rpm]).points[0].binding
     if lim.region == "field_weakening":
         assert lim.n_rpm > max_speed_rpm(PAPER, T_load)
+
+
+def test_command_plant_fe_reads_the_fe_maps_folder(tmp_path, cli):
+    """``--plant fe`` with ``fe_maps`` a folder of the constants' map gives
+    the dq envelope's speeds as a flux-map envelope (0.5 s)."""
+    from spmsm.model.flux_map import write_flux_map
+    write_flux_map(flux_map_from_constants(PAPER), tmp_path / "maps")
+    r = cli("envelope", "--out", tmp_path / "env", "--plant", "fe",
+            "--set", f"fe_maps={tmp_path / 'maps'}")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "env" / "envelope.json").read_text())
+    dq = E.closed_form_envelope(PAPER)
+    assert doc["plant"] == "fe" and doc["method"] == "numerical"
+    for name in SPEEDS:
+        assert doc[name] == pytest.approx(getattr(dq, name), rel=SPEED_TOL)

@@ -27,8 +27,9 @@ def cmd_envelope(args) -> int:
     params = params_from_args(args)
     import pandas as pd
 
-    from spmsm.model.envelope import COLUMNS, envelope
-    env = envelope(params)
+    from spmsm.model.envelope import COLUMNS
+    from spmsm.studies.envelope import envelope
+    env = envelope(params)          # plant=fe: the fe_maps folder params_from_args resolved
     table = pd.DataFrame(env.columns(), columns=list(COLUMNS))
     write_all({out / "envelope.csv": csv_writer(table, index=False),
                out / "envelope.json": json_writer(env.summary())})

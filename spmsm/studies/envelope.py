@@ -11,6 +11,7 @@ from spmsm.model import envelope as model_envelope
 from spmsm.model.envelope import Envelope
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.parameters import PAPER, Parameters
+from spmsm.sim.run import resolve_flux_map
 from spmsm.studies.plant_maps import fe_flux_map
 
 
@@ -27,10 +28,12 @@ def envelope(params: Parameters = PAPER, flux_map: FluxMap | None = None,
     maximisation (Ld != Lq, or ``method="numerical"``); ``method="textbook"``
     neglects Rs.  With ``plant=fe`` (or a ``flux_map``): the numerical
     envelope of the map's position-mean flux linkages and torque, the map
-    being ``flux_map``, the ``fe_maps`` folder, or the FE model's own for
-    this motor (``fe``: its inputs; solved once and cached)."""
-    if flux_map is None and params.plant.fe and params.plant.fe_maps is None:
-        flux_map = fe_flux_map(params, fe)
+    being ``flux_map``, the ``fe_maps`` folder (checked as a run checks it:
+    its magnet temperature, its grid), or the FE model's own for this motor
+    (``fe``: its inputs; solved once and cached)."""
+    if flux_map is None and params.plant.fe:
+        flux_map = (fe_flux_map(params, fe) if params.plant.fe_maps is None
+                    else resolve_flux_map(params))   # read, magnet temperature and grid checked
     return model_envelope.envelope(params, flux_map, speeds_rpm, method)
 
 
