@@ -314,6 +314,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "fe_sensitivity": ("spmsm.fe.study", "sensitivity"),
     "flux_maps": ("spmsm.fe.maps", "flux_maps"),
     "fe_in_loop_study": ("spmsm.studies.fe_in_loop", "fe_in_loop_study"),
+    "fe_map_convergence": ("spmsm.studies.fe_map_convergence", "grid_convergence"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``
 of ``STUDIES[NAME]``, :func:`cached` (see that function for its arguments and

@@ -74,10 +74,13 @@ def skewed_map(params: Parameters, fmap: FluxMap, skew_deg: float = SKEW_ONE_SLO
 
 
 def plant_maps(params: Parameters, fe: FEParams | None = None,
-               skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> dict[str, FluxMap | None]:
+               skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
+               flat: FluxMap | None = None) -> dict[str, FluxMap | None]:
     """``{"dq": None, "fe": the FE map, "fe_skewed": it with ``skew_deg``
-    of skew}``: the plants of :func:`table5_on_plants`."""
-    fmap = fe_flux_map(params, fe)
+    of skew}``: the plants of :func:`table5_on_plants`.  ``flat``: the
+    unskewed map to use instead of ``fe``'s (a map of another grid,
+    :mod:`spmsm.studies.fe_map_convergence`)."""
+    fmap = fe_flux_map(params, fe) if flat is None else flat
     return {"dq": None, "fe": fmap, "fe_skewed": skewed_map(params, fmap, skew_deg)}
 
 
@@ -87,14 +90,16 @@ def _on_plant(params: Parameters, fmap: FluxMap | None) -> Parameters:
 
 def table5_on_plants(params: Parameters, fe: FEParams | None = None,
                      skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
-                     names: Sequence[str] = SCHEMES) -> pd.DataFrame:
+                     names: Sequence[str] = SCHEMES,
+                     flat: FluxMap | None = None) -> pd.DataFrame:
     """Table 5 (``status`` and the five metrics, s, %, r/min, s, A) of each
-    scheme of ``names`` on each plant of :func:`plant_maps`, plus
+    scheme of ``names`` on each plant of :func:`plant_maps` (``flat``: its
+    unskewed map instead of ``fe``'s), plus
     ``<metric>_vs_dq_pct``, the deviation from the dq plant (%), and
     ``wall_s_per_run``, the measured wall time per run of that plant (s,
     this machine).  Index (``plant``, ``scheme``); the gains are the
     schemes' for ``params`` on every plant."""
-    maps = plant_maps(params, fe, skew_deg)
+    maps = plant_maps(params, fe, skew_deg, flat)
     gains = [scheme(n, params) for n in names]
     parts = {}
     for plant, fmap in maps.items():
@@ -155,19 +160,21 @@ def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
                      speeds_rpm: Sequence[float] = LOW_SPEEDS_RPM,
                      skews_deg: Sequence[float] = (0.0, SKEW_ONE_SLOT_PITCH_DEG),
                      inverters: Sequence[str] = ("average", "switching"),
-                     scheme_name: str = "matched", window_s: float = 0.2) -> pd.DataFrame:
+                     scheme_name: str = "matched", window_s: float = 0.2,
+                     flat: FluxMap | None = None) -> pd.DataFrame:
     """Speed ripple at no load (T_load = 0) and constant speed: for each
     speed (r/min), skew (deg mechanical) and inverter model (the switching
     one with ``params``' dead time), the peak-to-peak speed (r/min) over the
     last ``window_s`` of the run and its main frequency against the
     cogging's, lcm(slots, poles) x the rotation frequency (24 x here), plus the
     dq plant's ripple for the same run (which has no position dependence).
-    One row per (speed, skew, inverter)."""
+    One row per (speed, skew, inverter).  ``flat``: the unskewed map to use
+    instead of ``fe``'s."""
     rows = []
     g = scheme(scheme_name, params)
     slots = (FEParams() if fe is None else fe).slots
     cogging_per_turn = math.lcm(int(slots), 2 * params.motor.p)   # cogging periods per turn
-    flat = fe_flux_map(params, fe)
+    flat = fe_flux_map(params, fe) if flat is None else flat
     for skew in skews_deg:
         fmap = skewed_map(params, flat, skew) if skew else flat
         for inv in inverters:

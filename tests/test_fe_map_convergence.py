@@ -1,0 +1,118 @@
+"""The machinery of the flux-map grid check (spmsm.studies.fe_map_convergence,
+issue 15 section 1): the doubled grid's rule, sub-sampling, the
+interpolation error's order, and the comparison of closed-loop results
+between grids -- on the dq model's own map, on a synthetic smooth map and
+on the reduced FE maps (``fe_maps_reduced``), never on the 13 x 17 x 60
+FE grid itself (about 15 min).  About 15 s."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import REDUCED_MAP
+from spmsm.fe.parameters import FEParams
+from spmsm.model.flux_map import flux_map_from_constants, flux_map_from_table
+from spmsm.model.parameters import PAPER, ParameterError
+from spmsm.sim.run import TABLE5_METRICS
+from spmsm.studies import fe_map_convergence as fmc
+
+from test_fe_plant import synthetic_map
+
+QUICK = {"speeds_rpm": (300.0,), "inverters": ("average",)}
+"""One ripple run per plant instead of twelve: the machinery, not the numbers."""
+
+
+def test_the_doubled_grid_inserts_the_midpoints_on_whole_rotor_steps():
+    """Default 7 x 9 x 24 -> 13 x 17 x 60: every current of the default grid
+    is one of the doubled grid's (the midpoints inserted), and 60 positions
+    are the first count >= 48 on whole rotor steps of the 120 in 60 deg
+    electrical (48 would be 2.5 steps apart); the doubled grid passes the FE
+    input rules.  The reduced test grid (40 steps) doubles to 7 x 9 x 20.
+    A grid with more positions than half the steps cannot be doubled."""
+    fe = FEParams()
+    d = fmc.doubled_grid(fe)
+    assert (d.map_n_id, d.map_n_iq, d.map_n_theta) == (13, 17, 60)
+    d.check_maps(PAPER.motor.p)
+    for lo, hi, n, m in ((fe.map_id_min, fe.map_id_max, fe.map_n_id, d.map_n_id),
+                         (-fe.map_iq_max, fe.map_iq_max, fe.map_n_iq, d.map_n_iq)):
+        assert np.allclose(np.linspace(lo, hi, m)[::2], np.linspace(lo, hi, n), atol=1e-15)
+    r = fmc.doubled_grid(FEParams(**REDUCED_MAP))
+    assert (r.map_n_id, r.map_n_iq, r.map_n_theta) == (7, 9, 20)
+    with pytest.raises(ParameterError, match="cannot double"):
+        fmc.doubled_grid(fe.updated(map_n_theta=120))
+
+
+def test_subsampling_keeps_the_nodes_and_the_interpolation_error_falls_as_h_squared(
+        fe_maps_reduced):
+    """A sub-sampled map holds the values of the nodes it keeps and the
+    same ranges and period; a step that would drop an end of a current
+    axis is refused.  On the smooth synthetic map (13 x 25 x 24,
+    tests/test_fe_plant.py) the error of the interpolant of every other
+    node, against the map's own nodes, falls by 2^1.89 when the step halves
+    (every 4th node against every 2nd, psi_d, psi_q and T alike): the
+    order 2 of bilinear-and-linear interpolation (asserted 1.8 .. 2.1)."""
+    full = flux_map_from_table(fe_maps_reduced.table())           # 4 x 5 x 8
+    assert fmc.half_steps(full) == (1, 2, 2)
+    half = fmc.subsampled(full)
+    assert half.shape == (4, 3, 4)
+    assert np.array_equal(half.psi_d_Wb, full.psi_d_Wb[:, ::2, ::2])
+    assert np.array_equal(half.T_Nm, full.T_Nm[:, ::2, ::2])
+    assert (half.iq_A[0], half.iq_A[-1], half.period_deg) == (full.iq_A[0], full.iq_A[-1],
+                                                              full.period_deg)
+    with pytest.raises(ParameterError, match="i_d axis"):
+        fmc.subsampled(full, (2, 1, 1))
+    assert fmc.map_difference(full, full)["T_Nm_rel"] < 1e-14       # its own nodes: rounding
+    assert fmc.map_difference(half, full)["T_Nm_rel"] > 1e-3
+    smooth = synthetic_map(PAPER, 13, 25, 24)
+    e2 = fmc.map_difference(fmc.subsampled(smooth, (2, 2, 2)), smooth)
+    e4 = fmc.map_difference(fmc.subsampled(smooth, (4, 4, 4)), smooth)
+    for q in ("psi_d_Wb", "psi_q_Wb", "T_Nm"):
+        order = math.log2(e4[q] / e2[q])
+        assert 1.8 < order < 2.1, (q, order)
+
+
+def test_on_the_dq_models_map_the_grid_moves_no_closed_loop_result():
+    """The dq model as a map (linear in the currents, no position
+    dependence) is reproduced exactly by bilinear interpolation on any grid:
+    Table 5 and the tuning runs on it and on every other node of it agree to
+    1e-9 % (measured 2.4e-12 %), on the plain and the skewed plant, and its
+    speed ripple is rounding on both (below 1e-9 r/min): what the grid check
+    compares is the grid and nothing else."""
+    lin = flux_map_from_constants(PAPER, 7, 13, tuple(np.arange(8) * 7.5))
+    frame = fmc.compare({"half": fmc.closed_loop_results(PAPER, fmc.subsampled(lin), **QUICK),
+                         "default": fmc.closed_loop_results(PAPER, lin, **QUICK)})
+    loop = frame[frame["result"].isin(("table5", "tuning"))]
+    assert len(loop) == (2 * 3 + 3 * 2) * len(TABLE5_METRICS)
+    assert loop["status_default"].isin(("ok", "limited")).all()
+    assert loop["change_pct_half_to_default"].abs().max() < 1e-9
+    rip = frame[frame["result"] == "ripple"]
+    assert len(rip) == 2 and rip[["half", "default"]].abs().to_numpy().max() < 1e-9
+
+
+def test_grid_convergence_runs_on_the_reduced_maps(fe_maps_reduced):
+    """:func:`grid_convergence` end to end on the reduced FE maps, with the
+    reduced grid as its own "doubled" one (no new FE solve): the default and
+    doubled columns are the same numbers (every finite change exactly 0),
+    the nodes they share are all 160 with no difference, while the half grid
+    (4 x 3 x 4) moves the map's cogging (it keeps every other position): the
+    comparison sees the grid.  :func:`largest_changes` has one row per
+    (result, metric, scheme) and judges only the closed-loop ones."""
+    fe = FEParams(**REDUCED_MAP)
+    g = fmc.grid_convergence(PAPER, fe, fine=fe, **QUICK)
+    assert g.attrs["shapes"] == {"half": (4, 3, 4), "default": (4, 5, 8),
+                                 "doubled": (4, 5, 8)}
+    assert g.attrs["shared_nodes"]["nodes"] == 160
+    assert g.attrs["shared_nodes"]["T_Nm_rel"] == 0.0
+    assert g.attrs["doubled_solves"] == 160
+    fine = g["change_pct_default_to_doubled"].dropna()
+    assert len(fine) > 0 and (fine == 0.0).all()
+    cog = g[(g["metric"] == "cogging_pp_Nm") & (g["plant"] == "fe")].iloc[0]
+    assert abs(cog["change_pct_half_to_default"]) > 10.0
+    lc = fmc.largest_changes(g)
+    assert len(lc) == len(g.groupby(["result", "metric", "scheme"]))
+    assert lc.xs("map", level="result")["below_limit"].isna().all()
+    judged = lc.drop(index="map", level="result")
+    assert judged["below_limit"].map(lambda v: isinstance(v, (bool, np.bool_))).all()
