@@ -29,7 +29,8 @@ torque ripple, torque at the current limit, incremental inductances).
 :func:`grid_convergence` compares all three (the doubled maps are about 15 min
 of FE the first time on a machine; ``cache.fe_map_convergence``).
 :func:`largest_changes` condenses either to one row per (result, metric,
-scheme) against :data:`CHANGE_LIMIT_PCT`.
+scheme) against :data:`CHANGE_LIMIT_PCT`; :func:`axis_attribution` splits
+the doubled grid's change into its current and its position part.
 """
 
 from __future__ import annotations
@@ -310,7 +311,34 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
     return out
 
 
+def axis_attribution(params: Parameters, fe: FEParams | None = None,
+                     skew_deg: float = fl.SKEW_ONE_SLOT_PITCH_DEG,
+                     speeds_rpm: Sequence[float] = fl.LOW_SPEEDS_RPM,
+                     inverters: Sequence[str] = ("average", "switching")) -> pd.DataFrame:
+    """Which axis of the grid moves the results: the doubled map
+    (:func:`doubled_grid`, through the results cache; computed there if it
+    is not yet: some 15-20 min) against itself with every other current
+    node (``currents_halved``: the default's 7 x 9 currents, the doubled
+    positions), with every other position (``positions_halved``), and
+    against ``fe``'s own grid (``default``).  :data:`KEYS`, a value column
+    per map and ``change_pct_<variant>``, that variant's change relative to
+    the doubled map, (doubled - variant) / |variant| x 100 (the sign
+    of :func:`compare`)."""
+    fe = FEParams() if fe is None else fe
+    fine = flux_map_from_table(cache.flux_maps(params, doubled_grid(fe)).table())
+    variants = {"default": fl.fe_flux_map(params, fe),
+                "currents_halved": subsampled(fine, (2, 2, 1)),
+                "positions_halved": subsampled(fine, (1, 1, 2)), "doubled": fine}
+    wide = compare({k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters)
+                    for k, v in variants.items()})
+    wide = wide[[*KEYS, *variants, *(f"status_{k}" for k in variants)]].copy()
+    for k in list(variants)[:-1]:
+        wide[f"change_pct_{k}"] = deviation_pct(wide["doubled"], wide[k])
+    wide.attrs = {"shapes": {k: tuple(v.shape) for k, v in variants.items()}}
+    return wide
+
+
 __all__ = ["CHANGE_LIMIT_PCT", "GRIDS", "CLOSED_LOOP", "KEYS", "doubled_grid", "half_steps",
            "subsampled", "map_difference", "default_and_half", "closed_loop_results",
            "compare", "largest_changes", "half_grid_check", "shared_nodes",
-           "grid_convergence"]
+           "grid_convergence", "axis_attribution"]
