@@ -116,3 +116,40 @@ def test_grid_convergence_runs_on_the_reduced_maps(fe_maps_reduced):
     assert lc.xs("map", level="result")["below_limit"].isna().all()
     judged = lc.drop(index="map", level="result")
     assert judged["below_limit"].map(lambda v: isinstance(v, (bool, np.bool_))).all()
+
+
+def test_band_limited_resampling_in_theta_is_exact_for_a_band_limited_map():
+    """:func:`theta_resampled` of the synthetic map (13 x 25 x 24) with its
+    position dependence replaced by a few low harmonics of the 60 deg
+    period (1st, 2nd and 5th, below the 12 that 24 positions resolve): at
+    120 positions it is that function, to 1e-13 of the ripple's p-p in T
+    (measured 1.6e-14) and 1e-12 in psi_d (3.1e-13: psi_d carries the 0.3 Wb
+    of the magnet), and it keeps the 24 original positions' values; linear
+    interpolation of the 24 positions misses it by more than 2 % of its p-p
+    there (measured 2.9 %)."""
+    base = synthetic_map(PAPER, 13, 25, 24)
+
+    def ripple(th_deg):
+        x = np.radians(th_deg) * 6                    # one turn per 60 deg electrical
+        return 0.3 * np.sin(x) + 0.2 * np.cos(2 * x + 0.4) + 0.1 * np.sin(5 * x - 1.0)
+
+    def with_ripple(fmap, th):
+        from spmsm.model.flux_map import FluxMap
+        shape = fmap.psi_d_Wb.shape[:2] + (len(th),)
+        mean = [np.broadcast_to(a.mean(axis=2, keepdims=True), shape)
+                for a in (fmap.psi_d_Wb, fmap.psi_q_Wb, fmap.T_Nm)]
+        r = ripple(th)[None, None, :]
+        return FluxMap(fmap.id_A, fmap.iq_A, th, np.ascontiguousarray(mean[0] + 1e-3 * r),
+                       np.ascontiguousarray(mean[1] + 1e-3 * r),
+                       np.ascontiguousarray(mean[2] + r), fmap.period_deg)
+
+    coarse = with_ripple(base, base.theta_e_deg)
+    fine_th = base.theta_e_deg[0] + np.arange(120) * 0.5
+    exact = with_ripple(base, fine_th)
+    up = fmc.theta_resampled(coarse, 120)
+    assert np.allclose(up.theta_e_deg, fine_th, rtol=0, atol=1e-12)
+    span = np.ptp(ripple(fine_th))                                # the ripple's p-p, N m
+    assert np.max(np.abs(up.T_Nm - exact.T_Nm)) < 1e-13 * span
+    assert np.max(np.abs(up.psi_d_Wb - exact.psi_d_Wb)) < 1e-12 * 1e-3 * span
+    assert np.max(np.abs(up.T_Nm[..., ::5] - coarse.T_Nm)) < 1e-13 * span
+    assert fmc.map_difference(coarse, exact)["T_Nm"] > 0.02 * span

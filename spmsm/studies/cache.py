@@ -315,6 +315,8 @@ STUDIES: dict[str, tuple[str, str]] = {
     "flux_maps": ("spmsm.fe.maps", "flux_maps"),
     "fe_in_loop_study": ("spmsm.studies.fe_in_loop", "fe_in_loop_study"),
     "fe_map_convergence": ("spmsm.studies.fe_map_convergence", "grid_convergence"),
+    "fe_map_axes": ("spmsm.studies.fe_map_convergence", "axis_attribution"),
+    "fe_map_theta_check": ("spmsm.studies.fe_map_convergence", "theta_interpolation_check"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``
 of ``STUDIES[NAME]``, :func:`cached` (see that function for its arguments and

@@ -30,7 +30,9 @@ torque ripple, torque at the current limit, incremental inductances).
 of FE the first time on a machine; ``cache.fe_map_convergence``).
 :func:`largest_changes` condenses either to one row per (result, metric,
 scheme) against :data:`CHANGE_LIMIT_PCT`; :func:`axis_attribution` splits
-the doubled grid's change into its current and its position part.
+the doubled grid's change into its current and its position part, and
+:func:`theta_interpolation_check` asks whether the position part is the
+positions' or their linear interpolation's (:func:`theta_resampled`).
 """
 
 from __future__ import annotations
@@ -338,7 +340,62 @@ def axis_attribution(params: Parameters, fe: FEParams | None = None,
     return wide
 
 
+def theta_resampled(fmap: FluxMap, n_theta: int) -> FluxMap:
+    """``fmap`` resampled band-limited in theta: at each current node the
+    psi_d, psi_q and T over one period are the trigonometric interpolant of
+    the ``fmap.shape[2]`` positions (FFT, zero-padded spectrum:
+    :func:`scipy.signal.resample`), evaluated at ``n_theta`` positions over
+    the same period, from the same first one.  With ``n_theta`` a multiple
+    of the map's, the map's own positions keep their values (to rounding);
+    the plant then interpolates linearly between closer positions, which
+    approximates trigonometric interpolation of the FE samples.  An
+    experiment of this study (the plant does not do it): what the FE
+    positions already hold, read without the linear interpolation's error."""
+    from scipy.signal import resample
+
+    n0 = fmap.shape[2]
+    if n_theta < n0:
+        raise ParameterError(f"theta_resampled: n_theta = {n_theta} below the map's {n0}")
+    th = fmap.theta_e_deg[0] + np.arange(n_theta) * (fmap.period_deg / n_theta)
+    r = [np.ascontiguousarray(resample(a, n_theta, axis=2))
+         for a in (fmap.psi_d_Wb, fmap.psi_q_Wb, fmap.T_Nm)]
+    out = FluxMap(fmap.id_A, fmap.iq_A, th, *r, fmap.period_deg)
+    check_invertible(out)
+    return out
+
+
+THETA_RESAMPLED = 120
+"""Positions of :func:`theta_interpolation_check`'s resampled default map
+(one per rotor step: 0.5 deg electrical)."""
+
+
+def theta_interpolation_check(params: Parameters, fe: FEParams | None = None,
+                              n_theta: int = THETA_RESAMPLED,
+                              skew_deg: float = fl.SKEW_ONE_SLOT_PITCH_DEG,
+                              speeds_rpm: Sequence[float] = fl.LOW_SPEEDS_RPM,
+                              inverters: Sequence[str] = ("average", "switching"),
+                              ) -> pd.DataFrame:
+    """Is it the positions or their linear interpolation?  :func:`compare`
+    of ``linear`` (``fe``'s map as the plant reads it), ``band_limited``
+    (:func:`theta_resampled` to ``n_theta`` positions: the same FE solves)
+    and ``doubled_band_limited`` (:func:`doubled_grid`'s maps, through the
+    results cache, resampled to 2 ``n_theta``: the reference).
+    ``change_pct_band_limited_to_doubled_band_limited`` is the grid check
+    with band-limited reading in theta.  A few minutes (the inverse maps of
+    120 and 240 positions) once the doubled maps are stored."""
+    fe = FEParams() if fe is None else fe
+    flat = fl.fe_flux_map(params, fe)
+    fine = flux_map_from_table(cache.flux_maps(params, doubled_grid(fe)).table())
+    maps = {"linear": flat, "band_limited": theta_resampled(flat, n_theta),
+            "doubled_band_limited": theta_resampled(fine, 2 * n_theta)}
+    out = compare({k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters)
+                   for k, v in maps.items()})
+    out.attrs = {"shapes": {k: tuple(v.shape) for k, v in maps.items()}}
+    return out
+
+
 __all__ = ["CHANGE_LIMIT_PCT", "GRIDS", "CLOSED_LOOP", "KEYS", "doubled_grid", "half_steps",
            "subsampled", "map_difference", "default_and_half", "closed_loop_results",
            "compare", "largest_changes", "half_grid_check", "shared_nodes",
-           "grid_convergence", "axis_attribution"]
+           "grid_convergence", "axis_attribution", "theta_resampled", "THETA_RESAMPLED",
+           "theta_interpolation_check"]
