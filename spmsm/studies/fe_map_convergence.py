@@ -26,8 +26,9 @@ metrics) on the FE plant without and with skew, the low-speed ripple
 the tuning from the FE inductances, and the map's own numbers (cogging,
 torque ripple, torque at the current limit, incremental inductances).
 :func:`half_grid_check` compares half with default (seconds, live);
-:func:`grid_convergence` compares all three (the doubled maps are about 15 min
-of FE the first time on a machine; ``cache.fe_map_convergence``).
+:func:`grid_convergence` compares all three (the doubled maps are 10-30 min
+of FE the first time on a machine, 2 cores, as loaded; ``cache.fe_map_convergence``;
+its ``attrs['doubled_fe_s']`` is the time measured).
 :func:`largest_changes` condenses either to one row per (result, metric,
 scheme) against :data:`CHANGE_LIMIT_PCT`; :func:`axis_attribution` splits
 the doubled grid's change into its current and its position part, and
@@ -289,7 +290,7 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
     (:func:`subsampled`), ``fe``'s own (default :class:`FEParams`) and the
     finer grid ``fine`` (default :func:`doubled_grid` of ``fe``; its FE maps
     through ``cache.flux_maps``: for the default about 8.8 x the default's
-    solves, some 15-20 min on 2 cores the first time; ``workers`` its
+    solves, 10-30 min on 2 cores the first time; ``workers`` its
     processes, result-neutral); ``speeds_rpm``, ``inverters`` those of the
     ripple runs (:func:`closed_loop_results`).  Columns of :func:`compare`
     (``change_pct_half_to_default``, ``change_pct_default_to_doubled``);
@@ -319,7 +320,7 @@ def axis_attribution(params: Parameters, fe: FEParams | None = None,
                      inverters: Sequence[str] = ("average", "switching")) -> pd.DataFrame:
     """Which axis of the grid moves the results: the doubled map
     (:func:`doubled_grid`, through the results cache; computed there if it
-    is not yet: some 15-20 min) against itself with every other current
+    is not yet: 10-30 min) against itself with every other current
     node (``currents_halved``: the default's 7 x 9 currents, the doubled
     positions), with every other position (``positions_halved``), and
     against ``fe``'s own grid (``default``).  :data:`KEYS`, a value column
