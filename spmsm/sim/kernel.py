@@ -76,9 +76,11 @@ Oscillation test
 The swing tracker of :mod:`spmsm.sim.oscillation` follows the speed error
 and i_q over the second half of the unloaded end; its module text gives the
 windows, floors and thresholds, and how they were checked; with
-``plant=fe`` the speed floor also covers the ripple the map's
-position-locked torque forces (``fe_ripple_work_J``), which is bounded and
-locked to the rotor position, so not an instability.
+``plant=fe`` the speed floor also covers the ripple the map forces through
+the position-locked torque and the back-EMF harmonics (``fe_forced_pp_rpm``,
+bounded before the run from the linear loops:
+:mod:`spmsm.control.forced_ripple`), which is locked to the rotor position,
+so not an instability.
 
 Bookkeeping
 -----------
@@ -339,8 +341,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     if smeas == SpeedMeasurement.encoder:         # the encoder's dither is not an oscillation
         delta_n = max(delta_n, rad_s_to_rpm(OSC_ENCODER_STEPS * count_rad / Tsw))
     if fe:                                        # the map's position-locked ripple is not either
-        delta_n = max(delta_n, OSC_FORCED_MARGIN * rad_s_to_rpm(
-            cfg[C.fe_ripple_work_J] / (J * max(w_ref_final, 1.0))))
+        delta_n = max(delta_n, OSC_FORCED_MARGIN * cfg[C.fe_forced_pp_rpm])
     delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
 
     # plant state

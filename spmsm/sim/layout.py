@@ -40,7 +40,7 @@ CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
        "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
        "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
-       "fe_psi_d_init", "fe_psi_q_init", "fe_ripple_work_J")
+       "fe_psi_d_init", "fe_psi_q_init", "fe_forced_pp_rpm")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -53,10 +53,10 @@ a speed sample to the first current sample that uses its i_q*
 ``plant=fe`` the inverse flux map's grid (first node and step of psi_d and
 psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
 (Wb) (:class:`spmsm.model.flux_map.InverseMap`; zeros, and steps of 1, with
-``plant=dq``), and the peak-to-peak work of the map's zero-current position
-torque over a period (J; :func:`spmsm.model.flux_map.ripple_work`, 0 with
-``plant=dq``), which the oscillation test compares the speed ripple
-against."""
+``plant=dq``), and the bound of the speed ripple the map forces, locked to
+the rotor position, at the end of the run (r/min peak to peak;
+:func:`spmsm.control.forced_ripple.forced_speed_ripple` of the batch's gains,
+0 with ``plant=dq``), which the oscillation test's speed floor covers."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",

@@ -36,8 +36,7 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
-from spmsm.model.flux_map import (FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature,
-                                  ripple_work)
+from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.model.temperature import T_REF_C
@@ -146,19 +145,20 @@ def check_magnet_temperature(params: Parameters, folder: str) -> None:
                              f"--set T_magnet_C={wanted:g}, or leave fe_maps unset)")
 
 
-def _fe_config(inverse: InverseMap | None, ripple_work_J: float = 0.0) -> dict[str, float]:
+def _fe_config(inverse: InverseMap | None, forced_pp_rpm: float = 0.0) -> dict[str, float]:
     """The configuration's flux-map grid (:data:`spmsm.sim.layout.CFG`
-    ``fe_*``): zeros, and steps of 1, without a map; ``ripple_work_J`` the
-    map's :func:`~spmsm.model.flux_map.ripple_work` (J)."""
+    ``fe_*``): zeros, and steps of 1, without a map; ``forced_pp_rpm`` the
+    bound of the speed ripple the map forces (r/min p-p;
+    :func:`spmsm.control.forced_ripple.forced_speed_ripple`)."""
     if inverse is None:
         return {"fe_psi_d0": 0.0, "fe_dpsi_d": 1.0, "fe_psi_q0": 0.0, "fe_dpsi_q": 1.0,
                 "fe_theta0": 0.0, "fe_dtheta": 1.0, "fe_psi_d_init": 0.0,
-                "fe_psi_q_init": 0.0, "fe_ripple_work_J": 0.0}
+                "fe_psi_q_init": 0.0, "fe_forced_pp_rpm": 0.0}
     v = inverse
     return {"fe_psi_d0": v.psi_d0_Wb, "fe_dpsi_d": v.dpsi_d_Wb, "fe_psi_q0": v.psi_q0_Wb,
             "fe_dpsi_q": v.dpsi_q_Wb, "fe_theta0": v.theta0_rad, "fe_dtheta": v.dtheta_rad,
             "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb,
-            "fe_ripple_work_J": float(ripple_work_J)}
+            "fe_forced_pp_rpm": float(forced_pp_rpm)}
 
 
 def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
@@ -225,13 +225,13 @@ def _observer_config(params: Parameters) -> dict[str, float]:
 
 
 def kernel_config(params: Parameters, inverse: InverseMap | None = None,
-                  ripple_work_J: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                  forced_pp_rpm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
     option as its code (:mod:`spmsm.model.options`); ``inverse`` the
     inverse flux map of ``plant=fe`` (its grid goes into the configuration),
-    ``ripple_work_J`` its map's :func:`~spmsm.model.flux_map.ripple_work`
-    (J)."""
+    ``forced_pp_rpm`` the bound of the speed ripple its map forces with the
+    batch's gains (r/min p-p, :func:`forced_floors`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -241,12 +241,35 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse, ripple_work_J)})
+        **_fe_config(inverse, forced_pp_rpm)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
         for name in layout.OPT}, dtype=np.int64)
     return cfg, opt
+
+
+def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.ndarray:
+    """For each kernel row (``plant=fe``), the bound of the speed ripple
+    (r/min p-p) that ``fmap`` forces at the end of the run, locked to the
+    rotor position (:func:`spmsm.control.forced_ripple.forced_speed_ripple`
+    with the row's gains and plant R_s, J, B), which the oscillation test's
+    speed floor covers (:mod:`spmsm.sim.oscillation`).  Once per distinct
+    row."""
+    from dataclasses import replace
+
+    from spmsm.control.forced_ripple import forced_speed_ripple
+    R = layout.R
+    cols = [R.Rs, R.J, R.B, R.Kpi, R.Kii, R.Kpw, R.Kiw]
+    keys = np.asarray(rows, dtype=np.float64)[:, cols]
+    uniq, inverse_idx = np.unique(keys, axis=0, return_inverse=True)
+    out = np.empty(uniq.shape[0])
+    for j, (Rs, J, B, Kpi, Kii, Kpw, Kiw) in enumerate(uniq):
+        plant = replace(params, motor=replace(
+            params.motor, Rs=float(Rs), J=float(J), B=float(B)))
+        out[j] = forced_speed_ripple(plant, Gains(float(Kpi), float(Kii), float(Kpw),
+                                                  float(Kiw)), fmap).pp_rpm
+    return out[np.asarray(inverse_idx).ravel()]
 
 
 _STATUS_NAMES = np.array(status.STATUSES, dtype=object)
@@ -364,14 +387,27 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     """
     fmap = resolve_flux_map(params, flux_map)
     inverse = None if fmap is None else fmap.inverse
-    work = 0.0 if fmap is None else ripple_work(fmap, params.motor.p)
-    cfg, opt = kernel_config(params, inverse, work)
+    table = _NO_MAP if inverse is None else inverse.table
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
-    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record,
-                     _NO_MAP if inverse is None else inverse.table)
+    floors = np.zeros(rows.shape[0]) if fmap is None else forced_floors(params, rows, fmap)
+    groups = np.unique(floors)
+    if groups.size <= 1:                         # one configuration: one batch (plant=dq)
+        cfg, opt = kernel_config(params, inverse, float(groups[0]) if groups.size else 0.0)
+        kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table)
+        return _metrics_frame(metrics), trace
+    for value in groups:                         # plant=fe: a batch per bound of the ripple
+        idx = np.flatnonzero(floors == value)    # ascending: the recorded rows first
+        n_rec = int(np.count_nonzero(idx < n_record))
+        cfg, opt = kernel_config(params, inverse, float(value))
+        m_g = np.zeros((idx.size, len(layout.METRICS)))
+        t_g = np.zeros((max(n_rec, 1),) + shape[1:])
+        kernel.run_batch(np.ascontiguousarray(rows[idx]), cfg, opt, m_g, t_g, n_rec, table)
+        metrics[idx] = m_g
+        if n_rec:
+            trace[idx[:n_rec]] = t_g[:n_rec]
     return _metrics_frame(metrics), trace
 
 

@@ -1,0 +1,232 @@
+"""The speed ripple a flux map forces at constant speed, from the linear loops.
+
+With the flux-map plant (``plant=fe``) the rotor position modulates the
+torque and the flux linkages, so a stable drive at constant speed does not
+settle to a constant: its speed ripples at the harmonics of the map's theta
+period, locked to the rotor position.  The oscillation test
+(:mod:`spmsm.sim.oscillation`) must not call that ripple a loop oscillation;
+:func:`forced_speed_ripple` bounds it before the run, from the map and the
+linear loop models of :mod:`spmsm.control.loops`, as a sum of harmonics.
+
+Operating point: the unloaded end of the run, omega_m = n_ref, i_d = 0 and
+i_q0 = B omega_m / K_t (the friction's current).  At that current the map
+gives, over one electrical theta period P (deg; harmonic k has the
+electrical order h = k 360/P and the frequency Omega_k = h omega_e), the
+complex Fourier coefficients T_k, Psi_d,k, Psi_q,k of the torque and the flux
+linkages (sampled on :data:`SAMPLES_PER_STEP` points per theta step of the
+interpolant).  Linearised about it, with the controller's decoupling taken as
+exact (:mod:`spmsm.control.loops`), the flux form of Eq. 5-6 reads
+
+    L_d d(di_d)/dt = u_PI,d - R_s di_d + e_d,   e_d = omega_e (psi_q~ - d psi_d~/d theta_e)
+    L_q d(di_q)/dt = u_PI,q - R_s di_q + e_q,   e_q = -omega_e (psi_d~ + d psi_q~/d theta_e)
+
+(psi~ the map's position-dependent part at the operating point: the
+back-EMF harmonics), so harmonic k of the voltage disturbance is
+e_q,k = -omega_e (Psi_d,k + j h Psi_q,k) (and e_d,k alike), and the current
+loop, sampled at Tsi with its PI and computation delay, answers
+
+    di_k = Y(Omega_k) e_k,   Y = G(j Omega) / (1 + C(z) G_zoh(z)),  z = exp(j Omega Tsi),
+
+G = 1/(L s + R_s) with L the map's incremental inductance there
+(:func:`spmsm.model.flux_map.inductances`), C the PI times z^-d
+(:func:`spmsm.control.loops.current_controller`).  The torque harmonic is
+the map's own plus that of the currents, T_k + K_q di_q,k + K_d di_d,k
+(K_q, K_d the map's position-mean dT/di_q, dT/di_d there).  On the inertia
+it forces, with the speed loop open, dw_0,k = T_tot,k / (j Omega_k J + B);
+the speed loop (sampled at Tsw, its PI, delay, measurement and observer:
+:func:`spmsm.control.loops.speed_open_loop`) sees its samples times the
+measurement's response H (1 for ``sample``, the mean over Tsw otherwise)
+and corrects them by (S_w - 1) H dw_0,k, S_w = 1/(1 + L_w(z_w)),
+z_w = exp(j Omega_k Tsw).  The ripple of harmonic k is at most the sum of
+the two, and the speed's peak to peak at most the sum over the harmonics:
+
+    Delta n_forced = sum_k 2 A_k (1 + |S_w(z_w) - 1| |H|),   A_k = 2 |dw_0,k|     (rad/s)
+
+(A_k the amplitude of the harmonic: the coefficients are those of the
+two-sided series, x = sum_k c_k exp(j k 2 pi theta_e / P) over k = -inf..inf).
+
+For a pure cogging A sin(N theta_m) at a speed where the speed loop does not
+act, this is 2 A / (J N omega_m) = W_pp / (J omega_m), the inertia's
+bound of :func:`spmsm.model.flux_map.ripple_work`.  A loop that is not
+linearly stable has no forced steady state: its factor is left out (1 for
+the speed loop's, no current for the current loop's), and the oscillation
+test then judges the ripple against the open loop's bound.
+
+Not modelled: the intersample ripple of the speed loop's correction, the
+decoupling's error (the controller's nominal inductances and the sampled
+speed), the position dependence of the inductance and the load observer's
+i_q input.  The oscillation test's margin covers them
+(:data:`spmsm.sim.oscillation.OSC_FORCED_MARGIN`, where the measured ratios
+are).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from spmsm.control import loops
+from spmsm.control.margins import response
+from spmsm.control.tuning import Gains
+from spmsm.model.flux_map import FluxMap, forward, inductances
+from spmsm.model.frames import rpm_to_rad_s
+from spmsm.model.parameters import Parameters
+
+SAMPLES_PER_STEP = 16
+"""Points per theta step of the map at which its interpolant is sampled
+for the Fourier coefficients."""
+
+HARMONICS = 40
+"""Harmonics of the map's theta period summed (of the 16 n_theta/2 the
+sampling resolves; beyond the 40th the map's coefficients and the loops'
+responses are negligible: the inertia divides by Omega)."""
+
+IMAGES = 40
+"""Images Omega + 2 pi n / Tsw (n = -40..40) of the held i_q* summed."""
+
+DIFF_A = 0.05
+"""Half step (A) of the central differences for dT/di_q and dT/di_d."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ForcedRipple:
+    """The bound of :func:`forced_speed_ripple` and its parts, by harmonic
+    k = 1.. of the map's theta period, each an amplitude (2 |c_k|):
+    ``omega_rad_s`` (Omega_k), ``torque_map_Nm`` (the map's own torque at
+    fixed current), ``iq_A`` and ``id_A`` (the current the EMF harmonics
+    drive), ``torque_Nm`` (the total), ``speed_open_rad_s`` (dw_0,k, the
+    speed loop open), ``speed_factor`` (1 + |S_w - 1| |H|) and
+    ``speed_rad_s`` (their product); ``pp_rad_s`` and ``pp_rpm`` the bound
+    (twice the sum of ``speed_rad_s``), ``iq_pp_A`` the current's (twice the
+    sum of ``iq_A``);
+    ``current_stable``, ``speed_stable`` whether the linear loops are."""
+
+    omega_rad_s: np.ndarray
+    torque_map_Nm: np.ndarray
+    iq_A: np.ndarray
+    id_A: np.ndarray
+    torque_Nm: np.ndarray
+    speed_open_rad_s: np.ndarray
+    speed_factor: np.ndarray
+    speed_rad_s: np.ndarray
+    pp_rad_s: float
+    pp_rpm: float
+    iq_pp_A: float
+    current_stable: bool
+    speed_stable: bool
+    sample_residual: np.ndarray
+    triangle_pp_rpm: float
+
+
+def _fourier(fmap: FluxMap, i_d: float, i_q: float) -> tuple[np.ndarray, ...]:
+    """Complex Fourier coefficients c_k (k = 0..M/2; x = sum c_k e^{j k 2 pi
+    theta/P} over all k, real signal) of psi_d, psi_q, T at the currents,
+    over one theta period of the interpolant."""
+    n = fmap.theta_e_deg.size
+    m = n * SAMPLES_PER_STEP
+    th = fmap.theta_e_deg[0] + np.arange(m) * (fmap.period_deg / m)
+    psi_d, psi_q, T = forward(fmap, i_d, i_q, th)
+    return tuple(np.fft.rfft(x) / m for x in (psi_d, psi_q, T))
+
+
+def _axis_admittance(params: Parameters, gains: Gains, axis: str, omega: np.ndarray
+                     ) -> tuple[np.ndarray, bool]:
+    """Y(Omega) = G(j Omega) S_i(z) of one current axis (A/V) and whether
+    that loop is linearly stable."""
+    L = loops.axis_inductance(params.motor, axis)
+    R = params.motor.Rs
+    G = 1.0 / (1j * omega * L + R)
+    open_loop = loops.current_open_loop(params, gains, axis)
+    stable = loops.is_stable(loops.current_closed_loop(params, gains, axis))
+    if not stable:
+        return np.zeros_like(G), False
+    return G / (1.0 + response(open_loop, omega)), True
+
+
+def _measurement(params: Parameters, omega: np.ndarray) -> np.ndarray:
+    """The speed measurement's response H to a speed sinusoid: 1 for the
+    sampled speed, the mean over the last Tsw for ``average`` and
+    ``encoder`` (a position difference over Tsw)."""
+    if params.reading.speed_measurement == "sample":
+        return np.ones_like(omega, dtype=complex)
+    x = omega * params.timing.Tsw
+    return (1.0 - np.exp(-1j * x)) / (1j * x)
+
+
+def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
+                        n_ref_rpm: float | None = None,
+                        harmonics: int = HARMONICS) -> ForcedRipple:
+    """The bound of the position-locked speed ripple (module text) of the
+    flux-map plant ``fmap`` with ``gains``, at ``n_ref_rpm`` (default the
+    scenario's reference) and no load.  ``params.motor`` gives the plant's
+    R_s, J, B and p (the inductances and K_t come from the map), its reading
+    the loops' forms and delays."""
+    m = params.motor
+    p = m.p
+    n_ref = params.scenario.n_ref if n_ref_rpm is None else float(n_ref_rpm)
+    w_m = rpm_to_rad_s(n_ref)
+    w_e = p * w_m
+    # the operating point: i_d = 0, i_q0 the friction's current (K_t of the map)
+    def mean_torque(i_d, i_q):
+        return float(np.real(_fourier(fmap, i_d, i_q)[2][0]))
+    Kq = (mean_torque(0.0, DIFF_A) - mean_torque(0.0, -DIFF_A)) / (2.0 * DIFF_A)
+    iq0 = m.B * w_m / Kq if Kq > 0.0 else 0.0
+    Kq = (mean_torque(0.0, iq0 + DIFF_A) - mean_torque(0.0, iq0 - DIFF_A)) / (2.0 * DIFF_A)
+    Kd = (mean_torque(DIFF_A, iq0) - mean_torque(-DIFF_A, iq0)) / (2.0 * DIFF_A)
+    cd, cq, cT = _fourier(fmap, 0.0, iq0)
+    k = np.arange(1, min(harmonics, cT.size - 1) + 1)
+    order = k * 360.0 / fmap.period_deg                 # electrical order h
+    omega = order * abs(w_e)
+    # the back-EMF harmonics and the currents they drive
+    e_d = w_e * (cq[k] - 1j * order * cd[k])
+    e_q = -w_e * (cd[k] + 1j * order * cq[k])
+    ind = inductances(fmap, 0.0, iq0)
+    plant = dataclasses.replace(params, motor=dataclasses.replace(
+        m, Ld=ind["Ld_inc"], Lq=ind["Lq_inc"], psi_f=Kq / (1.5 * p)))
+    if w_e != 0.0:
+        Yd, ok_d = _axis_admittance(plant, gains, "d", omega)
+        Yq, ok_q = _axis_admittance(plant, gains, "q", omega)
+    else:
+        Yd = Yq = np.zeros(k.shape, dtype=complex)
+        ok_d = ok_q = True
+    di_d, di_q = Yd * e_d, Yq * e_q
+    T_tot = cT[k] + Kq * di_q + Kd * di_d
+    w0 = T_tot / (1j * omega * m.J + m.B)
+    # the speed loop's correction: i_q* held over Tsw, images Omega + 2 pi n / Tsw
+    speed_stable = loops.is_stable(loops.speed_closed_loop(plant, gains))
+    amp = np.abs(w0)
+    iq_amp = np.abs(di_q)
+    residual = np.zeros(k.shape)
+    triangle = amp
+    if speed_stable and w_e != 0.0:
+        t = params.timing
+        H = _measurement(plant, omega)
+        S = 1.0 / (1.0 + response(loops.speed_open_loop(plant, gains), omega))
+        triangle = amp * (1.0 + np.abs(S - 1.0) * np.abs(H))
+        P_w = response(loops.speed_plant(plant, gains), omega)
+        u = (S - 1.0) * H * w0 / P_w                      # the i_q* samples, A
+        n = np.arange(-IMAGES, IMAGES + 1)
+        W = omega[:, None] + 2.0 * math.pi / t.Tsw * n[None, :]  # (harmonic, image)
+        x = W * t.Tsw
+        small = np.abs(x) < 1e-9
+        zoh = np.where(small, 1.0, (1.0 - np.exp(-1j * x)) / np.where(small, 1.0, 1j * x))
+        T_i = response(loops.current_closed_loop(plant, gains, "q"), W.ravel()).reshape(W.shape)
+        i_n = T_i * np.exp(-1j * W * params.speed_delay_samples * t.Tsi) * zoh * u[:, None]
+        Q = Kq * i_n / (1j * W * m.J + m.B)                    # speed of each image
+        mid = IMAGES
+        amp = np.abs(w0 + Q[:, mid]) + np.sum(np.abs(Q), axis=1) - np.abs(Q[:, mid])
+        iq_amp = np.abs(di_q + i_n[:, mid])
+        # at the speed samples the images add up to what the lifted model gives
+        residual = np.abs(w0 + Q.sum(axis=1) - S * w0) / np.maximum(np.abs(w0), 1e-300)
+    speed = 2.0 * amp                                   # amplitudes
+    factor = amp / np.maximum(np.abs(w0), 1e-300)
+    pp = 2.0 * float(np.sum(speed))
+    return ForcedRipple(omega_rad_s=omega, torque_map_Nm=2.0 * np.abs(cT[k]),
+                        iq_A=2.0 * iq_amp, id_A=2.0 * np.abs(di_d),
+                        torque_Nm=2.0 * np.abs(T_tot), speed_open_rad_s=2.0 * np.abs(w0),
+                        speed_factor=factor, speed_rad_s=speed, pp_rad_s=pp,
+                        pp_rpm=pp * 30.0 / math.pi, iq_pp_A=4.0 * float(np.sum(iq_amp)), sample_residual=residual,
+                        triangle_pp_rpm=4.0 * float(np.sum(triangle)) * 30.0 / math.pi,
+                        current_stable=bool(ok_d and ok_q), speed_stable=speed_stable)
