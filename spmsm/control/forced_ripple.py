@@ -32,30 +32,46 @@ G = 1/(L s + R_s) with L the map's incremental inductance there
 (:func:`spmsm.control.loops.current_controller`).  The torque harmonic is
 the map's own plus that of the currents, T_k + K_q di_q,k + K_d di_d,k
 (K_q, K_d the map's position-mean dT/di_q, dT/di_d there).  On the inertia
-it forces, with the speed loop open, dw_0,k = T_tot,k / (j Omega_k J + B);
-the speed loop (sampled at Tsw, its PI, delay, measurement and observer:
-:func:`spmsm.control.loops.speed_open_loop`) sees its samples times the
-measurement's response H (1 for ``sample``, the mean over Tsw otherwise)
-and corrects them by (S_w - 1) H dw_0,k, S_w = 1/(1 + L_w(z_w)),
-z_w = exp(j Omega_k Tsw).  The ripple of harmonic k is at most the sum of
-the two, and the speed's peak to peak at most the sum over the harmonics:
+it forces, with the speed loop open, dw_0,k = T_tot,k / (j Omega_k J + B)
+(complex coefficients, as T_k: the amplitude of a harmonic is 2 |c_k|).
 
-    Delta n_forced = sum_k 2 A_k (1 + |S_w(z_w) - 1| |H|),   A_k = 2 |dw_0,k|     (rad/s)
+The speed loop (sampled at Tsw; its PI, delay, measurement and observer:
+:func:`spmsm.control.loops.speed_open_loop`) sees the samples of that
+ripple times the measurement's response H (1 for ``sample``, the mean over
+Tsw otherwise); closed, its samples become S_w H dw_0,k, S_w = 1/(1 +
+L_w(z_w)), z_w = exp(j Omega_k Tsw), so its i_q* samples are
+u_k = (S_w - 1) H dw_0,k / P_w(z_w) (P_w: :func:`~spmsm.control.loops.speed_plant`,
+i_q* to measured speed).  Held over Tsw, u_k is a staircase whose lines
+are the images Omega_k,n = Omega_k + 2 pi n / Tsw (n = -:data:`IMAGES` ..
+:data:`IMAGES`) with the hold's weight (1 - exp(-j Omega_k,n Tsw)) / (j
+Omega_k,n Tsw); each reaches the speed through the speed loop's delay, the
+closed current loop T_i (:func:`~spmsm.control.loops.current_closed_loop`,
+at exp(j Omega_k,n Tsi)) and the inertia, as Q_k,n.  The speed ripple of
+harmonic k is dw_0,k + sum_n Q_k,n, whose amplitude is at most
+2 (|dw_0,k + Q_k,0| + sum_{n != 0} |Q_k,n|), and the speed's peak to peak
+at most the sum over the harmonics of twice that:
 
-(A_k the amplitude of the harmonic: the coefficients are those of the
-two-sided series, x = sum_k c_k exp(j k 2 pi theta_e / P) over k = -inf..inf).
+    Delta n_forced = sum_k 4 (|dw_0,k + Q_k,0| + sum_{n != 0} |Q_k,n|)      (rad/s)
+
+The images are checked against the lifted model: at the speed samples they
+add up to S_w dw_0,k (``sample_residual``, the relative difference: 1.4-9 %
+on the maps met, the current loop being taken between its samples as at
+them).  ``triangle_pp_rpm`` is the cruder bound sum_k 4 |dw_0,k| (1 +
+|S_w - 1| |H|) (the sampled correction added in amplitude), the same at
+1500 r/min but up to 6 x above the ripple at 300 r/min, where the speed
+loop rejects most of it.
 
 For a pure cogging A sin(N theta_m) at a speed where the speed loop does not
 act, this is 2 A / (J N omega_m) = W_pp / (J omega_m), the inertia's
 bound of :func:`spmsm.model.flux_map.ripple_work`.  A loop that is not
-linearly stable has no forced steady state: its factor is left out (1 for
-the speed loop's, no current for the current loop's), and the oscillation
-test then judges the ripple against the open loop's bound.
+linearly stable has no forced steady state: its part is left out (no
+correction for the speed loop's, no current for the current loop's), and
+the oscillation test then judges the ripple against the open loop's bound.
 
-Not modelled: the intersample ripple of the speed loop's correction, the
-decoupling's error (the controller's nominal inductances and the sampled
-speed), the position dependence of the inductance and the load observer's
-i_q input.  The oscillation test's margin covers them
+Not modelled: the decoupling's error (the controller's nominal inductances
+and the sampled speed), the position dependence of the inductance, the
+current loop between its samples and the load observer's i_q input.  The
+oscillation test's margin covers them
 (:data:`spmsm.sim.oscillation.OSC_FORCED_MARGIN`, where the measured ratios
 are).
 """
@@ -96,11 +112,12 @@ class ForcedRipple:
     k = 1.. of the map's theta period, each an amplitude (2 |c_k|):
     ``omega_rad_s`` (Omega_k), ``torque_map_Nm`` (the map's own torque at
     fixed current), ``iq_A`` and ``id_A`` (the current the EMF harmonics
-    drive), ``torque_Nm`` (the total), ``speed_open_rad_s`` (dw_0,k, the
-    speed loop open), ``speed_factor`` (1 + |S_w - 1| |H|) and
-    ``speed_rad_s`` (their product); ``pp_rad_s`` and ``pp_rpm`` the bound
-    (twice the sum of ``speed_rad_s``), ``iq_pp_A`` the current's (twice the
-    sum of ``iq_A``);
+    drive and the speed loop's i_q* at Omega_k), ``torque_Nm`` (the total
+    torque at fixed i_q*), ``speed_open_rad_s`` (dw_0,k, the speed loop
+    open), ``speed_rad_s`` (the bound of harmonic k's amplitude, images
+    included) and ``speed_factor`` (their ratio); ``pp_rad_s`` and ``pp_rpm``
+    the bound (twice the sum of ``speed_rad_s``), ``iq_pp_A`` twice the sum
+    of ``iq_A``; ``sample_residual`` and ``triangle_pp_rpm`` (module text);
     ``current_stable``, ``speed_stable`` whether the linear loops are."""
 
     omega_rad_s: np.ndarray

@@ -42,33 +42,53 @@ The speed floor is then at least :data:`OSC_ENCODER_STEPS` = 2 such steps
 cycles met.
 
 With the flux-map plant (``plant=fe``) the speed floor is at least
-:data:`OSC_FORCED_MARGIN` = 2 times the speed ripple that the map's
-position-locked torque forces on the inertia at the reference speed,
-
-    Delta n_forced = W_pp / (J omega_ref)      (rad/s; shown in r/min)
-
-with W_pp the peak-to-peak work of the zero-current torque over one theta
-period of the map (:func:`spmsm.model.flux_map.ripple_work`; 2 A/N for a
-cogging A sin(N theta_m)).  The physical ground: J omega dw = (T - mean T)
-d theta_m, so a ripple forced by the rotor position is bounded by that work
-and locked to the position (its fundamental at the map's theta period times
-the rotation frequency: 24x for 24 slots), and it neither grows nor decays;
-it is a forced response, not an oscillation of the loop, exactly as the
-carrier ripple above.  The margin 2 covers the speed loop's amplification of
-the forced ripple and the torque of the currents the EMF harmonics drive:
-on synthetic maps with 0.8 and 2.5 N m p-p cogging at 24x and a 6th flux
-harmonic, the swing met is 1.0-1.13 Delta n_forced for the paper's three
-schemes (5.3-6.0 r/min against 5.3 r/min at 2.5 N m).  What stays
-``unstable``: every swing above the floor that does not decay -- a
-speed-loop limit cycle (not locked to the position, and at 30-470 r/min
-well above the 2 Delta n_forced = 10.6 r/min of 2.5 N m p-p cogging at 1500
-r/min; with the Kpw, Kiw x 5-20 on that map it swings by 120-190 r/min) --
-and the current test, unchanged (a current-loop limit cycle is held by the
-voltage limit, which a forced ripple in the linear range is not).  A map
-without theta dependence has W_pp = 0, and the test is that of ``plant=dq``.
-The floor grows as 1/omega_ref: at low speed, where the speed loop rejects
-the cogging, it is a loose bound, and a limit cycle smaller than it goes
-unseen there.
+:data:`OSC_FORCED_MARGIN` = 1.5 times the bound of the speed ripple the map
+forces at the end of the run, locked to the rotor position
+(:func:`spmsm.control.forced_ripple.forced_speed_ripple`, computed before the
+run for each row's gains and plant values and passed as ``fe_forced_pp_rpm``):
+at n_ref, no load, i_d = 0 and the friction's i_q, the map's theta harmonics
+give the position torque (cogging and the current-dependent ripple) and the
+back-EMF harmonics omega_e d psi/d theta; the current loop's disturbance
+response (PI, delay, Tsi) turns the latter into current and torque; the
+inertia and the closed speed loop (PI, delay, measurement, Tsw, with the
+images of its held i_q*) turn the torque into speed; the p-p bound is the sum
+over the harmonics of twice their amplitudes.  A forced ripple neither grows
+nor decays and is locked to the position (its lines at the map's period
+times the rotation frequency, 300 Hz and up at 1500 r/min); it is a forced
+response, not an oscillation of the loop, exactly as the carrier ripple
+above.  Measured p-p over the window, against the bound: 0.87-0.99 on
+synthetic maps with one harmonic (2.5 N m p-p cogging at 24x; a 6th flux
+harmonic of 4 mWb) or both (the co-energy map of tests/test_fe_plant.py),
+for the manual, matched, optimised and designed gains at 1500 and 300
+r/min; on the FE map 0.64-0.66 at 1500 r/min (2.6-4.7 r/min against
+4.1-7.3) and 0.70-0.74 at 300, on the skewed FE map 0.53-0.61 (0.15-0.19
+r/min against 0.29-0.32) and 0.62-0.67, where several harmonics of
+different phases add to less than their amplitudes.  The
+margin 1.5 leaves 50 % above the largest ratio met (0.99), for what the
+bound leaves out (the decoupling's error, the current loop between its
+samples: the images add up to the lifted loop model's samples to 1.4-9.5 %).
+The former floor, 2 W_pp/(J omega_ref) (the inertia alone against the
+zero-current torque's work, :func:`spmsm.model.flux_map.ripple_work`),
+missed the current the EMF harmonics drive and the speed loop's answer
+(up to 2.4x at 600 Hz through its 400 Hz alias), and called the skewed FE
+plant's ripple (0.16 r/min against 0.087) and the designed gains' on the FE
+plant (4.65 against 4.29) unstable.  What stays ``unstable``: every swing
+above the floor that does not decay.  On the FE and the skewed FE plant,
+speed gains x 5, 10, 20 of the four gain sets are unstable in 11 of 12 cases
+each, swinging by 43-195 r/min against floors of 5.1-31.5 r/min (FE) and
+0.2-2.0 r/min (skewed; a linearly unstable speed loop gets the open loop's
+bound, without the speed loop's answer; the 31.5 is the manual gains x 10,
+linearly stable but close to the limit, so amplifying); the twelfth, the
+manual gains x 5, is stable on the dq plant too (1e-6 r/min p-p) and
+``limited``.  Matched x 4, stable on the dq plant but linearly unstable with
+the map's incremental Lq (6.2 mH against 8.2), keeps a 29 r/min p-p limit
+cycle (mean swing 18 r/min), and x 3 with a speed sample of delay swings by
+375 r/min: both ``unstable``; the current
+test is unchanged (current gains x 10, x 20 unstable by it).  A map without
+theta dependence gives a zero bound, and the test is that of ``plant=dq``.
+At low speed the forced ripple itself is large (21-25 r/min p-p at 300 r/min
+on the FE map, beyond the band: ``not_settled``) and so is the floor: a
+limit cycle smaller than it goes unseen there.
 
 The run oscillates when, for either signal, every window holds at least
 :data:`OSC_MIN_REVERSALS` = 2 reversals (a full period per window: 40 Hz
