@@ -210,7 +210,10 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
         ok_d = ok_q = True
     di_d, di_q = Yd * e_d, Yq * e_q
     T_tot = cT[k] + Kq * di_q + Kd * di_d
-    w0 = T_tot / (1j * omega * m.J + m.B)
+    if w_e != 0.0:
+        w0 = T_tot / (1j * omega * m.J + m.B)
+    else:                                               # at standstill the map's torque is
+        w0 = np.zeros(k.shape, dtype=complex)           # static: nothing ripples
     # the speed loop's correction: i_q* held over Tsw, images Omega + 2 pi n / Tsw
     speed_stable = loops.is_stable(loops.speed_closed_loop(plant, gains))
     amp = np.abs(w0)
