@@ -81,6 +81,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import control as ct
 import numpy as np
 
 from spmsm.control import loops
@@ -148,18 +149,43 @@ def _fourier(fmap: FluxMap, i_d: float, i_q: float) -> tuple[np.ndarray, ...]:
     return tuple(np.fft.rfft(x) / m for x in (psi_d, psi_q, T))
 
 
-def _axis_admittance(params: Parameters, gains: Gains, axis: str, omega: np.ndarray
-                     ) -> tuple[np.ndarray, bool]:
-    """Y(Omega) = G(j Omega) S_i(z) of one current axis (A/V) and whether
-    that loop is linearly stable."""
+def _slope(fmap: FluxMap, i_d: float, i_q: float) -> tuple[float, float]:
+    """Position-mean dT/di_d and dT/di_q (N m/A) of the map at the currents,
+    by central differences of :data:`DIFF_A`."""
+    n = fmap.theta_e_deg.size
+    m = n * SAMPLES_PER_STEP
+    th = fmap.theta_e_deg[0] + np.arange(m) * (fmap.period_deg / m)
+    dd = np.array([DIFF_A, -DIFF_A, 0.0, 0.0])[:, None]
+    dq = np.array([0.0, 0.0, DIFF_A, -DIFF_A])[:, None]
+    T = forward(fmap, i_d + dd, i_q + dq, th[None, :])[2].mean(axis=1)
+    return (T[0] - T[1]) / (2.0 * DIFF_A), (T[2] - T[3]) / (2.0 * DIFF_A)
+
+
+def _current_open_loop(params: Parameters, gains: Gains, axis: str):
+    """The current loop's gain C(z) z^-d G(z) of one axis
+    (:func:`spmsm.control.loops.current_open_loop`), with the zero-order-hold
+    plant written in closed form, G(z) = (1 - a) / (R_s (z - a)),
+    a = exp(-R_s Tsi / L), instead of by ``c2d`` (the same transfer function,
+    ten times faster: the bound is computed for every row of a batch)."""
     L = loops.axis_inductance(params.motor, axis)
-    R = params.motor.Rs
-    G = 1.0 / (1j * omega * L + R)
-    open_loop = loops.current_open_loop(params, gains, axis)
-    stable = loops.is_stable(loops.current_closed_loop(params, gains, axis))
-    if not stable:
-        return np.zeros_like(G), False
-    return G / (1.0 + response(open_loop, omega)), True
+    R, T = params.motor.Rs, params.timing.Tsi
+    a = math.exp(-R * T / L)
+    plant = ct.tf([(1.0 - a) / R], [1.0, -a], T)
+    return loops.current_controller(params, gains) * plant
+
+
+def _axis_admittance(params: Parameters, gains: Gains, axis: str, omega: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Y(Omega) = G(j Omega) / (1 + L_i(z)) of one current axis (A/V), the
+    closed loop T_i = L_i / (1 + L_i) at ``omega`` and whether that loop is
+    linearly stable."""
+    L = loops.axis_inductance(params.motor, axis)
+    G = 1.0 / (1j * omega * L + params.motor.Rs)
+    open_loop = _current_open_loop(params, gains, axis)
+    closed = ct.feedback(open_loop, 1)
+    stable = loops.is_stable(closed)
+    T_i = response(closed, omega)                   # (finite at z = 1, where L_i is not)
+    return (G * (1.0 - T_i) if stable else np.zeros_like(G)), T_i, stable
 
 
 def _measurement(params: Parameters, omega: np.ndarray) -> np.ndarray:
@@ -186,12 +212,9 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
     w_m = rpm_to_rad_s(n_ref)
     w_e = p * w_m
     # the operating point: i_d = 0, i_q0 the friction's current (K_t of the map)
-    def mean_torque(i_d, i_q):
-        return float(np.real(_fourier(fmap, i_d, i_q)[2][0]))
-    Kq = (mean_torque(0.0, DIFF_A) - mean_torque(0.0, -DIFF_A)) / (2.0 * DIFF_A)
+    Kq = _slope(fmap, 0.0, 0.0)[1]
     iq0 = m.B * w_m / Kq if Kq > 0.0 else 0.0
-    Kq = (mean_torque(0.0, iq0 + DIFF_A) - mean_torque(0.0, iq0 - DIFF_A)) / (2.0 * DIFF_A)
-    Kd = (mean_torque(DIFF_A, iq0) - mean_torque(-DIFF_A, iq0)) / (2.0 * DIFF_A)
+    Kd, Kq = _slope(fmap, 0.0, iq0)
     cd, cq, cT = _fourier(fmap, 0.0, iq0)
     k = np.arange(1, min(harmonics, cT.size - 1) + 1)
     order = k * 360.0 / fmap.period_deg                 # electrical order h
@@ -203,8 +226,8 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
     plant = dataclasses.replace(params, motor=dataclasses.replace(
         m, Ld=ind["Ld_inc"], Lq=ind["Lq_inc"], psi_f=Kq / (1.5 * p)))
     if w_e != 0.0:
-        Yd, ok_d = _axis_admittance(plant, gains, "d", omega)
-        Yq, ok_q = _axis_admittance(plant, gains, "q", omega)
+        Yd, _, ok_d = _axis_admittance(plant, gains, "d", omega)
+        Yq, _, ok_q = _axis_admittance(plant, gains, "q", omega)
     else:
         Yd = Yq = np.zeros(k.shape, dtype=complex)
         ok_d = ok_q = True
@@ -215,7 +238,12 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
     else:                                               # at standstill the map's torque is
         w0 = np.zeros(k.shape, dtype=complex)           # static: nothing ripples
     # the speed loop's correction: i_q* held over Tsw, images Omega + 2 pi n / Tsw
-    speed_stable = loops.is_stable(loops.speed_closed_loop(plant, gains))
+    P_loop = loops.speed_plant(plant, gains)
+    if plant.reading.speed_observer == "none":
+        L_w = ct.series(loops.speed_controller(plant, gains), P_loop)
+    else:
+        L_w = loops.speed_open_loop(plant, gains)
+    speed_stable = loops.is_stable(ct.feedback(L_w, 1))
     amp = np.abs(w0)
     iq_amp = np.abs(di_q)
     residual = np.zeros(k.shape)
@@ -223,16 +251,16 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
     if speed_stable and w_e != 0.0:
         t = params.timing
         H = _measurement(plant, omega)
-        S = 1.0 / (1.0 + response(loops.speed_open_loop(plant, gains), omega))
+        S = 1.0 / (1.0 + response(L_w, omega))
         triangle = amp * (1.0 + np.abs(S - 1.0) * np.abs(H))
-        P_w = response(loops.speed_plant(plant, gains), omega)
+        P_w = response(P_loop, omega)
         u = (S - 1.0) * H * w0 / P_w                      # the i_q* samples, A
         n = np.arange(-IMAGES, IMAGES + 1)
         W = omega[:, None] + 2.0 * math.pi / t.Tsw * n[None, :]  # (harmonic, image)
         x = W * t.Tsw
         small = np.abs(x) < 1e-9
         zoh = np.where(small, 1.0, (1.0 - np.exp(-1j * x)) / np.where(small, 1.0, 1j * x))
-        T_i = response(loops.current_closed_loop(plant, gains, "q"), W.ravel()).reshape(W.shape)
+        T_i = _axis_admittance(plant, gains, "q", W.ravel())[1].reshape(W.shape)
         i_n = T_i * np.exp(-1j * W * params.speed_delay_samples * t.Tsi) * zoh * u[:, None]
         Q = Kq * i_n / (1j * W * m.J + m.B)                    # speed of each image
         mid = IMAGES
