@@ -63,7 +63,10 @@ for the manual, matched, optimised and designed gains at 1500 and 300
 r/min; on the FE map 0.64-0.66 at 1500 r/min (2.6-4.7 r/min against
 4.1-7.3) and 0.70-0.74 at 300, on the skewed FE map 0.53-0.61 (0.15-0.19
 r/min against 0.29-0.32) and 0.62-0.67, where several harmonics of
-different phases add to less than their amplitudes.  The
+different phases add to less than their amplitudes; on both FE maps with
+the averaged speed measurement, the load observer, or a current-loop and a
+speed-loop delay of one Tsi, 0.46-0.65 (with the encoder its quantiser's
+dither, above, is larger and its own floor applies).  The
 margin 1.5 leaves 50 % above the largest ratio met (0.99), for what the
 bound leaves out (the decoupling's error, the current loop between its
 samples: the images add up to the lifted loop model's samples to 1.4-9.5 %).
