@@ -307,9 +307,8 @@ def test_each_bad_map_exits_2_with_one_line_and_writes_nothing(tmp_path, cli):
         assert r.returncode == 2, (label, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1 and words in r.stderr, (label, r.stderr)
         assert not out.exists(), label
-    r = cli("simulate", "--scheme", "matched", "--set", "plant=fe", "--out", out)
-    assert r.returncode == 2 and "plant=fe needs fe_maps=FOLDER" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
+    # (plant=fe without fe_maps solves the FE model's maps: tests/test_plant_maps.py,
+    # which also checks a motor the FE model cannot build)
     r = cli("simulate", "--scheme", "matched", "--set", "plant=fem", "--out", out)
     assert r.returncode == 2 and "parameter 'plant' must be one of dq, fe" in r.stderr
     assert not out.exists()

@@ -341,7 +341,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     if smeas == SpeedMeasurement.encoder:         # the encoder's dither is not an oscillation
         delta_n = max(delta_n, rad_s_to_rpm(OSC_ENCODER_STEPS * count_rad / Tsw))
     if fe:                                        # the map's position-locked ripple is not either
-        delta_n = max(delta_n, OSC_FORCED_MARGIN * cfg[C.fe_forced_pp_rpm])
+        delta_n = max(delta_n, OSC_FORCED_MARGIN * row[R.fe_forced_pp_rpm])
     delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
 
     # plant state

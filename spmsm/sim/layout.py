@@ -30,17 +30,23 @@ import numpy as np
 ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
        "Rs_c", "Ld_c", "Lq_c", "psi_c",                 # controller's nominal values
        "Kpi", "Kii", "Kpw", "Kiw",                      # PI gains
-       "Vdc", "iq_max")                                 # limits
+       "Vdc", "iq_max",                                 # limits
+       "fe_forced_pp_rpm")                              # plant=fe: the forced ripple
 """The scenario row: the plant's (possibly perturbed) motor values in SI
 (``p`` pole pairs), the controller's nominal ones (``_c``; the controller's
 R_s is carried but not used), the gains (V/A, V/(A s), A s/rad, A/rad), the DC
-link (V) and the current limit (A)."""
+link (V), the current limit (A), and with ``plant=fe`` the bound of the speed
+ripple the map forces, locked to the rotor position, at the end of the run
+with this row's gains and plant values (r/min peak to peak;
+:func:`spmsm.control.forced_ripple.forced_speed_ripple`, filled in by
+:func:`spmsm.sim.run.run_rows`; 0 with ``plant=dq``), which the oscillation
+test's speed floor covers."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
        "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
        "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
-       "fe_psi_d_init", "fe_psi_q_init", "fe_forced_pp_rpm")
+       "fe_psi_d_init", "fe_psi_q_init")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -53,10 +59,7 @@ a speed sample to the first current sample that uses its i_q*
 ``plant=fe`` the inverse flux map's grid (first node and step of psi_d and
 psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
 (Wb) (:class:`spmsm.model.flux_map.InverseMap`; zeros, and steps of 1, with
-``plant=dq``), and the bound of the speed ripple the map forces, locked to
-the rotor position, at the end of the run (r/min peak to peak;
-:func:`spmsm.control.forced_ripple.forced_speed_ripple` of the batch's gains,
-0 with ``plant=dq``), which the oscillation test's speed floor covers."""
+``plant=dq``)."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",

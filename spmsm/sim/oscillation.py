@@ -45,7 +45,8 @@ With the flux-map plant (``plant=fe``) the speed floor is at least
 :data:`OSC_FORCED_MARGIN` = 1.5 times the bound of the speed ripple the map
 forces at the end of the run, locked to the rotor position
 (:func:`spmsm.control.forced_ripple.forced_speed_ripple`, computed before the
-run for each row's gains and plant values and passed as ``fe_forced_pp_rpm``):
+run for each row's gains and plant values and passed in its row as
+``fe_forced_pp_rpm``):
 at n_ref, no load, i_d = 0 and the friction's i_q, the map's theta harmonics
 give the position torque (cogging and the current-dependent ripple) and the
 back-EMF harmonics omega_e d psi/d theta; the current loop's disturbance

@@ -145,20 +145,17 @@ def check_magnet_temperature(params: Parameters, folder: str) -> None:
                              f"--set T_magnet_C={wanted:g}, or leave fe_maps unset)")
 
 
-def _fe_config(inverse: InverseMap | None, forced_pp_rpm: float = 0.0) -> dict[str, float]:
+def _fe_config(inverse: InverseMap | None) -> dict[str, float]:
     """The configuration's flux-map grid (:data:`spmsm.sim.layout.CFG`
-    ``fe_*``): zeros, and steps of 1, without a map; ``forced_pp_rpm`` the
-    bound of the speed ripple the map forces (r/min p-p;
-    :func:`spmsm.control.forced_ripple.forced_speed_ripple`)."""
+    ``fe_*``): zeros, and steps of 1, without a map."""
     if inverse is None:
         return {"fe_psi_d0": 0.0, "fe_dpsi_d": 1.0, "fe_psi_q0": 0.0, "fe_dpsi_q": 1.0,
                 "fe_theta0": 0.0, "fe_dtheta": 1.0, "fe_psi_d_init": 0.0,
-                "fe_psi_q_init": 0.0, "fe_forced_pp_rpm": 0.0}
+                "fe_psi_q_init": 0.0}
     v = inverse
     return {"fe_psi_d0": v.psi_d0_Wb, "fe_dpsi_d": v.dpsi_d_Wb, "fe_psi_q0": v.psi_q0_Wb,
             "fe_dpsi_q": v.dpsi_q_Wb, "fe_theta0": v.theta0_rad, "fe_dtheta": v.dtheta_rad,
-            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb,
-            "fe_forced_pp_rpm": float(forced_pp_rpm)}
+            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb}
 
 
 def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
@@ -210,7 +207,7 @@ def scenario_row(params: Parameters, gains: Gains,
     if not params.plant.fe:                         # the hot magnets; a flux map has its own
         values["psi_f"] *= params.plant.Br_factor
     values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
-                  iq_max=m.iq_max, **check_gains(gains).as_dict())
+                  iq_max=m.iq_max, fe_forced_pp_rpm=0.0, **check_gains(gains).as_dict())
     return layout.pack(layout.ROW, values)
 
 
@@ -224,14 +221,13 @@ def _observer_config(params: Parameters) -> dict[str, float]:
     return {"obs_a": d.a, "obs_b": d.b, "obs_kt": d.Kt, "obs_m1": d.m1, "obs_m2": d.m2}
 
 
-def kernel_config(params: Parameters, inverse: InverseMap | None = None,
-                  forced_pp_rpm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def kernel_config(params: Parameters, inverse: InverseMap | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
     option as its code (:mod:`spmsm.model.options`); ``inverse`` the
-    inverse flux map of ``plant=fe`` (its grid goes into the configuration),
-    ``forced_pp_rpm`` the bound of the speed ripple its map forces with the
-    batch's gains (r/min p-p, :func:`forced_floors`)."""
+    inverse flux map of ``plant=fe`` (its grid goes into the configuration;
+    the bound of the ripple it forces is per row, :func:`forced_floors`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -241,7 +237,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse, forced_pp_rpm)})
+        **_fe_config(inverse)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
@@ -392,22 +388,11 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
-    floors = np.zeros(rows.shape[0]) if fmap is None else forced_floors(params, rows, fmap)
-    groups = np.unique(floors)
-    if groups.size <= 1:                         # one configuration: one batch (plant=dq)
-        cfg, opt = kernel_config(params, inverse, float(groups[0]) if groups.size else 0.0)
-        kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table)
-        return _metrics_frame(metrics), trace
-    for value in groups:                         # plant=fe: a batch per bound of the ripple
-        idx = np.flatnonzero(floors == value)    # ascending: the recorded rows first
-        n_rec = int(np.count_nonzero(idx < n_record))
-        cfg, opt = kernel_config(params, inverse, float(value))
-        m_g = np.zeros((idx.size, len(layout.METRICS)))
-        t_g = np.zeros((max(n_rec, 1),) + shape[1:])
-        kernel.run_batch(np.ascontiguousarray(rows[idx]), cfg, opt, m_g, t_g, n_rec, table)
-        metrics[idx] = m_g
-        if n_rec:
-            trace[idx[:n_rec]] = t_g[:n_rec]
+    if fmap is not None:                         # the forced ripple of each row's gains
+        rows = rows.copy()
+        rows[:, layout.R.fe_forced_pp_rpm] = forced_floors(params, rows, fmap)
+    cfg, opt = kernel_config(params, inverse)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table)
     return _metrics_frame(metrics), trace
 
 
