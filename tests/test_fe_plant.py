@@ -71,8 +71,9 @@ def synthetic_map(params, n_id=13, n_iq=25, n_theta=24) -> fm.FluxMap:
 # -- the map's own rules ---------------------------------------------------------
 def test_a_map_round_trips_through_its_csv_and_its_inverse_inverts(tmp_path):
     """write -> read gives the same numbers; the inverse table, read back
-    through the forward interpolant, gives its flux nodes to 1e-11 Wb
-    (measured 3e-13).  A period written with both ends is read as one
+    through the forward interpolant (at the map's own positions, and at the
+    band-limited slices between them through :func:`band_limited`), gives
+    its flux nodes to 1e-11 Wb (measured 3e-13).  A period written with both ends is read as one
     period.  (About 0.5 s.)"""
     a = synthetic_map(PAPER)
     fm.write_flux_map(a, tmp_path)
@@ -81,11 +82,20 @@ def test_a_map_round_trips_through_its_csv_and_its_inverse_inverts(tmp_path):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert b.period_deg == pytest.approx(60.0)
     inv = b.inverse
-    k = np.arange(inv.table.shape[0])[:, None, None]
+    every = inv.table.shape[0] // b.theta_e_deg.size        # the band-limited slices between
+    assert every * b.theta_e_deg.size == inv.table.shape[0] >= fm.THETA_FINE_MIN
+    own = inv.table[::every]
+    k = np.arange(own.shape[0])[:, None, None]
     nd, nq = inv.table.shape[1:3]
     psi_d = inv.psi_d0_Wb + inv.dpsi_d_Wb * np.arange(nd)[None, :, None]
     psi_q = inv.psi_q0_Wb + inv.dpsi_q_Wb * np.arange(nq)[None, None, :]
-    back = fm.forward(b, inv.table[..., 0], inv.table[..., 1], b.theta_e_deg[k])
+    back = fm.forward(b, own[..., 0], own[..., 1], b.theta_e_deg[k])
+    assert np.abs(back[0] - psi_d).max() < 1e-11
+    assert np.abs(back[1] - psi_q).max() < 1e-11
+    # between them, the band-limited inverse inverts the band-limited map
+    fine = fm.band_limited(b, inv.table.shape[0])
+    kf = np.arange(inv.table.shape[0])[:, None, None]
+    back = fm.forward(fine, inv.table[..., 0], inv.table[..., 1], fine.theta_e_deg[kf])
     assert np.abs(back[0] - psi_d).max() < 1e-11
     assert np.abs(back[1] - psi_q).max() < 1e-11
     # both ends written: the last slice repeats the first, and is dropped

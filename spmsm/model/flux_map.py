@@ -74,6 +74,12 @@ PSI_NODES = 81
 NEWTON_TOL_WB = 1e-12
 """Flux residual (Wb) the inverse map's Newton iteration must reach at every
 node."""
+THETA_FINE_MIN = 120
+"""Rotor positions per theta period that the plant reads, at least: the
+map's positions are resampled band-limited (:func:`periodic_resample`) to the
+smallest whole multiple of their number that reaches this, 120 for the
+default 24 (0.5 deg electrical, one FE rotor step), before the kernel
+interpolates linearly between them (:func:`invert`, :func:`skewed`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -369,6 +375,60 @@ def _bilinear(fmap: FluxMap, i_d: np.ndarray, i_q: np.ndarray, k: np.ndarray):
     return pd_, pq_, T, pd_x, pd_y, pq_x, pq_y
 
 
+def periodic_resample(a: np.ndarray, n_out: int, axis: int) -> np.ndarray:
+    """``a``, periodic along ``axis`` with its n samples evenly spaced over
+    one period, at ``n_out`` >= n evenly spaced positions over the same
+    period from the same first one: the trigonometric interpolant (the
+    spectrum zero-padded; an even n's Nyquist line split evenly between its
+    two frequencies, so the interpolant is real).  With ``n_out`` a multiple
+    of n the samples keep their values to rounding.
+
+    Why: the FE positions sample functions of theta that are periodic and
+    smooth (cogging, slot harmonics), for which this interpolant converges
+    far faster than a straight line between the samples: read linearly, the
+    24 positions of the default grid move the closed-loop overshoot and i_q
+    error by up to 0.9 % against a grid of 60 (issue 15's grid check)."""
+    n = a.shape[axis]
+    if n_out < n:
+        raise ValueError(f"periodic_resample: {n_out} positions below the {n} given")
+    if n_out == n or n <= 1:
+        return np.array(a, dtype=float, copy=True) if n_out == n else \
+            np.repeat(np.asarray(a, dtype=float), n_out, axis=axis)
+    spec = np.fft.rfft(np.asarray(a, dtype=float), axis=axis)
+    shape = list(spec.shape)
+    shape[axis] = n_out // 2 + 1
+    out = np.zeros(shape, dtype=complex)
+    keep = [slice(None)] * spec.ndim
+    keep[axis] = slice(0, n // 2 + 1)
+    out[tuple(keep)] = spec[tuple(keep)]
+    if n % 2 == 0:                               # the Nyquist line, half at +-n/2
+        nyq = [slice(None)] * spec.ndim
+        nyq[axis] = n // 2
+        out[tuple(nyq)] *= 0.5
+    return np.fft.irfft(out, n=n_out, axis=axis) * (n_out / n)
+
+
+def fine_positions(n_theta: int) -> int:
+    """The positions the plant reads for a map of ``n_theta``
+    (:data:`THETA_FINE_MIN`); 1 for a map without theta dependence."""
+    if n_theta <= 1:
+        return n_theta
+    return n_theta * max(1, math.ceil(THETA_FINE_MIN / n_theta))
+
+
+def band_limited(fmap: FluxMap, n_theta: int | None = None) -> FluxMap:
+    """``fmap`` at ``n_theta`` positions (default :func:`fine_positions`)
+    over its period, each of psi_d, psi_q and T the trigonometric
+    interpolant of the map's positions (:func:`periodic_resample`)."""
+    n_theta = fine_positions(fmap.shape[2]) if n_theta is None else n_theta
+    if n_theta == fmap.shape[2]:
+        return fmap
+    th = fmap.theta_e_deg[0] + np.arange(n_theta) * (fmap.period_deg / n_theta)
+    r = [np.ascontiguousarray(periodic_resample(a, n_theta, axis=2))
+         for a in (fmap.psi_d_Wb, fmap.psi_q_Wb, fmap.T_Nm)]
+    return FluxMap(fmap.id_A, fmap.iq_A, th, *r, fmap.period_deg)
+
+
 def forward(fmap: FluxMap, i_d, i_q, theta_e_deg):
     """The forward interpolant at currents (A) and an electrical position
     (deg, any, reduced by the period): bilinear in current, linear and
@@ -449,9 +509,13 @@ def ripple_work(fmap: FluxMap, p: int) -> float:
 
 def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
     """Invert ``fmap`` onto an ``n_psi`` x ``n_psi`` flux grid spanning the
-    map's range of psi_d and psi_q, at each of its theta slices, by damped
-    Newton on the forward interpolant from a linear first guess (module
-    text).  A node that does not reach :data:`NEWTON_TOL_WB` raises a
+    map's range of psi_d and psi_q, at :func:`fine_positions` theta slices:
+    the map is read band-limited in theta (:func:`band_limited`; its own
+    positions keep their values), which the kernel then interpolates
+    linearly.  Damped Newton on the forward interpolant (module text), first
+    at the map's own positions from a linear first guess, then at every fine
+    slice from the band-limited resample of that solution (two or three
+    steps).  A node that does not reach :data:`NEWTON_TOL_WB` raises a
     one-line :class:`ParameterError`."""
     pd_axis = np.linspace(fmap.psi_d_Wb.min(), fmap.psi_d_Wb.max(), n_psi)
     pq_axis = np.linspace(fmap.psi_q_Wb.min(), fmap.psi_q_Wb.max(), n_psi)
@@ -462,43 +526,65 @@ def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
     Ld = np.mean(np.diff(fmap.psi_d_Wb, axis=0)) / (fmap.id_A[1] - fmap.id_A[0])
     Lq = np.mean(np.diff(fmap.psi_q_Wb, axis=1)) / (fmap.iq_A[1] - fmap.iq_A[0])
     psi0 = np.mean(fmap.psi_d_Wb[:, j0, :]) - Ld * np.mean(fmap.id_A)
-    i_d = (PD - psi0) / Ld
-    i_q = PQ / Lq
+    i_d, i_q = _newton(fmap, PD, PQ, K, (PD - psi0) / Ld, PQ / Lq)
+    n = fine_positions(n_th)
+    if n > n_th:                                  # the band-limited slices between
+        fine = band_limited(fmap, n)
+        K, PD, PQ = np.meshgrid(np.arange(n), pd_axis, pq_axis, indexing="ij")
+        i_d, i_q = _newton(fine, PD, PQ, K, periodic_resample(i_d, n, axis=0),
+                           periodic_resample(i_q, n, axis=0))
+        fmap = fine
+    T = _bilinear(fmap, i_d, i_q, K)[2]
+    table = np.ascontiguousarray(np.stack([i_d, i_q, T], axis=-1))
+    psi_init = forward(fmap, 0.0, 0.0, 0.0)
+    return InverseMap(table, float(pd_axis[0]), float(pd_axis[1] - pd_axis[0]),
+                      float(pq_axis[0]), float(pq_axis[1] - pq_axis[0]),
+                      math.radians(fmap.theta_e_deg[0]), math.radians(fmap.period_deg / n),
+                      float(psi_init[0]), float(psi_init[1]))
 
-    def residual(i_d, i_q):
-        pd_, pq_, _, a, b, c, d = _bilinear(fmap, i_d, i_q, K)
-        return pd_ - PD, pq_ - PQ, a, b, c, d
 
-    rd, rq, a, b, c, d = residual(i_d, i_q)
+def _newton(fmap: FluxMap, PD: np.ndarray, PQ: np.ndarray, K: np.ndarray,
+            i_d: np.ndarray, i_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The currents (A) at which ``fmap``'s slices ``K`` give the flux
+    linkages ``PD``, ``PQ`` (Wb), by damped Newton from ``i_d``, ``i_q``
+    (the step halved where the residual grew), to :data:`NEWTON_TOL_WB`;
+    each step only on the nodes not yet there."""
+    shape = np.shape(PD)
+    PD, PQ, K = (np.ravel(x) for x in (PD, PQ, K))
+    i_d, i_q = np.ravel(i_d).astype(float), np.ravel(i_q).astype(float)
+
+    def residual(idx, i_d, i_q):
+        pd_, pq_, _, a, b, c, d = _bilinear(fmap, i_d, i_q, K[idx])
+        return pd_ - PD[idx], pq_ - PQ[idx], a, b, c, d
+
+    idx = np.arange(PD.size)
+    rd, rq, a, b, c, d = residual(idx, i_d, i_q)
     for _ in range(60):
         norm = np.hypot(rd, rq)
-        if norm.max() < NEWTON_TOL_WB:
+        todo = norm >= NEWTON_TOL_WB
+        if not todo.any():
             break
+        idx, norm = idx[todo], norm[todo]
+        rd, rq, a, b, c, d = (x[todo] for x in (rd, rq, a, b, c, d))
         det = a * d - b * c
         sd = -(d * rd - b * rq) / det
         sq = -(-c * rd + a * rq) / det
         step = np.ones_like(norm)
-        new = residual(i_d + sd, i_q + sq)
+        x_d, x_q = i_d[idx], i_q[idx]
+        new = residual(idx, x_d + sd, x_q + sq)
         for _ in range(8):                       # halve where the residual grew
             worse = np.hypot(new[0], new[1]) > norm
             if not worse.any():
                 break
             step = np.where(worse, 0.5 * step, step)
-            new = residual(i_d + step * sd, i_q + step * sq)
-        i_d, i_q = i_d + step * sd, i_q + step * sq
+            new = residual(idx, x_d + step * sd, x_q + step * sq)
+        i_d[idx], i_q[idx] = x_d + step * sd, x_q + step * sq
         rd, rq, a, b, c, d = new
-    worst = float(np.hypot(rd, rq).max())
+    worst = float(np.hypot(rd, rq).max()) if np.size(rd) else 0.0
     if not worst < NEWTON_TOL_WB:
         raise ParameterError(f"flux map: not invertible, Newton left a flux residual of "
                              f"{worst:.3g} Wb")
-    T = _bilinear(fmap, i_d, i_q, K)[2]
-    table = np.ascontiguousarray(np.stack([i_d, i_q, T], axis=-1))
-    psi_init = forward(fmap, 0.0, 0.0, 0.0)
-    n = fmap.theta_e_deg.size
-    return InverseMap(table, float(pd_axis[0]), float(pd_axis[1] - pd_axis[0]),
-                      float(pq_axis[0]), float(pq_axis[1] - pq_axis[0]),
-                      math.radians(fmap.theta_e_deg[0]), math.radians(fmap.period_deg / n),
-                      float(psi_init[0]), float(psi_init[1]))
+    return i_d.reshape(shape), i_q.reshape(shape)
 
 
 # ---------------------------------------------------------------------------
@@ -537,11 +623,15 @@ def skewed(fmap: FluxMap, skew_deg: float, slices: int, p: int) -> FluxMap:
     with R(a) the rotation by a.  This is what the FE model's multi-slice
     skew solves (each slice is an independent 2-D problem), evaluated on the
     unskewed map instead of by new FE solutions, so its only error is the
-    map's interpolation (:func:`forward`: bilinear in current, linear in
-    theta; linear extrapolation where a turned current leaves the grid).
+    map's interpolation (bilinear in current, linear extrapolation where a
+    turned current leaves the grid; in theta the map read band-limited,
+    :func:`band_limited`, so that the turned positions, whole FE rotor steps,
+    fall on its nodes).
     At i = 0 it gives psi_d = psi_f times the n-slice skew factor of the
     fundamental."""
     offsets = slice_offsets_deg(skew_deg, slices)
+    coarse = fmap
+    fmap = band_limited(fmap)            # the turned positions read band-limited in theta
     I_d, I_q, TH = np.meshgrid(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, indexing="ij")
     psi_d = np.zeros_like(I_d)
     psi_q = np.zeros_like(I_d)
@@ -555,8 +645,10 @@ def skewed(fmap: FluxMap, skew_deg: float, slices: int, p: int) -> FluxMap:
         psi_q += s * pd_k + c * pq_k
         T += T_k
     n = len(offsets)
-    return FluxMap(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, psi_d / n, psi_q / n, T / n,
-                   fmap.period_deg)
+    every = fmap.shape[2] // coarse.shape[2]         # back to the map's own positions
+    return FluxMap(coarse.id_A, coarse.iq_A, coarse.theta_e_deg,
+                   *(np.ascontiguousarray(a[:, :, ::every] / n) for a in (psi_d, psi_q, T)),
+                   coarse.period_deg)
 
 
 # ---------------------------------------------------------------------------

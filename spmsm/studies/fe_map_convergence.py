@@ -53,6 +53,7 @@ from spmsm.paper.compare import deviation_pct
 from spmsm.sim.run import TABLE5_METRICS
 from spmsm.studies import cache
 from spmsm.studies import fe_in_loop as fl
+from spmsm.studies import plant_maps
 
 CHANGE_LIMIT_PCT = 0.5
 """Issue 15's bound on the relative change of a closed-loop result when the
@@ -300,7 +301,9 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
     when they were computed) and ``doubled_solves``."""
     fe = FEParams() if fe is None else fe
     maps = default_and_half(params, fe)
-    data = cache.flux_maps(params, doubled_grid(fe) if fine is None else fine, workers=workers)
+    data = cache.flux_maps(plant_maps.map_inputs(params),
+                           doubled_grid(fe) if fine is None else fine,
+                         workers=workers)
     maps["doubled"] = flux_map_from_table(data.table())
     out = compare({k: closed_loop_results(params, maps[k], skew_deg, speeds_rpm, inverters)
                    for k in GRIDS})
@@ -328,7 +331,8 @@ def axis_attribution(params: Parameters, fe: FEParams | None = None,
     the doubled map, (doubled - variant) / |variant| x 100 (the sign
     of :func:`compare`)."""
     fe = FEParams() if fe is None else fe
-    fine = flux_map_from_table(cache.flux_maps(params, doubled_grid(fe)).table())
+    fine = flux_map_from_table(
+        cache.flux_maps(plant_maps.map_inputs(params), doubled_grid(fe)).table())
     variants = {"default": fl.fe_flux_map(params, fe),
                 "currents_halved": subsampled(fine, (2, 2, 1)),
                 "positions_halved": subsampled(fine, (1, 1, 2)), "doubled": fine}
@@ -386,7 +390,8 @@ def theta_interpolation_check(params: Parameters, fe: FEParams | None = None,
     120 and 240 positions) once the doubled maps are stored."""
     fe = FEParams() if fe is None else fe
     flat = fl.fe_flux_map(params, fe)
-    fine = flux_map_from_table(cache.flux_maps(params, doubled_grid(fe)).table())
+    fine = flux_map_from_table(
+        cache.flux_maps(plant_maps.map_inputs(params), doubled_grid(fe)).table())
     maps = {"linear": flat, "band_limited": theta_resampled(flat, n_theta),
             "doubled_band_limited": theta_resampled(fine, 2 * n_theta)}
     out = compare({k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters)
