@@ -303,7 +303,7 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
     maps = default_and_half(params, fe)
     data = cache.flux_maps(plant_maps.map_inputs(params),
                            doubled_grid(fe) if fine is None else fine,
-                         workers=workers)
+                           workers=workers)
     maps["doubled"] = flux_map_from_table(data.table())
     out = compare({k: closed_loop_results(params, maps[k], skew_deg, speeds_rpm, inverters)
                    for k in GRIDS})
