@@ -98,6 +98,19 @@ class PlantModel(enum.IntEnum):
     psi_q; :mod:`spmsm.model.flux_map`, :mod:`spmsm.model.fe_plant`)"""
 
 
+class FieldWeakening(enum.IntEnum):
+    """Where the controller's d-axis current reference comes from
+    (:mod:`spmsm.control.field_weakening`)."""
+
+    none = 0
+    """i_d* = 0, the paper's control: the drive stops at the voltage limit"""
+    feedforward = 1
+    """i_d* from the steady-state voltage ellipse (Eq. 5-6, the controller's
+    nominal constants) at the measured speed, on the current circle"""
+    voltage_loop = 2
+    """a PI on fw_margin u_max - |u*| that drives i_d* negative, never positive"""
+
+
 OPTIONS: dict[str, type[enum.IntEnum]] = {
     "current_integrator": Integrator,
     "speed_integrator": Integrator,
@@ -108,6 +121,7 @@ OPTIONS: dict[str, type[enum.IntEnum]] = {
     "dead_time_comp": DeadTimeCompensation,
     "speed_observer": SpeedObserver,
     "plant": PlantModel,
+    "field_weakening": FieldWeakening,
 }
 """Each option parameter and its code table."""
 

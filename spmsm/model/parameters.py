@@ -42,9 +42,9 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, Mapping
 
-from spmsm.model.options import (AntiWindup, DeadTimeCompensation, Integrator, InverterModel,
-                                 PlantModel, SpeedMeasurement, SpeedObserver, VoltageLimit,
-                                 words)
+from spmsm.model.options import (AntiWindup, DeadTimeCompensation, FieldWeakening, Integrator,
+                                 InverterModel, PlantModel, SpeedMeasurement, SpeedObserver,
+                                 VoltageLimit, words)
 from spmsm.model.rated import rated_iq, rated_torque
 from spmsm.model.temperature import (ALPHA_BR_RANGE, ALPHA_BR_SMCO5, T_RANGE_C, T_REF_C,
                                      remanence_factor, resistance_factor)
@@ -208,6 +208,7 @@ ANTI_WINDUP = words(AntiWindup)
 SPEED_MEASUREMENTS = words(SpeedMeasurement)
 VOLTAGE_LIMITS = words(VoltageLimit)
 SPEED_OBSERVERS = words(SpeedObserver)
+FIELD_WEAKENING = words(FieldWeakening)
 READINGS = ("paper", "firmware", "practice")
 READING_OPTIONS = ("current_integrator", "speed_integrator", "current_delay", "speed_delay_s",
                    "anti_windup", "speed_measurement", "voltage_limit")
@@ -298,6 +299,30 @@ class Reading:
         z = exp(-observer_bandwidth Tsw) (1000 rad/s: above the speed loop's
         crossover of a few hundred rad/s, below the Nyquist frequency
         pi/Tsw = 3142 rad/s of the paper's Tsw).
+    field_weakening
+        Where i_d* comes from (:mod:`spmsm.control.field_weakening`):
+        ``none`` (the default: i_d* = 0, the paper's control, which stops
+        at the voltage limit), ``feedforward`` (i_d* from the steady-state
+        voltage ellipse of Eq. 5-6 with the controller's nominal constants
+        at the measured speed, on the current circle) or ``voltage_loop``
+        (a PI on fw_margin u_max - |u*| that drives i_d* negative, never
+        positive).  With either, i_q* is clipped to the current circle
+        sqrt(iq_max^2 - i_d*^2).  Not one of the seven options a reading
+        sets.
+    fw_margin
+        The fraction k of the voltage limit u_max = Vdc/sqrt(3) that field
+        weakening aims |u| at (0.95): both methods compute or regulate the
+        steady state to k u_max, leaving (1 - k) u_max = 16 V for the paper's
+        motor to the current PIs, which need voltage beyond the steady state
+        to move the current (a load step, the ramp) without hitting the
+        limit.  Within (0, 1].
+    fw_bandwidth
+        The crossover of the voltage loop, rad/s, at the motor's maximum
+        speed, where its gain d|u|/di_d ~ omega_e Ld is largest (500 rad/s:
+        a tenth of the matched current loop's Kpi/Ls = 0.5/Tsi = 5000
+        rad/s, Eq. 13, so that the voltage loop sees the current loop as
+        done; below the maximum speed the loop is slower in proportion to
+        speed).  Must stay below 0.5/Tsi.
     """
 
     reading: str = "paper"
@@ -311,9 +336,16 @@ class Reading:
     encoder_counts: int = 10000
     speed_observer: str = "none"
     observer_bandwidth: float = 1000.0
+    field_weakening: str = "none"
+    fw_margin: float = 0.95
+    fw_bandwidth: float = 500.0
 
     def __post_init__(self) -> None:
         _coerce_fields(self)
+        if not self.fw_margin <= 1.0:
+            raise ParameterError(f"parameter 'fw_margin' must be within (0, 1], the fraction of "
+                                 f"the voltage limit field weakening aims at "
+                                 f"(got {self.fw_margin:g})")
 
     @property
     def name(self) -> str:
@@ -565,6 +597,10 @@ class Parameters:
         object.__setattr__(self, "reading", reading)
         object.__setattr__(self, "derived", frozenset(derived))
         _speed_delay_samples(reading.speed_delay_s, self.timing)   # the rule, checked here
+        if not reading.fw_bandwidth < 0.5 / self.timing.Tsi:
+            raise ParameterError(f"parameter 'fw_bandwidth' must be below the matched current "
+                                 f"loop's bandwidth 0.5/Tsi = {0.5 / self.timing.Tsi:g} rad/s "
+                                 f"(Eq. 13; got {reading.fw_bandwidth:g} rad/s)")
         if not scenario.t_end > 2 * self.timing.Tsw:
             raise ParameterError(f"parameter 't_end' must exceed two speed samples "
                                  f"(t_end={scenario.t_end:g} s, Tsw={self.timing.Tsw:g} s)")
@@ -675,6 +711,9 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "encoder_counts": ("counts/rev", "encoder resolution (2500 lines x 4)"),
     "speed_observer": ("", "none, or load: a load-torque observer's feedforward"),
     "observer_bandwidth": ("rad/s", "the observer's error poles at exp(-bandwidth Tsw)"),
+    "field_weakening": ("", "i_d*: none (i_d = 0), feedforward or voltage_loop"),
+    "fw_margin": ("", "field weakening aims |u| at fw_margin x Vdc/sqrt(3)"),
+    "fw_bandwidth": ("rad/s", "voltage loop's crossover at the maximum speed"),
     "manual_Kpi": ("V/A", "manual scheme (None: paper's ratio x matched)"),
     "manual_Kii": ("V/(A s)", "manual scheme (None: paper's ratio x matched)"),
     "manual_Kpw": ("A s/rad", "manual scheme (None: paper's ratio x matched)"),
@@ -701,6 +740,7 @@ _CHOICES: dict[str, tuple] = {
     "speed_measurement": SPEED_MEASUREMENTS,
     "voltage_limit": VOLTAGE_LIMITS,
     "speed_observer": SPEED_OBSERVERS,
+    "field_weakening": FIELD_WEAKENING,
     "inverter": INVERTER_MODELS,
     "reading": READINGS,
     "dead_time_comp": DEAD_TIME_COMPENSATIONS,
@@ -709,7 +749,8 @@ _CHOICES: dict[str, tuple] = {
 }
 _POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",
                        "iq_max", "Tsi", "Tsw", "h", "n_ref", "t_ramp", "t_end", "band",
-                       "f_pwm", "encoder_counts", "observer_bandwidth"})
+                       "f_pwm", "encoder_counts", "observer_bandwidth", "fw_margin",
+                       "fw_bandwidth"})
 _NON_NEGATIVE = frozenset({"B", "T_load", "t_load_on", "t_load_off", "t_dead", "speed_delay_s",
                            "manual_Kpi", "manual_Kii", "manual_Kpw", "manual_Kiw"})
 _INTEGERS = frozenset({"p", "encoder_counts"})

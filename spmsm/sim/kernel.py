@@ -20,7 +20,8 @@ inlined by numba (so the split costs nothing at run time):
   flux map ``inv`` (:func:`spmsm.model.fe_plant.lookup`) at that state's
   rotor angle;
 * :func:`_speed_loop`, :func:`_current_loop` — the sampled cascade with its
-  limits, built on :mod:`spmsm.control.pi`;
+  limits, built on :mod:`spmsm.control.pi`; the d-axis reference and the
+  current circle of field weakening (:mod:`spmsm.control.field_weakening`);
 * :func:`_startup_update`, :func:`_load_update`, :func:`_iq_error_update` —
   the streaming indicators of Section 4 and Eq. 15 (:mod:`spmsm.sim.metrics`);
 * :func:`_limit_seen` and the swing tracker of :mod:`spmsm.sim.oscillation`
@@ -60,7 +61,16 @@ Kernel codes ``CODE_*`` of :mod:`spmsm.sim.status`; the first match wins.
     |u| > Vdc/sqrt(3), or the iq_max clip of the speed PI) acted in the last
     quarter of that phase: the drive runs out of voltage or current, not of
     gain.  ``shortfall_rpm`` = n_ref - n at the end of the worst such phase
-    (0 for every other bounded status).
+    (0 for every other bounded status).  With field weakening
+    (``field_weakening`` not ``none``) a limit acts at every speed above
+    base speed by design, so a phase counts only where the envelope also
+    puts n_ref beyond the drive at that phase's load
+    (:func:`spmsm.model.envelope.load_limit` of the plant: unloaded for
+    start-up and the end, T_load for the load window; ``fw_beyond_*`` of
+    the configuration); a run that falls short of a point within the
+    envelope is the controller's failure, not the drive's, and is
+    ``not_settled``.  The ``limit`` of such a ``not_reached`` run names
+    the envelope's binding constraint (:func:`spmsm.sim.run.run_rows`).
 ``not_settled``
     no limit to blame, but the start or the recovery time is undefined (the
     speed does not stay in the band until the end of its window), or the
@@ -108,11 +118,13 @@ from numba import prange
 
 import numpy as np
 
+from spmsm.control.field_weakening import fw_feedforward, fw_voltage_loop
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
 from spmsm.model.fe_plant import fe_rk4_step, grid_args, lookup
-from spmsm.model.options import InverterModel, PlantModel, SpeedMeasurement, SpeedObserver
+from spmsm.model.options import (FieldWeakening, InverterModel, PlantModel, SpeedMeasurement,
+                                 SpeedObserver)
 from spmsm.model.plant import rk4_step, torque
 from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step, plan_carrier,
                                 poles, switching_step)
@@ -147,16 +159,24 @@ def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max, i_ff):
 
 
 @compiled(inline=True)
-def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form, aw,
-                  p, Ld_c, Lq_c, psi_c, u_limit, vlim):
+def _current_loop(i_d, i_q, w, id_ref, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form,
+                  aw, p, Ld_c, Lq_c, psi_c, u_limit, vlim):
     """One sample of the two current PIs (A in, V out) with dq decoupling
     (the cross terms of Eq. 5-6 with the controller's nominal values) and the
-    voltage limit ``u_limit`` (V, Vdc/sqrt(3)), i_d* = 0.
+    voltage limit ``u_limit`` (V, Vdc/sqrt(3)); i_d* = ``id_ref`` (0.0
+    without field weakening).
 
-    Returns ``(u_d V, u_q V, I_d, I_q, e_d A, e_q A, limited)``.
+    Returns ``(u_d V, u_q V, I_d, I_q, e_d A, e_q A, limited, |u_ss| V)``,
+    |u_ss| the command without its proportional part, |(I_d + dec_d, I_q +
+    dec_q)| after this sample: the steady-state voltage the loops hold
+    (equal to |u*| once the current errors are zero), which the voltage
+    loop of field weakening regulates.  The proportional part is the
+    transient voltage that moves the current; at a current step it is large
+    at any speed (Kpi x 20 A = 820 V at the paper's start), so regulating the
+    whole command would weaken the field below base speed at every step.
     """
     w_e = p * w
-    e_d = 0.0 - i_d
+    e_d = id_ref - i_d
     e_q = iq_ref - i_q
     vd_unl, Id_next = pi_step(e_d, ed_prev, I_d, Kpi, KiT_i, form)
     vq_unl, Iq_next = pi_step(e_q, eq_prev, I_q, Kpi, KiT_i, form)
@@ -165,7 +185,8 @@ def _current_loop(i_d, i_q, w, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, f
     ud_c, uq_c, limited = limit_voltage(vd_unl + dec_d, vq_unl + dec_q, u_limit, vlim)
     I_d = anti_windup(e_d, I_d, Id_next, vd_unl, ud_c - dec_d, limited, aw)
     I_q = anti_windup(e_q, I_q, Iq_next, vq_unl, uq_c - dec_q, limited, aw)
-    return ud_c, uq_c, I_d, I_q, e_d, e_q, limited
+    u_ss = math.sqrt((I_d + dec_d) ** 2 + (I_q + dec_q) ** 2)
+    return ud_c, uq_c, I_d, I_q, e_d, e_q, limited, u_ss
 
 
 # ---------------------------------------------------------------------------
@@ -282,10 +303,11 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     flux map (n_theta, n_psi_d, n_psi_q, 3) of ``plant=fe``
     (:class:`spmsm.model.flux_map.InverseMap`; not read with ``plant=dq``)."""
     # the plant (true values) and the controller's nominal ones (its R_s, Rs_c,
-    # is not used: the current PI's zero, not the decoupling, holds it)
+    # is used by the field-weakening feedforward only: the current PI's zero,
+    # not the decoupling, holds it)
     Rs, Ld, Lq, psi, J, B, p = (row[R.Rs], row[R.Ld], row[R.Lq], row[R.psi_f], row[R.J],
                                 row[R.B], row[R.p])
-    Ld_c, Lq_c, psi_c = row[R.Ld_c], row[R.Lq_c], row[R.psi_c]
+    Rs_c, Ld_c, Lq_c, psi_c = row[R.Rs_c], row[R.Ld_c], row[R.Lq_c], row[R.psi_c]
     Kpi, Kii, Kpw, Kiw = row[R.Kpi], row[R.Kii], row[R.Kpw], row[R.Kiw]
     Vdc, iq_max = row[R.Vdc], row[R.iq_max]
     h = cfg[C.h]
@@ -311,6 +333,12 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     switching = opt[O.inverter] == InverterModel.switching
     comp = opt[O.dead_time_comp]
     fe = opt[O.plant] == PlantModel.fe
+    fw = opt[O.field_weakening]                   # spmsm.control.field_weakening
+    fw_Kp, fw_KiT = cfg[C.fw_Kp], cfg[C.fw_KiT]
+    # a field-weakening run is not_reached only where the envelope puts n_ref
+    # beyond the drive (unloaded: start-up and end; loaded: the load window)
+    beyond_u = fw == FieldWeakening.none or cfg[C.fw_beyond_unloaded] > 0.5
+    beyond_l = fw == FieldWeakening.none or cfg[C.fw_beyond_loaded] > 0.5
     g0, g1, g2, g3, g4, g5 = grid_args(cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0],
                                        cfg[C.fe_dpsi_q], cfg[C.fe_theta0], cfg[C.fe_dtheta])
 
@@ -319,6 +347,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     KiT_i = Kii * Tsi
     KiT_w = Kiw * Tsw
     u_limit = u_max(Vdc)                  # linear-region SVPWM
+    u_fw = cfg[C.fw_margin] * u_limit     # what field weakening aims |u| at, V
     w_ref_final = rpm_to_rad_s(n_ref)
     i_div = 3.0 * iq_max                          # divergence thresholds
     w_div = 3.0 * max(w_ref_final, 1.0)
@@ -362,6 +391,12 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     e_q_prev = 0.0
     theta_last = 0.0
     iq_ref = 0.0
+    iq_dem = 0.0                                  # the speed loop's i_q* before the circle
+    id_ref = 0.0                                  # i_d*: 0 without field weakening
+    iq_lim = iq_max                               # the circle's i_q limit at i_d*
+    fw_I = 0.0                                    # the voltage loop's integrator, A
+    u_ss = 0.0                                    # the steady-state |u*|, last current sample
+    w_meas = 0.0
     iq_pending = 0.0                              # the speed PI's output not yet in use ...
     iq_wait = 0                                   # ... for this many more current samples
     obs_w = 0.0                                   # load observer: predicted speed, rad/s ...
@@ -428,7 +463,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
             if iq_wait > 0:                     # the delayed i_q* of the speed loop
                 iq_wait -= 1
                 if iq_wait == 0:
-                    iq_ref = iq_pending
+                    iq_dem = iq_pending
             if w_count == 0:
                 w_count = Nw
                 # speed loop, every Tsw
@@ -449,7 +484,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
                     tl_est = obs_tl + obs_m2 * innov
                     i_ff = tl_est / obs_kt
                 iq_cmd, I_w, e_w_prev, i_clip = _speed_loop(
-                    w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_max, i_ff)
+                    w_ref, w_meas, I_w, e_w_prev, Kpw, KiT_w, form_w, aw, iq_lim, i_ff)
                 if observe:                     # predict the next sample, i_q held
                     obs_w = obs_a * obs_wf + obs_b * (obs_kt * i_q - tl_est)
                     obs_tl = tl_est
@@ -461,15 +496,31 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
                     lim0, lim1, lim2 = _limit_seen(k, k_steady0, k_on, k_load_q, k_off,
                                                    k_final0, lim0, lim1, lim2)
                 if sdel_i == 0:
-                    iq_ref = iq_cmd
+                    iq_dem = iq_cmd
                 else:                           # used sdel_i current samples from now
                     iq_pending = iq_cmd
                     iq_wait = sdel_i
             w_count -= 1
+            # field weakening: i_d*, and i_q* on the current circle, every Tsi
+            if fw == FieldWeakening.none:
+                iq_ref = iq_dem
+            else:
+                if fw == FieldWeakening.feedforward:
+                    id_ref, iq_lim = fw_feedforward(iq_dem, p * w_meas, Rs_c, Ld_c, Lq_c,
+                                                    psi_c, u_fw, iq_max)
+                else:
+                    id_ref, fw_I, iq_lim = fw_voltage_loop(u_ss, u_fw, fw_I, fw_Kp, fw_KiT,
+                                                           iq_max)
+                iq_ref = min(max(iq_dem, -iq_lim), iq_lim)
             # current loops, every Tsi
-            ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip = _current_loop(
-                i_d, i_q, w, iq_ref, I_d, I_q, e_d_prev, e_q_prev, Kpi, KiT_i, form, aw,
-                p, Ld_c, Lq_c, psi_c, u_limit, vlim)
+            ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip, u_ss = _current_loop(
+                i_d, i_q, w, id_ref, iq_ref, I_d, I_q, e_d_prev, e_q_prev, Kpi, KiT_i, form,
+                aw, p, Ld_c, Lq_c, psi_c, u_limit, vlim)
+            if v_clip and u_ss >= 2.0 * u_fw - u_limit:
+                # what the voltage loop reads: at the limit the anti-windup holds the
+                # integrators, so u_ss stops growing; within the margin of the target
+                # the saturation is the flux's, and the loop reads the limit itself
+                u_ss = max(u_ss, u_limit)
             if v_clip:
                 if k >= k_last0:
                     n_v_last += 1
@@ -552,6 +603,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
             trace[k, T.theta_m_rad] = theta
             trace[k, T.iq_int_A] = I_w
             trace[k, T.TL_hat_Nm] = tl_est
+            trace[k, T.id_ref_A] = id_ref
             if switching:                               # u_a instantaneous; the step's mean below
                 i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
                 s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)
@@ -623,8 +675,9 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     unsettled = not times_defined or out_final
     code, shortfall = _decide_status(
         diverged, oscillating,
-        _shortfall(n_end0, lo, n_ref, lim0), _shortfall(n_end1, lo, n_ref, lim1),
-        _shortfall(n_end2, lo, n_ref, lim2),
+        _shortfall(n_end0, lo, n_ref, lim0 and beyond_u),
+        _shortfall(n_end1, lo, n_ref, lim1 and beyond_l),
+        _shortfall(n_end2, lo, n_ref, lim2 and beyond_u),
         unsettled, n_v_limited > 0 or n_i_limited > 0)
 
     metrics[M.status] = code

@@ -40,7 +40,8 @@ CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
        "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
        "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
-       "fe_psi_d_init", "fe_psi_q_init", "fe_ripple_work_J")
+       "fe_psi_d_init", "fe_psi_q_init", "fe_ripple_work_J",
+       "fw_margin", "fw_Kp", "fw_KiT", "fw_beyond_unloaded", "fw_beyond_loaded")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -56,11 +57,15 @@ psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
 ``plant=dq``), and the peak-to-peak work of the map's zero-current position
 torque over a period (J; :func:`spmsm.model.flux_map.ripple_work`, 0 with
 ``plant=dq``), which the oscillation test compares the speed ripple
-against."""
+against; field weakening (:mod:`spmsm.control.field_weakening`): the
+fraction ``fw_margin`` of u_max it aims at, the voltage loop's gains (A/V,
+and Ki Tsi in A/V), and whether the envelope puts n_ref beyond the drive
+unloaded and under T_load (1.0/0.0; :func:`spmsm.model.envelope.load_limit`),
+which a field-weakening run's ``not_reached`` needs."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
-       "dead_time_comp", "speed_observer", "plant")
+       "dead_time_comp", "speed_observer", "plant", "field_weakening")
 """The options: codes of :mod:`spmsm.model.options` for the named ones, and
 the current loop's computation delay in samples."""
 
@@ -84,7 +89,7 @@ METRICS = ("status", *INDICATORS, *EVIDENCE, *ENERGIES)
 
 TRACE = ("t_s", "n_rpm", "n_ref_rpm", "id_A", "iq_A", "iq_ref_A", "Te_Nm",
          "ud_V", "uq_V", "omega_m", "T_L_Nm", "theta_m_rad", "ia_A", "ua_V", "ua_ref_V",
-         "iq_int_A", "TL_hat_Nm", "psi_d_Wb", "psi_q_Wb")
+         "iq_int_A", "TL_hat_Nm", "psi_d_Wb", "psi_q_Wb", "id_ref_A")
 """Trace columns.  ``ud_V``, ``uq_V``: the controller's dq voltage command
 applied from that instant.  ``theta_m_rad``: mechanical rotor angle.
 ``ia_A``: phase-a current.  ``ua_V``: phase-a voltage against the neutral,
@@ -97,7 +102,8 @@ the speed PI's integrator state after the last speed sample (A), what
 anti-windup keeps bounded.  ``TL_hat_Nm``: the load-torque observer's
 estimate in use (N m; 0 without the observer).  ``psi_d_Wb``, ``psi_q_Wb``:
 the flux linkages (the states with ``plant=fe``; L i + psi_f with ``dq``).
-``Te_Nm``: Eq. 7, or the flux map's torque with ``plant=fe``."""
+``Te_Nm``: Eq. 7, or the flux map's torque with ``plant=fe``.  ``id_ref_A``:
+the d-axis current reference in use (A; 0 with ``field_weakening=none``)."""
 
 STATIONARY_TRACE = ("ia_A", "ua_V", "ua_ref_V")
 """The stationary-frame columns of :data:`TRACE`.  Under the average

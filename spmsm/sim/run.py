@@ -224,14 +224,85 @@ def _observer_config(params: Parameters) -> dict[str, float]:
     return {"obs_a": d.a, "obs_b": d.b, "obs_kt": d.Kt, "obs_m1": d.m1, "obs_m2": d.m2}
 
 
+@dataclass(frozen=True)
+class FieldWeakeningLimits:
+    """What the envelope says of a field-weakening run's reference
+    (:func:`spmsm.model.envelope.load_limit`): the highest steady speed
+    unloaded (``unloaded``, friction only: the start-up window and the
+    unloaded end) and under ``T_load`` (``loaded``, the load window), and
+    whether n_ref is beyond each (the ``not_reached`` a field-weakening run
+    may have, :mod:`spmsm.sim.kernel`)."""
+
+    unloaded: object
+    loaded: object
+    n_ref_rpm: float
+
+    @property
+    def beyond_unloaded(self) -> bool:
+        return self.n_ref_rpm > self.unloaded.n_rpm
+
+    @property
+    def beyond_loaded(self) -> bool:
+        return self.n_ref_rpm > self.loaded.n_rpm
+
+    def limit(self) -> str:
+        """The constraint that stops the drive, as a ``limit`` name
+        (``voltage``, ``current``, ``voltage+current``): the envelope's
+        binding limits where it stops the loaded run if it does, else the
+        unloaded one."""
+        binding = set((self.loaded if self.beyond_loaded else self.unloaded).binding)
+        return "+".join(n for n in ("voltage", "current") if n in binding)
+
+
+_FW_LIMITS: dict = {}
+
+
+def field_weakening_limits(params: Parameters, flux_map: FluxMap | None = None
+                           ) -> FieldWeakeningLimits:
+    """The :class:`FieldWeakeningLimits` of ``params``' plant: the envelope
+    of the dq constants, or of ``flux_map`` with ``plant=fe`` (the plant's
+    physics, not the controller's nominal model).  Cached per parameters
+    and map."""
+    from spmsm.model.envelope import load_limit
+    key = (params, None if flux_map is None else id(flux_map))
+    if key not in _FW_LIMITS:
+        if len(_FW_LIMITS) > 64:
+            _FW_LIMITS.clear()
+        _FW_LIMITS[key] = FieldWeakeningLimits(load_limit(params, 0.0, flux_map),
+                                               load_limit(params, params.scenario.T_load,
+                                                          flux_map),
+                                               float(params.scenario.n_ref))
+    return _FW_LIMITS[key]
+
+
+def _fw_config(params: Parameters, limits: FieldWeakeningLimits | None) -> dict[str, float]:
+    """The configuration's field weakening (:data:`spmsm.sim.layout.CFG`
+    ``fw_*``): zeros with ``field_weakening=none`` (not read); else the
+    margin, the voltage loop's gains (:func:`spmsm.control.field_weakening.
+    voltage_loop_gains`) and whether the envelope puts n_ref beyond the
+    drive (``limits``, default the dq constants' :func:`field_weakening_limits`)."""
+    r = params.reading
+    if r.field_weakening == "none":
+        return dict.fromkeys(("fw_margin", "fw_Kp", "fw_KiT", "fw_beyond_unloaded",
+                              "fw_beyond_loaded"), 0.0)
+    from spmsm.control.field_weakening import voltage_loop_gains
+    Kp, Ki = voltage_loop_gains(params)
+    lim = field_weakening_limits(params) if limits is None else limits
+    return {"fw_margin": r.fw_margin, "fw_Kp": Kp, "fw_KiT": Ki * params.timing.Tsi,
+            "fw_beyond_unloaded": float(lim.beyond_unloaded),
+            "fw_beyond_loaded": float(lim.beyond_loaded)}
+
+
 def kernel_config(params: Parameters, inverse: InverseMap | None = None,
-                  ripple_work_J: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                  ripple_work_J: float = 0.0, fw_limits: FieldWeakeningLimits | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
     option as its code (:mod:`spmsm.model.options`); ``inverse`` the
     inverse flux map of ``plant=fe`` (its grid goes into the configuration),
     ``ripple_work_J`` its map's :func:`~spmsm.model.flux_map.ripple_work`
-    (J)."""
+    (J); ``fw_limits`` the envelope's verdict on the reference for field
+    weakening (default: the dq constants', :func:`field_weakening_limits`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -241,7 +312,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse, ripple_work_J)})
+        **_fe_config(inverse, ripple_work_J), **_fw_config(params, fw_limits)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
@@ -365,14 +436,19 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     fmap = resolve_flux_map(params, flux_map)
     inverse = None if fmap is None else fmap.inverse
     work = 0.0 if fmap is None else ripple_work(fmap, params.motor.p)
-    cfg, opt = kernel_config(params, inverse, work)
+    fw_limits = None if params.reading.field_weakening == "none" else \
+        field_weakening_limits(params, fmap)
+    cfg, opt = kernel_config(params, inverse, work, fw_limits)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
     kernel.run_batch(rows, cfg, opt, metrics, trace, n_record,
                      _NO_MAP if inverse is None else inverse.table)
-    return _metrics_frame(metrics), trace
+    frame = _metrics_frame(metrics)
+    if fw_limits is not None:      # not_reached with field weakening: the envelope's constraint
+        frame.loc[frame["status"] == status.NOT_REACHED, "limit"] = fw_limits.limit()
+    return frame, trace
 
 
 def simulate(params: Parameters = PAPER, gains: Gains | None = None,
