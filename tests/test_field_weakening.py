@@ -1,0 +1,141 @@
+"""Field weakening in the kernel (issue 17, parts 1 and 4), checked against
+the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
+
+* Below base speed (Table 5's 1500 r/min, Table 6's plants) neither method
+  acts: i_d* = 0 exactly, and every metric and trace value equals
+  ``field_weakening=none`` bit for bit, so Tables 5/6 do not move.
+* Inside the envelope above base speed (5000 r/min, 1.45 x the I_max base
+  speed, with a 5 N m load the envelope allows there), each method settles
+  in the band to the steady state of Eq. 5-6 the envelope module predicts:
+  i_q from the torque balance (Eq. 7-8), i_d from the voltage ellipse at
+  fw_margin u_max (:func:`~spmsm.model.envelope.id_at_voltage_limit`), and
+  |u| <= u_max.
+* Beyond the envelope: with ``none`` a speed above base speed is still
+  ``not_reached`` with a shortfall; with field weakening a speed beyond the
+  envelope's load limit is ``not_reached``, names the envelope's binding
+  constraints, and falls at least as short as the envelope says.
+* An unknown option value exits 2 with one line.
+
+Cost: about 10 s with the kernel compiled (Tables 5/6 three times, eight
+single runs, two CLI calls).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from spmsm.model.envelope import id_at_voltage_limit, load_limit, steady_motor
+from spmsm.model.frames import rpm_to_rad_s
+from spmsm.model.parameters import PAPER, ParameterError
+from spmsm.sim import status
+from spmsm.sim.run import simulate
+from spmsm.studies import tables
+
+METHODS = ("feedforward", "voltage_loop")
+
+STEADY_TOL_A = 1e-11
+"""|i - i_envelope| at the end of a window, A (achieved: 4e-12 A; the
+dq plant under constant dq voltage settles exactly, the rest is the
+settling left after 0.2 s)."""
+
+N_INSIDE, T_INSIDE = 5000.0, 5.0
+"""A point inside the envelope above base speed: 5000 r/min (the I_max base
+speed is 3459 r/min, the rated-torque one 4109), 5 N m (the envelope allows
+14.3 N m there)."""
+
+
+def _predicted(params, n_rpm, T_load):
+    """The steady state the envelope's equations give at ``n_rpm`` under
+    ``T_load``: i_q from T_e = 1.5 p psi_f i_q = T_L + B omega_m (Eq. 7-8,
+    Ld = Lq), i_d from the voltage ellipse at fw_margin u_max (0 where i_d
+    = 0 fits)."""
+    mot = steady_motor(params)
+    w_m = rpm_to_rad_s(n_rpm)
+    i_q = (T_load + params.motor.B * w_m) / (1.5 * mot.p * mot.psi_f_Wb)
+    i_d, reached = id_at_voltage_limit(mot.Rs_ohm, mot.Ld_H, mot.Lq_H, mot.psi_f_Wb,
+                                       mot.p * w_m, i_q, params.reading.fw_margin * mot.u_max_V)
+    assert reached
+    return i_d, i_q
+
+
+def _tail(run, t0, t1):
+    tr = run.trace
+    return tr[(tr.t_s >= t0) & (tr.t_s < t1)]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_below_base_speed_field_weakening_never_acts(method):
+    base5, base6 = tables.table5(PAPER), tables.table6(PAPER)
+    p = PAPER.updated({"field_weakening": method})
+    t5, t6 = tables.table5(p), tables.table6(p)
+    assert t5.equals(base5) and t6.equals(base6)                     # bit for bit
+    run, ref = simulate(p), simulate(PAPER)
+    assert (run.trace["id_ref_A"] == 0.0).all()
+    assert run.trace.equals(ref.trace)
+    same = {k: v for k, v in run.metrics.items()
+            if not (isinstance(v, float) and math.isnan(v))}
+    assert same == {k: v for k, v in ref.metrics.items()
+                    if not (isinstance(v, float) and math.isnan(v))}
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_inside_the_envelope_each_method_settles_to_the_predicted_steady_state(method):
+    p = PAPER.updated({"field_weakening": method, "n_ref": N_INSIDE, "T_load": T_INSIDE})
+    assert load_limit(p, T_INSIDE).n_rpm > N_INSIDE                # inside the envelope
+    run = simulate(p)
+    m = run.metrics
+    assert status.is_valid(m["status"]) and m["shortfall_rpm"] == 0.0
+    assert math.isfinite(m["start_time_s"]) and math.isfinite(m["recovery_time_s"])
+    u_max = steady_motor(p).u_max_V
+    s = p.scenario
+    for (t0, t1), T in (((s.t_load_off - 0.01, s.t_load_off), T_INSIDE),   # loaded
+                        ((s.t_end - 0.01, s.t_end + 1.0), 0.0)):          # unloaded end
+        tail = _tail(run, t0, t1)
+        i_d, i_q = _predicted(p, N_INSIDE, T)
+        assert i_d < -1.0                                    # field weakening is needed here
+        assert np.abs(tail["n_rpm"] - N_INSIDE).max() < s.band * N_INSIDE
+        assert np.abs(tail["id_A"] - i_d).max() < STEADY_TOL_A
+        assert np.abs(tail["iq_A"] - i_q).max() < STEADY_TOL_A
+        assert np.hypot(tail["ud_V"], tail["uq_V"]).max() <= u_max
+    # the current circle holds throughout
+    tr = run.trace
+    assert (np.hypot(tr["id_ref_A"], tr["iq_ref_A"]) <= p.motor.iq_max * (1 + 1e-12)).all()
+
+
+def test_beyond_base_speed_without_field_weakening_is_still_not_reached():
+    run = simulate(PAPER.updated({"n_ref": 6000.0}))
+    m = run.metrics
+    assert m["status"] == status.NOT_REACHED and m["shortfall_rpm"] > 1000.0
+    assert "voltage" in m["limit"]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_beyond_the_envelope_field_weakening_is_not_reached_and_names_the_limit(method):
+    T = 5.0
+    p = PAPER.updated({"field_weakening": method, "n_ref": 9000.0, "T_load": T})
+    lim = load_limit(p, T)
+    assert lim.n_rpm < 9000.0 < load_limit(p, 0.0).n_rpm        # beyond under load only
+    m = simulate(p).metrics
+    assert m["status"] == status.NOT_REACHED
+    assert m["limit"] == "+".join(n for n in ("voltage", "current") if n in lim.binding)
+    assert m["shortfall_rpm"] >= 9000.0 - lim.n_rpm                # no faster than the envelope
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--set", "field_weakening=bogus"], "'field_weakening'"),
+    (["--set", "fw_margin=1.2"], "'fw_margin' must be within (0, 1]"),
+])
+def test_a_bad_field_weakening_value_exits_2_with_one_line(tmp_path, extra, message):
+    r = run_cli("simulate", "--scheme", "matched", *extra, "--out", str(tmp_path / "x.csv"))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr
+
+
+def test_the_voltage_loop_bandwidth_must_stay_below_the_current_loop():
+    with pytest.raises(ParameterError, match="'fw_bandwidth' must be below"):
+        PAPER.updated({"fw_bandwidth": 5000.0})
