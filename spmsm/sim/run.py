@@ -326,7 +326,9 @@ _LIMIT_NAMES = np.array(["", "voltage", "current", "voltage+current"], dtype=obj
 
 def limit_name(v_limit_time_s, i_limit_time_s):
     """Which limit acted: ``"voltage"``, ``"current"``, ``"voltage+current"``
-    or ``""``, from the times (s) each one acted.  Scalars or arrays."""
+    or ``""``, from the times (s) each one acted.  Scalars or arrays.  (With
+    field weakening, :func:`run_rows` names a ``not_reached`` run's limit
+    from the envelope instead: :meth:`FieldWeakeningLimits.limit`.)"""
     code = (np.asarray(v_limit_time_s) > 0).astype(int) + 2 * (np.asarray(i_limit_time_s) > 0)
     names = _LIMIT_NAMES[code]
     return str(names) if names.ndim == 0 else names

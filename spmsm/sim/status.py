@@ -14,6 +14,13 @@ name.
                 the metrics that are defined are kept, with the shortfall
 ``unstable``    divergence or a sustained oscillation; no metric is defined
 =============== ===============================================================
+
+With field weakening (parameter ``field_weakening`` not ``none``) a limit
+acts at every speed above base speed by design, so ``not_reached`` means
+that the operating envelope (:func:`spmsm.model.envelope.load_limit`)
+puts the reference beyond the drive, and the run's ``limit`` then names the
+envelope's binding constraint; a run that falls short of a point within the
+envelope is ``not_settled`` (the rules: :mod:`spmsm.sim.kernel`).
 """
 
 from __future__ import annotations
