@@ -36,8 +36,7 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains
 from spmsm.model import options
-from spmsm.model.flux_map import (FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature,
-                                  ripple_work)
+from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.model.temperature import T_REF_C
@@ -146,19 +145,17 @@ def check_magnet_temperature(params: Parameters, folder: str) -> None:
                              f"--set T_magnet_C={wanted:g}, or leave fe_maps unset)")
 
 
-def _fe_config(inverse: InverseMap | None, ripple_work_J: float = 0.0) -> dict[str, float]:
+def _fe_config(inverse: InverseMap | None) -> dict[str, float]:
     """The configuration's flux-map grid (:data:`spmsm.sim.layout.CFG`
-    ``fe_*``): zeros, and steps of 1, without a map; ``ripple_work_J`` the
-    map's :func:`~spmsm.model.flux_map.ripple_work` (J)."""
+    ``fe_*``): zeros, and steps of 1, without a map."""
     if inverse is None:
         return {"fe_psi_d0": 0.0, "fe_dpsi_d": 1.0, "fe_psi_q0": 0.0, "fe_dpsi_q": 1.0,
                 "fe_theta0": 0.0, "fe_dtheta": 1.0, "fe_psi_d_init": 0.0,
-                "fe_psi_q_init": 0.0, "fe_ripple_work_J": 0.0}
+                "fe_psi_q_init": 0.0}
     v = inverse
     return {"fe_psi_d0": v.psi_d0_Wb, "fe_dpsi_d": v.dpsi_d_Wb, "fe_psi_q0": v.psi_q0_Wb,
             "fe_dpsi_q": v.dpsi_q_Wb, "fe_theta0": v.theta0_rad, "fe_dtheta": v.dtheta_rad,
-            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb,
-            "fe_ripple_work_J": float(ripple_work_J)}
+            "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb}
 
 
 def check_perturbation(perturb: Perturbation | None) -> dict[str, float]:
@@ -210,7 +207,7 @@ def scenario_row(params: Parameters, gains: Gains,
     if not params.plant.fe:                         # the hot magnets; a flux map has its own
         values["psi_f"] *= params.plant.Br_factor
     values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
-                  iq_max=m.iq_max, **check_gains(gains).as_dict())
+                  iq_max=m.iq_max, fe_forced_pp_rpm=0.0, **check_gains(gains).as_dict())
     return layout.pack(layout.ROW, values)
 
 
@@ -294,14 +291,14 @@ def _fw_config(params: Parameters, limits: FieldWeakeningLimits | None) -> dict[
 
 
 def kernel_config(params: Parameters, inverse: InverseMap | None = None,
-                  ripple_work_J: float = 0.0, fw_limits: FieldWeakeningLimits | None = None
+                  fw_limits: FieldWeakeningLimits | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
     option as its code (:mod:`spmsm.model.options`); ``inverse`` the
-    inverse flux map of ``plant=fe`` (its grid goes into the configuration),
-    ``ripple_work_J`` its map's :func:`~spmsm.model.flux_map.ripple_work`
-    (J); ``fw_limits`` the envelope's verdict on the reference for field
+    inverse flux map of ``plant=fe`` (its grid goes into the configuration;
+    the bound of the ripple it forces is per row, :func:`forced_floors`);
+    ``fw_limits`` the envelope's verdict on the reference for field
     weakening (default: the dq constants', :func:`field_weakening_limits`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
@@ -312,12 +309,35 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse, ripple_work_J), **_fw_config(params, fw_limits)})
+        **_fe_config(inverse), **_fw_config(params, fw_limits)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
         for name in layout.OPT}, dtype=np.int64)
     return cfg, opt
+
+
+def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.ndarray:
+    """For each kernel row (``plant=fe``), the bound of the speed ripple
+    (r/min p-p) that ``fmap`` forces at the end of the run, locked to the
+    rotor position (:func:`spmsm.control.forced_ripple.forced_speed_ripple`
+    with the row's gains and plant R_s, J, B), which the oscillation test's
+    speed floor covers (:mod:`spmsm.sim.oscillation`).  Once per distinct
+    row."""
+    from dataclasses import replace
+
+    from spmsm.control.forced_ripple import forced_speed_ripple
+    R = layout.R
+    cols = [R.Rs, R.J, R.B, R.Kpi, R.Kii, R.Kpw, R.Kiw]
+    keys = np.asarray(rows, dtype=np.float64)[:, cols]
+    uniq, inverse_idx = np.unique(keys, axis=0, return_inverse=True)
+    out = np.empty(uniq.shape[0])
+    for j, (Rs, J, B, Kpi, Kii, Kpw, Kiw) in enumerate(uniq):
+        plant = replace(params, motor=replace(
+            params.motor, Rs=float(Rs), J=float(J), B=float(B)))
+        out[j] = forced_speed_ripple(plant, Gains(float(Kpi), float(Kii), float(Kpw),
+                                                  float(Kiw)), fmap).pp_rpm
+    return out[np.asarray(inverse_idx).ravel()]
 
 
 _STATUS_NAMES = np.array(status.STATUSES, dtype=object)
@@ -437,16 +457,18 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     """
     fmap = resolve_flux_map(params, flux_map)
     inverse = None if fmap is None else fmap.inverse
-    work = 0.0 if fmap is None else ripple_work(fmap, params.motor.p)
+    table = _NO_MAP if inverse is None else inverse.table
     fw_limits = None if params.reading.field_weakening == "none" else \
         field_weakening_limits(params, fmap)
-    cfg, opt = kernel_config(params, inverse, work, fw_limits)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     metrics = np.zeros((rows.shape[0], len(layout.METRICS)))
     shape = (max(n_record, 1), params.n_steps + 1 if n_record else 1, len(layout.TRACE))
     trace = np.zeros(shape)
-    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record,
-                     _NO_MAP if inverse is None else inverse.table)
+    if fmap is not None:                         # the forced ripple of each row's gains
+        rows = rows.copy()
+        rows[:, layout.R.fe_forced_pp_rpm] = forced_floors(params, rows, fmap)
+    cfg, opt = kernel_config(params, inverse, fw_limits)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table)
     frame = _metrics_frame(metrics)
     if fw_limits is not None:      # not_reached with field weakening: the envelope's constraint
         frame.loc[frame["status"] == status.NOT_REACHED, "limit"] = fw_limits.limit()
