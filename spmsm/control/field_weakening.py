@@ -43,10 +43,12 @@ move the current without reaching the limit):
     below base speed at every load step.  While the voltage limit acts,
     the current PIs' anti-windup holds their integrators, so that signal
     would stop growing just when the field must weaken (the load step above
-    base speed).  A saturation while |u_ss| is within the margin of the
-    target, |u_ss| >= k u_max - (1 - k) u_max (281 V for the paper's
-    motor), is taken as the flux's: the loop reads max(|u_ss|, u_max), so
-    i_d* keeps falling until the limit lets go.  One far below it is a
+    base speed).  A saturation that starts while |u_ss| is within the
+    margin of the target, |u_ss| >= k u_max - (1 - k) u_max (281 V for the
+    paper's motor), is taken as the flux's: until the limit lets go the
+    loop reads max(|u_ss|, u_max), so i_d* keeps falling (without holding
+    it to the end, the falling decoupling voltage omega_e Ld i_d would pull
+    |u_ss| below the threshold and leave the drive saturated, stuck there).  One far below it is a
     current step's transient, which the current loop finishes with the
     headroom it has (below base speed: |u_ss| = 110-160 V at 1500 r/min),
     and does not weaken the field.  Gains (:func:`voltage_loop_gains`): the

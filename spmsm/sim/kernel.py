@@ -397,6 +397,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     iq_lim = iq_max                               # the circle's i_q limit at i_d*
     fw_I = 0.0                                    # the voltage loop's integrator, A
     u_ss = 0.0                                    # the steady-state |u*|, last current sample
+    fw_sat = False                                # a saturation the voltage loop answers
     w_meas = 0.0
     iq_pending = 0.0                              # the speed PI's output not yet in use ...
     iq_wait = 0                                   # ... for this many more current samples
@@ -517,10 +518,12 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
             ud_c, uq_c, I_d, I_q, e_d_prev, e_q_prev, v_clip, u_ss = _current_loop(
                 i_d, i_q, w, id_ref, iq_ref, I_d, I_q, e_d_prev, e_q_prev, Kpi, KiT_i, form,
                 aw, p, Ld_c, Lq_c, psi_c, u_limit, vlim)
-            if v_clip and u_ss >= 2.0 * u_fw - u_limit:
-                # what the voltage loop reads: at the limit the anti-windup holds the
-                # integrators, so u_ss stops growing; within the margin of the target
-                # the saturation is the flux's, and the loop reads the limit itself
+            # what the voltage loop reads: at the limit the anti-windup holds the
+            # integrators, so u_ss stops growing; a saturation that starts within the
+            # margin of the target is the flux's, and until it ends the loop reads
+            # the limit itself
+            fw_sat = v_clip and (fw_sat or u_ss >= 2.0 * u_fw - u_limit)
+            if fw_sat:
                 u_ss = max(u_ss, u_limit)
             if v_clip:
                 if k >= k_last0:
