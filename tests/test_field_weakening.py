@@ -16,7 +16,7 @@ the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
   constraints, and falls at least as short as the envelope says.
 * An unknown option value exits 2 with one line.
 
-Cost: about 10 s with the kernel compiled (Tables 5/6 three times, eight
+Cost: about 5 s with the kernel compiled (Tables 5/6 three times, eight
 single runs, two CLI calls).
 """
 
