@@ -14,10 +14,12 @@ the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
   ``not_reached`` with a shortfall; with field weakening a speed beyond the
   envelope's load limit is ``not_reached``, names the envelope's binding
   constraints, and falls at least as short as the envelope says.
+* ``plant=fe`` with the dq model as a map: the feedforward (from the
+  controller's nominal constants) gives the dq steady state.
 * An unknown option value exits 2 with one line.
 
-Cost: about 5 s with the kernel compiled (Tables 5/6 three times, eight
-single runs, two CLI calls).
+Cost: about 13 s with the kernel compiled (Tables 5/6 three times, eight
+single dq runs, two CLI calls: 5 s; one plant=fe run with its envelope: 8 s).
 """
 
 from __future__ import annotations
@@ -139,3 +141,22 @@ def test_a_bad_field_weakening_value_exits_2_with_one_line(tmp_path, extra, mess
 def test_the_voltage_loop_bandwidth_must_stay_below_the_current_loop():
     with pytest.raises(ParameterError, match="'fw_bandwidth' must be below"):
         PAPER.updated({"fw_bandwidth": 5000.0})
+
+
+def test_with_a_flux_map_of_the_dq_constants_the_feedforward_gives_the_dq_steady_state():
+    """``plant=fe`` with the dq model as a map (:func:`flux_map_from_constants`):
+    the feedforward, from the controller's nominal constants, reaches the
+    steady state the envelope predicts as the dq plant does (achieved:
+    3.5e-12 A: the map of linear flux linkages is interpolated exactly).
+    About 8 s (the map's numerical envelope for the not_reached verdict,
+    the forced-ripple bound)."""
+    from spmsm.model.flux_map import flux_map_from_constants
+    n, T = 5188.0, 9.55
+    p = PAPER.updated({"plant": "fe", "field_weakening": "feedforward", "n_ref": n,
+                       "T_load": T})
+    run = simulate(p, flux_map=flux_map_from_constants(PAPER))
+    assert status.is_valid(run.metrics["status"])
+    tail = _tail(run, p.scenario.t_load_off - 0.01, p.scenario.t_load_off)
+    i_d, i_q = _predicted(PAPER.updated({"n_ref": n, "T_load": T}), n, T)
+    assert np.abs(tail["id_A"] - i_d).max() < STEADY_TOL_A
+    assert np.abs(tail["iq_A"] - i_q).max() < STEADY_TOL_A
