@@ -13,13 +13,15 @@ the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
 * Beyond the envelope: with ``none`` a speed above base speed is still
   ``not_reached`` with a shortfall; with field weakening a speed beyond the
   envelope's load limit is ``not_reached``, names the envelope's binding
-  constraints, and falls at least as short as the envelope says.
+  constraints, and falls at least as short as the envelope says; short of
+  a point within the envelope (but beyond it at fw_margin u_max) it is
+  ``not_settled``.
 * ``plant=fe`` with the dq model as a map: the feedforward (from the
   controller's nominal constants) gives the dq steady state.
 * An unknown option value exits 2 with one line.
 
-Cost: about 13 s with the kernel compiled (Tables 5/6 three times, eight
-single dq runs, two CLI calls: 5 s; one plant=fe run with its envelope: 8 s).
+Cost: about 14 s with the kernel compiled (Tables 5/6 three times, ten
+single dq runs, two CLI calls: 6 s; one plant=fe run with its envelope: 8 s).
 """
 
 from __future__ import annotations
@@ -160,3 +162,18 @@ def test_with_a_flux_map_of_the_dq_constants_the_feedforward_gives_the_dq_steady
     i_d, i_q = _predicted(PAPER.updated({"n_ref": n, "T_load": T}), n, T)
     assert np.abs(tail["id_A"] - i_d).max() < STEADY_TOL_A
     assert np.abs(tail["iq_A"] - i_q).max() < STEADY_TOL_A
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_short_of_a_point_within_the_envelope_is_not_settled_not_not_reached(method):
+    """9000 r/min under 0.5 N m is within the envelope (u_max) but beyond the
+    envelope at fw_margin u_max, where both methods put the steady state: the
+    run falls short by the controller's margin, not by the drive, so it is
+    not ``not_reached``."""
+    T = 0.5
+    p = PAPER.updated({"field_weakening": method, "n_ref": 9000.0, "T_load": T})
+    k = p.reading.fw_margin
+    assert load_limit(p.updated({"Vdc": k * p.motor.Vdc}), T).n_rpm < 9000.0 \
+        < load_limit(p, T).n_rpm
+    m = simulate(p).metrics
+    assert m["status"] == status.NOT_SETTLED and m["shortfall_rpm"] == 0.0
