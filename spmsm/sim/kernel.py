@@ -97,7 +97,8 @@ Bookkeeping
 ``v_limit_time_s`` is Tsi times the number of current samples whose voltage
 command exceeded the limit (each holds for Tsi); ``i_limit_time_s`` is Tsw
 times the number of speed samples whose unlimited current command exceeded
-iq_max.  The samples at t_end, which hold for no time inside the run, are not
+iq_max (with field weakening, the current circle's sqrt(iq_max^2 - i_d*^2)
+at the latest i_d*).  The samples at t_end, which hold for no time inside the run, are not
 counted.
 
 The previous rule, kept as evidence so that a study can count what changed:
