@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from spmsm.model.frames import inverse_clarke, inverse_park_cs, park_cs
 from spmsm.model.jit import compiled
 
@@ -98,51 +100,145 @@ def _corners(inv, m, k0, k1, jd, jq, b00, b10, b01, b11, c00, c10, c01, c11):
             + c01 * inv[k1, jd, jq + 1, m] + c11 * inv[k1, jd + 1, jq + 1, m])
 
 
+CELL_SIZE = 27
+"""Length of the cell cache of :func:`fe_rk4_step` (float64): the cell's
+origin in grid steps ``jd, jq, u0`` (``u0`` in unwrapped theta steps, NaN:
+no cell yet), then for each of i_d, i_q, T the 8 coefficients of its
+trilinear interpolant over the cell (:func:`_fill_cell`)."""
+
+
+def new_cell():
+    """An empty cell cache (:data:`CELL_SIZE`,): NaN origin, so that the
+    first lookup fills it."""
+    return np.full(CELL_SIZE, np.nan)
+
+
 @compiled(inline=True)
-def fe_derivatives(psi_d, psi_q, w, theta, u_d, u_q, T_L, Rs, J, B, p, inv,
-                   g0, g1, g2, g3, g4, g5):
-    """Time derivatives of the flux-map plant under dq voltages (V) and a
-    load (N m): ``(dpsi_d/dt V, dpsi_q/dt V, domega_m/dt rad/s^2, i_d A,
-    i_q A, T N m)``, the last three at the given state."""
-    i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
-    w_e = p * w
-    dpd = u_d - Rs * i_d + w_e * psi_q                 # Eq. 5, flux form
-    dpq = u_q - Rs * i_q - w_e * psi_d                 # Eq. 6, flux form
-    dw = (T_e - T_L - B * w) / J                       # Eq. 8
-    return dpd, dpq, dw, i_d, i_q, T_e
+def _fill_cell(cell, inv, x, y, u):
+    """Fill ``cell`` with the interpolation cell of the grid coordinates
+    ``x, y`` (psi_d, psi_q in steps from the first node) and ``u`` (theta_e
+    in steps from the first slice, not wrapped), the cell :func:`lookup`
+    takes at that point.  Called when a point leaves the cached cell (about
+    once in seven steps at 1500 r/min, when theta_e crosses a slice).
+
+    Per quantity m (0: i_d, 1: i_q, 2: T) with corners ``c[kk, dd, qq]``
+    (slice k0 + kk, node jd + dd, jq + qq), the trilinear interpolant as a
+    polynomial in the fractions x, y, w of the cell:
+
+        f = (a0 + w a1) + x (b0 + w b1) + y [(c0 + w c1) + x (d0 + w d1)]
+
+    stored as ``a0, a1, b0, b1, c0, c1, d0, d1`` at ``cell[3 + 8 m:]``: the
+    same interpolant as :func:`lookup`'s weighted corners (the rounding
+    differs), evaluated with a shorter chain of dependent operations from
+    the flux linkages to the currents."""
+    n_th = inv.shape[0]
+    jd, _ = _cell(x, inv.shape[1])
+    jq, _ = _cell(y, inv.shape[2])
+    wraps = math.floor(u / n_th)                  # periods of the map below u
+    uw = u - n_th * wraps                         # u wrapped into [0, n_th]
+    if uw >= 0.0:
+        k0 = min(int(uw), n_th - 1)
+    else:                                         # NaN (u NaN or infinite): NaN fractions
+        k0 = 0
+    u0 = n_th * wraps + k0                        # slice k0 in unwrapped steps
+    k1 = k0 + 1 if k0 + 1 < n_th else 0
+    cell[0] = jd
+    cell[1] = jq
+    cell[2] = u0
+    for m in range(3):
+        c000 = inv[k0, jd, jq, m]
+        c010 = inv[k0, jd + 1, jq, m]
+        c001 = inv[k0, jd, jq + 1, m]
+        c011 = inv[k0, jd + 1, jq + 1, m]
+        c100 = inv[k1, jd, jq, m]
+        c110 = inv[k1, jd + 1, jq, m]
+        c101 = inv[k1, jd, jq + 1, m]
+        c111 = inv[k1, jd + 1, jq + 1, m]
+        b0 = c010 - c000                          # d/dx on slice k0
+        c0 = c001 - c000                          # d/dy
+        d0 = (c011 - c001) - b0                   # d2/dxdy
+        o = 3 + 8 * m
+        cell[o] = c000
+        cell[o + 1] = c100 - c000
+        cell[o + 2] = b0
+        cell[o + 3] = (c110 - c100) - b0
+        cell[o + 4] = c0
+        cell[o + 5] = (c101 - c100) - c0
+        cell[o + 6] = d0
+        cell[o + 7] = ((c111 - c101) - (c110 - c100)) - d0
 
 
 @compiled
 def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, p, h, inv,
-                g0, g1, g2, g3, g4, g5):
+                cell, g0, g1, g2, g3, g4, g5):
     """One classical RK4 step of ``h`` (s) of the flux-map plant under dq
     voltages and a load held over the step, theta a state of the same RK4
     (the map depends on it); ``i_d, i_q, T_e`` (A, A, N m) are the map's
-    values at the initial state.  Returns ``(psi_d, psi_q, omega_m,
-    theta_m, i_d, i_q, T_e)`` after the step."""
-    w_e = p * w
-    a1 = u_d - Rs * i_d + w_e * psi_q
-    b1 = u_q - Rs * i_q - w_e * psi_d
-    c1 = (T_e - T_L - B * w) / J
-    w2 = w + 0.5 * h * c1
-    th2 = theta + 0.5 * h * w
-    a2, b2, c2, _, _, _ = fe_derivatives(psi_d + 0.5 * h * a1, psi_q + 0.5 * h * b1, w2, th2,
-                                         u_d, u_q, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5)
-    w3 = w + 0.5 * h * c2
-    th3 = theta + 0.5 * h * w2
-    a3, b3, c3, _, _, _ = fe_derivatives(psi_d + 0.5 * h * a2, psi_q + 0.5 * h * b2, w3, th3,
-                                         u_d, u_q, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5)
-    w4 = w + h * c3
-    th4 = theta + h * w3
-    a4, b4, c4, _, _, _ = fe_derivatives(psi_d + h * a3, psi_q + h * b3, w4, th4,
-                                         u_d, u_q, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5)
+    values at the initial state; ``cell`` the run's cell cache
+    (:func:`new_cell`, updated in place).  Returns ``(psi_d, psi_q,
+    omega_m, theta_m, i_d, i_q, T_e)`` after the step.
+
+    The stages run as a loop over the three stage points and the final
+    state, each read from the map by one copy of :func:`_cell_lookup`:
+    numba inlines a function at a cost of compile time per copy, and four
+    copies cost more than a second of the kernel's cold compile.  The loop
+    does the same arithmetic as the textbook RK4 (:func:`fe_rk4_step_stationary`,
+    :func:`spmsm.model.plant.rk4_step`), in the same order."""
     g = h / 6.0
-    psi_d = psi_d + g * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    psi_q = psi_q + g * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    theta_next = theta + g * (w + 2.0 * w2 + 2.0 * w3 + w4)
-    w = w + g * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-    i_d, i_q, T_e = lookup(psi_d, psi_q, theta_next, p, inv, g0, g1, g2, g3, g4, g5)
-    return psi_d, psi_q, w, theta_next, i_d, i_q, T_e
+    a = u_d - Rs * i_d + p * w * psi_q           # stage 1: Eq. 5-6 in flux form, Eq. 8
+    b = u_q - Rs * i_q - p * w * psi_d
+    c = (T_e - T_L - B * w) / J
+    sum_a = a                                     # a1 + 2 a2 + 2 a3 + a4, and so on
+    sum_b = b
+    sum_c = c
+    sum_w = w
+    w_s = w                                       # the last stage's speed
+    theta_next = theta
+    for s in range(4):                            # stages 2, 3, 4, then the final state
+        if s < 3:
+            f = 0.5 * h if s < 2 else h
+            th_s = theta + f * w_s
+            w_s = w + f * c
+            pd_s = psi_d + f * a
+            pq_s = psi_q + f * b
+        else:
+            pd_s = psi_d + g * sum_a
+            pq_s = psi_q + g * sum_b
+            theta_next = theta + g * sum_w
+            th_s = theta_next
+        # the map at (pd_s, pq_s, th_s): the point's fractions in the cached
+        # cell (exact, Sterbenz: the fractions lookup computes), the cell
+        # refilled when the point is outside it, then its polynomials.  Written
+        # out here, not an inlined function: numba would count references to
+        # the arrays an inlined function takes, atomically, at every stage.
+        x = (pd_s - g0) * g1
+        y = (pq_s - g2) * g3
+        u = (p * th_s - g4) * g5
+        fx = x - cell[0]
+        fy = y - cell[1]
+        fw = u - cell[2]
+        if not (0.0 <= fx < 1.0 and 0.0 <= fy < 1.0 and 0.0 <= fw < 1.0):
+            _fill_cell(cell, inv, x, y, u)
+            fx = x - cell[0]
+            fy = y - cell[1]
+            fw = u - cell[2]
+        i_d = (cell[3] + fw * cell[4]) + fx * (cell[5] + fw * cell[6]) \
+            + fy * ((cell[7] + fw * cell[8]) + fx * (cell[9] + fw * cell[10]))
+        i_q = (cell[11] + fw * cell[12]) + fx * (cell[13] + fw * cell[14]) \
+            + fy * ((cell[15] + fw * cell[16]) + fx * (cell[17] + fw * cell[18]))
+        T_e = (cell[19] + fw * cell[20]) + fx * (cell[21] + fw * cell[22]) \
+            + fy * ((cell[23] + fw * cell[24]) + fx * (cell[25] + fw * cell[26]))
+        if s < 3:
+            w_e = p * w_s
+            a = u_d - Rs * i_d + w_e * pq_s
+            b = u_q - Rs * i_q - w_e * pd_s
+            c = (T_e - T_L - B * w_s) / J
+            k = 2.0 if s < 2 else 1.0
+            sum_a = sum_a + k * a
+            sum_b = sum_b + k * b
+            sum_c = sum_c + k * c
+            sum_w = sum_w + k * w_s
+    return pd_s, pq_s, w + g * sum_c, theta_next, i_d, i_q, T_e
 
 
 @compiled(inline=True)

@@ -125,7 +125,7 @@ from spmsm.control.field_weakening import fw_feedforward, fw_voltage_loop
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
-from spmsm.model.fe_plant import fe_rk4_step, grid_args, lookup
+from spmsm.model.fe_plant import CELL_SIZE, fe_rk4_step, grid_args, lookup
 from spmsm.model.options import (FieldWeakening, InverterModel, PlantModel, SpeedMeasurement,
                                  SpeedObserver)
 from spmsm.model.plant import rk4_step, torque
@@ -382,6 +382,8 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     psi_d = cfg[C.fe_psi_d_init]                  # plant=fe: the states, Wb ...
     psi_q = cfg[C.fe_psi_q_init]
     T_e = 0.0                                     # ... and the map's torque, N m
+    # the map's interpolation cell the last lookup of fe_rk4_step used (NaN: none yet)
+    fe_cell = np.full(CELL_SIZE, math.nan)
     if fe:
         i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
     # controller state
@@ -640,7 +642,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
         elif fe:                                        # with the map's i, T of the new state
             psi_d, psi_q, w, theta, i_d, i_q, T_e = fe_rk4_step(
                 psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, p, h, inv,
-                g0, g1, g2, g3, g4, g5)
+                fe_cell, g0, g1, g2, g3, g4, g5)
         else:
             i_d, i_q, w, theta = rk4_step(i_d, i_q, w, theta, u_d, u_q, T_L,
                                           Rs, Ld, Lq, psi, J, B, p, h)
