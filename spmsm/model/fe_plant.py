@@ -168,6 +168,20 @@ def _fill_cell(cell, inv, x, y, u):
         cell[o + 7] = ((c111 - c101) - (c110 - c100)) - d0
 
 
+@compiled(inline=True)
+def _cell_values(cell, x, y, w):
+    """``(i_d A, i_q A, T N m)`` at the fractions ``x, y, w`` of the cell of
+    ``cell`` (:func:`_fill_cell`): its three polynomials, each
+    (a0 + w a1) + x (b0 + w b1) + y [(c0 + w c1) + x (d0 + w d1)]."""
+    i_d = (cell[3] + w * cell[4]) + x * (cell[5] + w * cell[6]) \
+        + y * ((cell[7] + w * cell[8]) + x * (cell[9] + w * cell[10]))
+    i_q = (cell[11] + w * cell[12]) + x * (cell[13] + w * cell[14]) \
+        + y * ((cell[15] + w * cell[16]) + x * (cell[17] + w * cell[18]))
+    T_e = (cell[19] + w * cell[20]) + x * (cell[21] + w * cell[22]) \
+        + y * ((cell[23] + w * cell[24]) + x * (cell[25] + w * cell[26]))
+    return i_d, i_q, T_e
+
+
 @compiled
 def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, p, h, inv,
                 cell, g0, g1, g2, g3, g4, g5):
@@ -222,12 +236,7 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
             fx = x - cell[0]
             fy = y - cell[1]
             fw = u - cell[2]
-        i_d = (cell[3] + fw * cell[4]) + fx * (cell[5] + fw * cell[6]) \
-            + fy * ((cell[7] + fw * cell[8]) + fx * (cell[9] + fw * cell[10]))
-        i_q = (cell[11] + fw * cell[12]) + fx * (cell[13] + fw * cell[14]) \
-            + fy * ((cell[15] + fw * cell[16]) + fx * (cell[17] + fw * cell[18]))
-        T_e = (cell[19] + fw * cell[20]) + fx * (cell[21] + fw * cell[22]) \
-            + fy * ((cell[23] + fw * cell[24]) + fx * (cell[25] + fw * cell[26]))
+        i_d, i_q, T_e = _cell_values(cell, fx, fy, fw)
         if s < 3:
             w_e = p * w_s
             a = u_d - Rs * i_d + w_e * pq_s
@@ -242,17 +251,15 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
 
 
 @compiled(inline=True)
-def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p, inv,
-                         g0, g1, g2, g3, g4, g5, known, i_d, i_q, T_e):
+def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p,
+                         i_d, i_q, T_e):
     """One RK4 stage under a stationary-frame voltage (as
-    :func:`spmsm.model.plant.rk4_step_stationary`'s): the derivatives, the
-    phase currents (A), the copper loss 3/2 Rs |i|^2 (W) and omega_m^2.
-    With ``known`` the map's ``i_d, i_q, T_e`` at this state are given."""
+    :func:`spmsm.model.plant.rk4_step_stationary`'s), given the map's
+    ``i_d, i_q, T_e`` (A, A, N m) at this state: the derivatives, the phase
+    currents (A), the copper loss 3/2 Rs |i|^2 (W) and omega_m^2."""
     c = math.cos(p * theta)
     s = math.sin(p * theta)
     u_d, u_q = park_cs(u_alpha, u_beta, c, s)
-    if not known:
-        i_d, i_q, T_e = lookup(psi_d, psi_q, theta, p, inv, g0, g1, g2, g3, g4, g5)
     w_e = p * w
     dpd = u_d - Rs * i_d + w_e * psi_q                 # Eq. 5, flux form
     dpq = u_q - Rs * i_q - w_e * psi_d                 # Eq. 6, flux form
@@ -264,43 +271,55 @@ def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B,
 
 @compiled
 def fe_rk4_step_stationary(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_beta, T_L, Rs, J,
-                           B, p, h, inv, g0, g1, g2, g3, g4, g5):
+                           B, p, h, inv, cell, g0, g1, g2, g3, g4, g5):
     """One RK4 step of the flux-map plant under a voltage held constant in
     the stationary frame (V, amplitude-invariant Clarke), as the switching
     inverter holds it between two switching instants; ``i_d, i_q, T_e`` the
-    map's values at the initial state.  Returns the state after the step,
-    the step's integrals by the RK4 weights of the phase currents (A s),
-    the copper loss (J) and omega_m^2 (rad^2/s), as
+    map's values at the initial state, ``cell`` the run's cell cache (as
+    :func:`fe_rk4_step`).  Returns the state after the step, the step's
+    integrals by the RK4 weights of the phase currents (A s), the copper
+    loss (J) and omega_m^2 (rad^2/s), as
     :func:`spmsm.model.plant.rk4_step_stationary`, and the map's i_d, i_q,
-    T_e at the final state."""
-    k1 = _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p, inv,
-                              g0, g1, g2, g3, g4, g5, True, i_d, i_q, T_e)
-    th2 = theta + 0.5 * h * w
-    w2 = w + 0.5 * h * k1[2]
-    k2 = _fe_stationary_stage(psi_d + 0.5 * h * k1[0], psi_q + 0.5 * h * k1[1], w2, th2,
-                              u_alpha, u_beta, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5,
-                              False, 0.0, 0.0, 0.0)
-    th3 = theta + 0.5 * h * w2
-    w3 = w + 0.5 * h * k2[2]
-    k3 = _fe_stationary_stage(psi_d + 0.5 * h * k2[0], psi_q + 0.5 * h * k2[1], w3, th3,
-                              u_alpha, u_beta, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5,
-                              False, 0.0, 0.0, 0.0)
-    th4 = theta + h * w3
-    w4 = w + h * k3[2]
-    k4 = _fe_stationary_stage(psi_d + h * k3[0], psi_q + h * k3[1], w4, th4,
-                              u_alpha, u_beta, T_L, Rs, J, B, p, inv, g0, g1, g2, g3, g4, g5,
-                              False, 0.0, 0.0, 0.0)
+    T_e at the final state.  Stages as a loop, as in :func:`fe_rk4_step`."""
     g = h / 6.0
-    psi_d_next = psi_d + g * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-    psi_q_next = psi_q + g * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-    theta_next = theta + g * (w + 2.0 * w2 + 2.0 * w3 + w4)
-    i_d, i_q, T_e = lookup(psi_d_next, psi_q_next, theta_next, p, inv, g0, g1, g2, g3, g4, g5)
-    return (psi_d_next, psi_q_next,
-            w + g * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-            theta_next,
-            g * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-            g * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
-            g * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
-            g * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
-            g * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]),
+    k = _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p,
+                             i_d, i_q, T_e)               # stage 1
+    sums = k                                      # k1 + 2 k2 + 2 k3 + k4, per entry
+    sum_w = w
+    w_s = w
+    theta_next = theta
+    for s in range(4):                            # stages 2, 3, 4, then the final state
+        if s < 3:
+            f = 0.5 * h if s < 2 else h
+            th_s = theta + f * w_s
+            w_s = w + f * k[2]
+            pd_s = psi_d + f * k[0]
+            pq_s = psi_q + f * k[1]
+        else:
+            pd_s = psi_d + g * sums[0]
+            pq_s = psi_q + g * sums[1]
+            theta_next = theta + g * sum_w
+            th_s = theta_next
+        x = (pd_s - g0) * g1                      # the map there, as in fe_rk4_step
+        y = (pq_s - g2) * g3
+        u = (p * th_s - g4) * g5
+        fx = x - cell[0]
+        fy = y - cell[1]
+        fw = u - cell[2]
+        if not (0.0 <= fx < 1.0 and 0.0 <= fy < 1.0 and 0.0 <= fw < 1.0):
+            _fill_cell(cell, inv, x, y, u)
+            fx = x - cell[0]
+            fy = y - cell[1]
+            fw = u - cell[2]
+        i_d, i_q, T_e = _cell_values(cell, fx, fy, fw)
+        if s < 3:
+            k = _fe_stationary_stage(pd_s, pq_s, w_s, th_s, u_alpha, u_beta, T_L, Rs, J, B, p,
+                                     i_d, i_q, T_e)
+            m = 2.0 if s < 2 else 1.0
+            sums = (sums[0] + m * k[0], sums[1] + m * k[1], sums[2] + m * k[2],
+                    sums[3] + m * k[3], sums[4] + m * k[4], sums[5] + m * k[5],
+                    sums[6] + m * k[6], sums[7] + m * k[7])
+            sum_w = sum_w + m * w_s
+    return (pd_s, pq_s, w + g * sums[2], theta_next,
+            g * sums[3], g * sums[4], g * sums[5], g * sums[6], g * sums[7],
             i_d, i_q, T_e)

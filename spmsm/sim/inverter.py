@@ -253,13 +253,15 @@ def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
 
 @compiled
 def fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B, p, Vdc, t_a, h,
-                      edges, bounds, t_dead, latch_edge, latch_i, inv, g0, g1, g2, g3, g4, g5):
+                      edges, bounds, t_dead, latch_edge, latch_i, inv, cell, g0, g1, g2, g3, g4,
+                      g5):
     """:func:`switching_step` for the flux-map plant (``plant=fe``): the
     state is ``(psi_d, psi_q, omega_m, theta_m)`` (Wb, Wb, rad/s, rad), each
     piece one step of :func:`spmsm.model.fe_plant.fe_rk4_step_stationary`,
     the phase currents that decide a dead interval read from the inverse map
-    (``inv``, grid ``g0..g5``) at the piece's start; ``i_d, i_q, T_e`` (A,
-    A, N m) the map's values at the initial state.  Returns what
+    (``inv``, grid ``g0..g5``, the run's cell cache ``cell``) at the piece's
+    start; ``i_d, i_q, T_e`` (A, A, N m) the map's values at the initial
+    state.  Returns what
     :func:`switching_step` does, with the flux linkages for the currents,
     then the map's i_d, i_q, T_e at the final state."""
     n = piece_bounds(edges, t_a, t_a + h, bounds)
@@ -280,7 +282,7 @@ def fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B, p, V
         u_alpha, u_beta = alpha_beta(s_a, s_b, s_c, Vdc)
         psi_d, psi_q, w, theta, q_a, q_b, q_c, cu, w2, i_d, i_q, T_e = fe_rk4_step_stationary(
             psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_beta, T_L, Rs, J, B, p, dt, inv,
-            g0, g1, g2, g3, g4, g5)
+            cell, g0, g1, g2, g3, g4, g5)
         e_dc += Vdc * (s_a * q_a + s_b * q_b + s_c * q_c)
         e_cu += cu
         q_w2 += w2

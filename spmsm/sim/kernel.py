@@ -628,7 +628,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
                 (psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean, i_d, i_q,
                  T_e) = fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B,
                                           p, Vdc, t, h, edges, bounds, t_dead, latch_edge,
-                                          latch_i, inv, g0, g1, g2, g3, g4, g5)
+                                          latch_i, inv, fe_cell, g0, g1, g2, g3, g4, g5)
             else:
                 i_d, i_q, w, theta, de_dc, de_cu, q_w2, ua_mean = switching_step(
                     i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc, t, h, edges,
