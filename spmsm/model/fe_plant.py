@@ -21,10 +21,29 @@ psi_q0, ``g3`` = 1/dpsi_q, ``g4`` = theta0 (electrical rad), ``g5`` =
 (:mod:`spmsm.sim.layout`; :func:`grid_args`), reciprocals so that a lookup
 multiplies instead of divides.  A step starts from the currents and torque
 of its initial state, which the kernel already has (from the previous
-step's final lookup): four lookups per RK4 step.  :func:`lookup` and the two RK4 steps are
-compiled once each and called (not inlined into the kernel at numba's
-level, as the dq plant is): eleven inlined copies of the lookup tripled the
-kernel's cold compile time.
+step's final read): four reads of the map per RK4 step.
+
+Speed.  Within a step the four stage points almost always lie in one
+interpolation cell (theta_e advances omega_e h = 0.36 deg per 20 us step at
+1500 r/min against a 2.5 deg slice step; psi moves less), and so do many
+steps in a row.  So the RK4 steps read the map through a cell cache
+(:data:`CELL_SIZE` floats the run owns, :func:`new_cell`): the cell's
+origin and its trilinear interpolant as three polynomials in the fractions
+(:func:`_fill_cell`), refilled only when a point leaves the cell.  A read
+is then the fractions (the same, exactly, as :func:`lookup`'s), three
+comparisons and the polynomials (:func:`_cell_values`): no float-to-int
+conversions, no index arithmetic, no table loads.  The interpolant is
+:func:`lookup`'s; the rounding differs (results move at 1e-12 relative in
+Table 5, 1e-10 in a batch).  :func:`lookup` remains for the run's initial
+state.  Two rules of numba shape the code: a function inlined at numba's
+level costs compile time per copy (eleven inlined copies of the lookup
+tripled the kernel's cold compile), so each RK4 step runs its stages as a
+loop over one written-out copy of the read; and an inlined function that
+takes an array, inside that loop, has numba count references to the array
+with atomic operations at every stage (the cost of a whole lookup), so the
+read's branch is written out in the loop and only the straight-line
+:func:`_cell_values` and the refill are inlined functions.  The two RK4
+steps are compiled once each and called from the kernel.
 """
 
 from __future__ import annotations

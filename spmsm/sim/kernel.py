@@ -17,8 +17,9 @@ inlined by numba (so the split costs nothing at run time):
   (:mod:`spmsm.model.fe_plant`: :func:`~spmsm.model.fe_plant.fe_rk4_step`,
   :func:`spmsm.sim.inverter.fe_switching_step`), and each step also gives
   the currents and the torque of its final state, read from the inverse
-  flux map ``inv`` (:func:`spmsm.model.fe_plant.lookup`) at that state's
-  rotor angle;
+  flux map ``inv`` at that state's rotor angle (through the run's cell
+  cache ``fe_cell``; :func:`spmsm.model.fe_plant.lookup` for the initial
+  state);
 * :func:`_speed_loop`, :func:`_current_loop` — the sampled cascade with its
   limits, built on :mod:`spmsm.control.pi`; the d-axis reference and the
   current circle of field weakening (:mod:`spmsm.control.field_weakening`);
