@@ -109,6 +109,70 @@ def test_a_map_round_trips_through_its_csv_and_its_inverse_inverts(tmp_path):
 
 
 # -- recovering the dq plant ---------------------------------------------------------
+def _reference_rk4(state, u, T_L, Rs, J, B, p, h, tab, g, stationary=False):
+    """The textbook RK4 step of the flux-map plant with a full
+    :func:`spmsm.model.fe_plant.lookup` at every stage: the reference of
+    the cell-cached steps.  ``u`` the dq voltage, or with ``stationary`` the
+    alpha-beta one, turned into dq at each stage's angle."""
+    from spmsm.model import fe_plant as fp
+    from spmsm.model.frames import park_cs
+    pd, pq, w, th = state
+
+    def f(pd, pq, w, th):
+        i_d, i_q, T = fp.lookup(pd, pq, th, p, tab, *g)
+        ud, uq = park_cs(*u, math.cos(p * th), math.sin(p * th)) if stationary else u
+        return ud - Rs * i_d + p * w * pq, uq - Rs * i_q - p * w * pd, (T - T_L - B * w) / J
+
+    k1 = f(pd, pq, w, th)
+    w2 = w + 0.5 * h * k1[2]
+    k2 = f(pd + 0.5 * h * k1[0], pq + 0.5 * h * k1[1], w2, th + 0.5 * h * w)
+    w3 = w + 0.5 * h * k2[2]
+    k3 = f(pd + 0.5 * h * k2[0], pq + 0.5 * h * k2[1], w3, th + 0.5 * h * w2)
+    w4 = w + h * k3[2]
+    k4 = f(pd + h * k3[0], pq + h * k3[1], w4, th + h * w3)
+    nxt = [x + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+           for x, a, b, c, d in zip((pd, pq, w), k1, k2, k3, k4)]
+    th = th + h / 6.0 * (w + 2.0 * w2 + 2.0 * w3 + w4)
+    return (*nxt, th, *fp.lookup(nxt[0], nxt[1], th, p, tab, *g))
+
+
+def test_the_cell_cached_rk4_steps_are_the_textbook_step_with_lookup():
+    """fe_rk4_step and fe_rk4_step_stationary read the map through a cell
+    cache (the cell's polynomials, refilled when a stage point leaves the
+    cell): the same interpolant as lookup, so the same step as the textbook
+    one with lookup to rounding, 1e-11 of each quantity's scale (measured
+    4e-16), at 1500 random states inside the flux grid and up to half a
+    cell beyond it (extrapolation), over several periods of theta backwards
+    and forwards, under voltages that carry a step across cells; one cache
+    for all, as a run keeps one.  (About 2 s.)"""
+    from spmsm.model import fe_plant as fp
+    inv = synthetic_map(PAPER).inverse
+    tab = inv.table
+    g = fp.grid_args(inv.psi_d0_Wb, inv.dpsi_d_Wb, inv.psi_q0_Wb, inv.dpsi_q_Wb,
+                     inv.theta0_rad, inv.dtheta_rad)
+    m, p, h = PAPER.motor, float(PAPER.motor.p), PAPER.timing.h
+    nd, nq = tab.shape[1:3]
+    rng = np.random.default_rng(7)
+    cell = fp.new_cell()
+    scale = np.array([inv.dpsi_d_Wb * nd, inv.dpsi_q_Wb * nq, 300.0, 50.0,
+                      *np.abs(tab).max(axis=(0, 1, 2))])
+    worst = [0.0, 0.0]
+    for _ in range(1500):
+        pd = inv.psi_d0_Wb + inv.dpsi_d_Wb * rng.uniform(-0.5, nd - 0.5)
+        pq = inv.psi_q0_Wb + inv.dpsi_q_Wb * rng.uniform(-0.5, nq - 0.5)
+        w, th = rng.uniform(-300.0, 300.0), rng.uniform(-50.0, 50.0)
+        u = tuple(rng.uniform(-300.0, 300.0, 2))
+        i0 = fp.lookup(pd, pq, th, p, tab, *g)
+        args = (1.0, m.Rs, m.J, m.B, p, h)
+        for k, stationary in enumerate((False, True)):
+            want = np.array(_reference_rk4((pd, pq, w, th), u, *args, tab, g, stationary))
+            step = fp.fe_rk4_step_stationary if stationary else fp.fe_rk4_step
+            got = np.array(step(pd, pq, w, th, *i0, *u, *args, tab, cell, *g))
+            got = got[[0, 1, 2, 3, 9, 10, 11]] if stationary else got
+            worst[k] = max(worst[k], float(np.max(np.abs(got - want) / scale)))
+    assert max(worst) < 1e-11
+
+
 def test_a_map_from_the_constants_gives_the_dq_plants_table5_back(tmp_path):
     """Table 5 (three schemes) through the whole ``plant=fe`` path -- the
     CSV written and read, inverted, the flux states integrated -- against

@@ -74,6 +74,23 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+FE_BATCH_PAIRS = 3
+"""Interleaved (dq, fe) batch pairs of :func:`run_benchmark`'s throughput ratio."""
+
+
+def _paired_times(first, second, repeats: int) -> list[tuple[float, float]]:
+    """``repeats`` pairs (time of ``first()``, time of ``second()``), s, run
+    one right after the other so that both see the same load."""
+    out = []
+    for _ in range(max(repeats, 1)):
+        t0 = time.perf_counter()
+        first()
+        t1 = time.perf_counter()
+        second()
+        out.append((t1 - t0, time.perf_counter() - t1))
+    return out
+
+
 def _batch_time(params, rows, flux_map=None) -> float:
     run_rows(params, rows[:2], flux_map=flux_map)             # compile / load cache
     t0 = time.perf_counter()
@@ -122,8 +139,10 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     the batch, and their ratios measured in this one run; then of the
     flux-map plant (``plant=fe`` on :func:`fe_bench_map`, a quarter of the
     batch) and its ratios to the dq plant on the same number of scenarios,
-    timed right after (``fe_over_dq_time``: > 1 is slower;
-    ``fe_over_dq_throughput``: < 1 is slower); with ``compile``,
+    dq and fe run alternately and the median taken of each pair's ratio
+    (``fe_over_dq_time``, of ``repeats`` single runs: > 1 is slower;
+    ``fe_over_dq_throughput``, of :data:`FE_BATCH_PAIRS` batches: < 1 is
+    slower); with ``compile``,
     the cold compile and warm load of :func:`compile_times` too (about 40 s
     more)."""
     params = PAPER
@@ -151,11 +170,19 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     fe = params.updated({"plant": "fe"})
     fmap = fe_bench_map(params)
     run_rows(fe, row, flux_map=fmap)                          # inverts the map once
-    fe_metrics_only = _median_time(lambda: run_rows(fe, row, flux_map=fmap), repeats)
-    dq_again = _median_time(lambda: run_rows(params, row), repeats)   # same minute, same load
+    # dq and fe interleaved, pair by pair, and the median of the pairs'
+    # ratios: on a shared machine the load changes from one second to the next
+    pairs = _paired_times(lambda: run_rows(params, row),
+                          lambda: run_rows(fe, row, flux_map=fmap), repeats)
+    fe_metrics_only = statistics.median(t for _, t in pairs)
+    fe_over_dq_time = statistics.median(t / t0 for t0, t in pairs)
     n_fe = max(n_batch // 4, 2)
-    t_fe_batch = _batch_time(fe, _batch_rows(fe, gains, n_fe), fmap)
-    t_dq_batch = _batch_time(params, _batch_rows(params, gains, n_fe))
+    dq_rows, fe_rows = _batch_rows(params, gains, n_fe), _batch_rows(fe, gains, n_fe)
+    run_rows(fe, fe_rows[:2], flux_map=fmap)
+    pairs = _paired_times(lambda: run_rows(params, dq_rows),
+                          lambda: run_rows(fe, fe_rows, flux_map=fmap), FE_BATCH_PAIRS)
+    t_fe_batch = statistics.median(t for _, t in pairs)
+    fe_over_dq_throughput = statistics.median(t0 / t for t0, t in pairs)
     fe_throughput = n_fe * steps / t_fe_batch
     out = {
         "single_run_s": single,
@@ -175,8 +202,8 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
         "fe_batch_scenarios": n_fe,
         "fe_batch_s": t_fe_batch,
         "fe_batch_scenario_steps_per_s": fe_throughput,
-        "fe_over_dq_time": fe_metrics_only / dq_again,
-        "fe_over_dq_throughput": t_dq_batch / t_fe_batch,
+        "fe_over_dq_time": fe_over_dq_time,
+        "fe_over_dq_throughput": fe_over_dq_throughput,
         "threads": int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)),
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
