@@ -42,8 +42,12 @@ loop over one written-out copy of the read; and an inlined function that
 takes an array, inside that loop, has numba count references to the array
 with atomic operations at every stage (the cost of a whole lookup), so the
 read's branch is written out in the loop and only the straight-line
-:func:`_cell_values` and the refill are inlined functions.  The two RK4
-steps are compiled once each and called from the kernel.
+:func:`_cell_values` and the refill are inlined functions; and divisions
+by a variable are ``np.divide`` (no ZeroDivisionError check, hence no
+raise inside the loop, which would keep numba from dropping the atomic
+reference counting of ``inv`` and ``cell`` at each step, and across cores
+in a batch).  The two RK4 steps are compiled once each and called from the
+kernel.
 """
 
 from __future__ import annotations
@@ -153,7 +157,7 @@ def _fill_cell(cell, inv, x, y, u):
     n_th = inv.shape[0]
     jd, _ = _cell(x, inv.shape[1])
     jq, _ = _cell(y, inv.shape[2])
-    wraps = math.floor(u / n_th)                  # periods of the map below u
+    wraps = math.floor(np.divide(u, n_th))        # periods of the map below u
     uw = u - n_th * wraps                         # u wrapped into [0, n_th]
     if uw >= 0.0:
         k0 = min(int(uw), n_th - 1)
@@ -220,7 +224,10 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
     g = h / 6.0
     a = u_d - Rs * i_d + p * w * psi_q           # stage 1: Eq. 5-6 in flux form, Eq. 8
     b = u_q - Rs * i_q - p * w * psi_d
-    c = (T_e - T_L - B * w) / J
+    # np.divide, not /: numba's / checks for a zero divisor and may raise, and a
+    # raise inside the loop keeps numba from dropping the reference counting
+    # (atomic) of inv and cell at each call (J > 0 is checked upstream)
+    c = np.divide(T_e - T_L - B * w, J)
     sum_a = a                                     # a1 + 2 a2 + 2 a3 + a4, and so on
     sum_b = b
     sum_c = c
@@ -260,7 +267,7 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
             w_e = p * w_s
             a = u_d - Rs * i_d + w_e * pq_s
             b = u_q - Rs * i_q - w_e * pd_s
-            c = (T_e - T_L - B * w_s) / J
+            c = np.divide(T_e - T_L - B * w_s, J)
             k = 2.0 if s < 2 else 1.0
             sum_a = sum_a + k * a
             sum_b = sum_b + k * b
@@ -282,7 +289,7 @@ def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B,
     w_e = p * w
     dpd = u_d - Rs * i_d + w_e * psi_q                 # Eq. 5, flux form
     dpq = u_q - Rs * i_q - w_e * psi_d                 # Eq. 6, flux form
-    dw = (T_e - T_L - B * w) / J                       # Eq. 8
+    dw = np.divide(T_e - T_L - B * w, J)               # Eq. 8 (np.divide: fe_rk4_step)
     i_alpha, i_beta = inverse_park_cs(i_d, i_q, c, s)
     i_a, i_b, i_c = inverse_clarke(i_alpha, i_beta)
     return (dpd, dpq, dw, i_a, i_b, i_c, 1.5 * Rs * (i_d * i_d + i_q * i_q), w * w)
