@@ -25,8 +25,9 @@ step's final read): four reads of the map per RK4 step.
 
 Speed.  Within a step the four stage points almost always lie in one
 interpolation cell (theta_e advances omega_e h = 0.36 deg per 20 us step at
-1500 r/min against a 2.5 deg slice step; psi moves less), and so do many
-steps in a row.  So the RK4 steps read the map through a cell cache
+1500 r/min against the 0.5 deg slice step of the band-limited inverse,
+:data:`spmsm.model.flux_map.THETA_FINE_MIN`; psi moves less), and so do
+the next step's.  So the RK4 steps read the map through a cell cache
 (:data:`CELL_SIZE` floats the run owns, :func:`new_cell`): the cell's
 origin and its trilinear interpolant as three polynomials in the fractions
 (:func:`_fill_cell`), refilled only when a point leaves the cell.  A read
@@ -142,7 +143,8 @@ def _fill_cell(cell, inv, x, y, u):
     ``x, y`` (psi_d, psi_q in steps from the first node) and ``u`` (theta_e
     in steps from the first slice, not wrapped), the cell :func:`lookup`
     takes at that point.  Called when a point leaves the cached cell (about
-    once in seven steps at 1500 r/min, when theta_e crosses a slice).
+    when theta_e crosses a slice: every 1.4 steps at 1500 r/min on 0.5 deg
+    slices).
 
     Per quantity m (0: i_d, 1: i_q, 2: T) with corners ``c[kk, dd, qq]``
     (slice k0 + kk, node jd + dd, jq + qq), the trilinear interpolant as a
