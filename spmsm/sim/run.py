@@ -323,21 +323,25 @@ def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.nda
     rotor position (:func:`spmsm.control.forced_ripple.forced_speed_ripple`
     with the row's gains and plant R_s, J, B), which the oscillation test's
     speed floor covers (:mod:`spmsm.sim.oscillation`).  Once per distinct
-    row."""
-    from dataclasses import replace
-
-    from spmsm.control.forced_ripple import forced_speed_ripple
+    row, and kept for the process (:func:`_forced_bound`: about 55 ms each)."""
     R = layout.R
     cols = [R.Rs, R.J, R.B, R.Kpi, R.Kii, R.Kpw, R.Kiw]
     keys = np.asarray(rows, dtype=np.float64)[:, cols]
     uniq, inverse_idx = np.unique(keys, axis=0, return_inverse=True)
-    out = np.empty(uniq.shape[0])
-    for j, (Rs, J, B, Kpi, Kii, Kpw, Kiw) in enumerate(uniq):
-        plant = replace(params, motor=replace(
-            params.motor, Rs=float(Rs), J=float(J), B=float(B)))
-        out[j] = forced_speed_ripple(plant, Gains(float(Kpi), float(Kii), float(Kpw),
-                                                  float(Kiw)), fmap).pp_rpm
+    out = np.array([_forced_bound(params, fmap, *map(float, key)) for key in uniq])
     return out[np.asarray(inverse_idx).ravel()]
+
+
+@functools.lru_cache(maxsize=4096)
+def _forced_bound(params: Parameters, fmap: FluxMap, Rs: float, J: float, B: float,
+                  Kpi: float, Kii: float, Kpw: float, Kiw: float) -> float:
+    """:func:`forced_floors` of one row: ``params`` and ``fmap`` (hashed by
+    identity) with the row's plant values and gains."""
+    from dataclasses import replace
+
+    from spmsm.control.forced_ripple import forced_speed_ripple
+    plant = replace(params, motor=replace(params.motor, Rs=Rs, J=J, B=B))
+    return forced_speed_ripple(plant, Gains(Kpi, Kii, Kpw, Kiw), fmap).pp_rpm
 
 
 _STATUS_NAMES = np.array(status.STATUSES, dtype=object)
