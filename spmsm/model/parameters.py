@@ -305,13 +305,13 @@ class Reading:
         at the voltage limit), ``feedforward`` (i_d* from the steady-state
         voltage ellipse of Eq. 5-6 with the controller's nominal constants
         at the measured speed, on the current circle) or ``voltage_loop``
-        (a PI on fw_margin u_max - |u*| that drives i_d* negative, never
+        (a PI on ``fw_margin u_max - |u*|`` that drives i_d* negative, never
         positive).  With either, i_q* is clipped to the current circle
         sqrt(iq_max^2 - i_d*^2).  Not one of the seven options a reading
         sets.
     fw_margin
         The fraction k of the voltage limit u_max = Vdc/sqrt(3) that field
-        weakening aims |u| at (0.95): both methods compute or regulate the
+        weakening aims ``|u|`` at (0.95): both methods compute or regulate the
         steady state to k u_max, leaving (1 - k) u_max = 16 V for the paper's
         motor to the current PIs, which need voltage beyond the steady state
         to move the current (a load step, the ramp) without hitting the
