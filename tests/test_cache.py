@@ -128,8 +128,76 @@ def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
     assert hash_of("spmsm.fe.study", copy) not in (edited, before)
     from spmsm.fe import study as fe_study
     from spmsm.studies import tables
-    assert cache._source_key(fe_study.run_fe).endswith(caching.closure_source_hash("spmsm.fe.study"))
+    assert cache._source_key(fe_study.run_fe).endswith(
+        caching.closure_source_hash("spmsm.fe.study", opaque=cache.FE_OPAQUE_MODULES))
     assert cache._source_key(tables.table5) == caching.package_source_hash()
+
+
+def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: Path) -> None:
+    """A new parameter (a field of model/parameters.py outside the motor) or
+    another value of the controller's reading leaves the FE studies' key;
+    another motor value or magnet temperature, or an edit of the FE code,
+    changes it."""
+    from spmsm.fe import maps
+    from spmsm.fe.parameters import FEParams
+
+    copy = tmp_path / "spmsm"
+    shutil.copytree(caching.PACKAGE_DIR, copy,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    hash_of = caching.closure_source_hash.__wrapped__
+    opaque = cache.FE_OPAQUE_MODULES
+    before = hash_of("spmsm.fe.maps", copy, opaque)
+    names = {p.relative_to(copy).as_posix()
+             for p in caching.import_closure("spmsm.fe.maps", copy, opaque)}
+    assert "model/parameters.py" not in names and "fe/maps.py" in names
+    assert "model/options.py" not in names         # reached only through parameters.py
+    pars = copy / "model" / "parameters.py"
+    text = pars.read_text(encoding="utf-8")
+    assert '    fw_margin: float = 0.95\n' in text
+    pars.write_text(text.replace('    fw_margin: float = 0.95\n',
+                                 '    fw_margin: float = 0.95\n    a_new_name: float = 1.0\n'),
+                    encoding="utf-8")
+    assert hash_of("spmsm.fe.maps", copy, opaque) == before
+    assert hash_of("spmsm.fe.maps", copy) != hash_of("spmsm.fe.maps", caching.PACKAGE_DIR)
+    mesh = copy / "fe" / "mesh.py"
+    mesh.write_text(mesh.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    assert hash_of("spmsm.fe.maps", copy, opaque) != before
+
+    fe = FEParams()
+    key = cache.call_key(maps.flux_maps, PAPER, fe)
+    assert cache.call_key(maps.flux_maps, PAPER.updated(
+        {"reading": "practice", "field_weakening": "feedforward", "n_ref": 900.0,
+         "T_winding_C": 80.0}), fe) == key
+    for change in ({"psi_f": 0.33}, {"iq_max": 15.0}, {"T_magnet_C": 60.0},
+                   {"alpha_Br": -0.001}):
+        assert cache.call_key(maps.flux_maps, PAPER.updated(change), fe) != key, change
+    assert cache.call_key(maps.flux_maps, PAPER, fe.updated(skew_deg=15.0)) != key
+
+
+def test_the_fe_code_reads_only_its_inputs_of_a_parameters() -> None:
+    """What the FE key's view holds (:func:`spmsm.fe.parameters.fe_motor_inputs`)
+    is all the FE code reads: every ``params.X`` in spmsm/fe is the motor
+    group or one of the plant values of the view."""
+    import ast
+
+    from spmsm.fe.parameters import FE_PLANT_INPUTS
+
+    allowed_plant = {*FE_PLANT_INPUTS, "Br_factor"}
+    seen = set()
+    for path in sorted((caching.PACKAGE_DIR / "fe").glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        parents = {c: n for n in ast.walk(tree) for c in ast.iter_child_nodes(n)}
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id == "params"):
+                where = f"{path.name}:{node.lineno}"
+                assert node.attr in ("motor", "plant"), f"{where}: params.{node.attr}"
+                if node.attr == "plant":
+                    up = parents[node]
+                    assert isinstance(up, ast.Attribute) and up.attr in allowed_plant, where
+                    seen.add(up.attr)
+                seen.add(node.attr)
+    assert {"motor", "plant"} <= seen
 
 
 def test_a_closure_keyed_study_reaches_no_study_by_name() -> None:

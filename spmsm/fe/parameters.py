@@ -437,6 +437,22 @@ def fe_from_flat(values: Mapping[str, Any]) -> FEParams:
     return FEParams(**dict(values))
 
 
+FE_PLANT_INPUTS = ("T_magnet_C", "alpha_Br")
+"""The names of the plant group the FE model reads (the magnets' temperature
+and reversible coefficient: the remanence it solves at)."""
+
+
+def fe_motor_inputs(params: Parameters) -> tuple:
+    """What the finite-element model reads of ``params``: its motor group
+    (a :class:`~spmsm.model.parameters.Motor`: ``p`` and ``psi_f`` for the
+    turns calibration, ``iq_max`` for the maps' grid, the rated point) and
+    the plant values of :data:`FE_PLANT_INPUTS`, with the remanence factor
+    they give.  The FE studies' cache key holds this instead of the whole
+    Parameters (:data:`spmsm.studies.cache.FE_OPAQUE_MODULES`)."""
+    return (params.motor, ("T_magnet_C", params.plant.T_magnet_C),
+            ("alpha_Br", params.plant.alpha_Br), ("Br_factor", params.plant.Br_factor))
+
+
 def inputs_from_values(values: Mapping[str, Any]) -> tuple[Parameters, FEParams]:
     """The motor's :class:`~spmsm.model.parameters.Parameters` and the FE
     model's :class:`FEParams` from one flat mapping that may hold names of

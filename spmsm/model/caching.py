@@ -135,15 +135,24 @@ def compiled_source_hash(package_dir: Path = PACKAGE_DIR) -> str:
     return source_hash(compiled_modules(package_dir), package_dir.parent)
 
 
-def import_closure(module: str, package_dir: Path = PACKAGE_DIR) -> list[Path]:
+def import_closure(module: str, package_dir: Path = PACKAGE_DIR,
+                   opaque: tuple[str, ...] = ()) -> list[Path]:
     """The files of ``module`` (a dotted name of the package) and of every
     module of the package it imports, to the end, plus the data files of
     their folders' ``data/`` subfolders (such as the steel's B-H table).
-    Sorted."""
+    Sorted.
+
+    ``opaque``: modules neither included nor followed -- modules whose
+    objects the caller's results see only as values that are in their key
+    anyway (the parameter dataclasses of :mod:`spmsm.model.parameters`,
+    whose field values key a study; a new parameter name elsewhere in that
+    file then does not change the hash of the finite-element code)."""
     known = _modules(package_dir)
     if module not in known:
         raise KeyError(f"no module {module} in {package_dir}")
-    seen: set[str] = set()
+    if module in opaque:
+        raise ValueError(f"{module} is its own closure: it cannot be opaque")
+    seen: set[str] = set(opaque)
     todo = [module]
     while todo:
         name = todo.pop()
@@ -151,6 +160,7 @@ def import_closure(module: str, package_dir: Path = PACKAGE_DIR) -> list[Path]:
             continue
         seen.add(name)
         todo.extend(_imports(known[name], known) - seen)
+    seen -= set(opaque)
     files = {known[n] for n in seen}
     for folder in {p.parent / "data" for p in files}:
         if folder.is_dir():
@@ -160,11 +170,13 @@ def import_closure(module: str, package_dir: Path = PACKAGE_DIR) -> list[Path]:
 
 
 @functools.lru_cache(maxsize=None)
-def closure_source_hash(module: str, package_dir: Path = PACKAGE_DIR) -> str:
-    """:func:`source_hash` of :func:`import_closure` of ``module``: the key of
-    a result that only that code can change (the finite-element studies,
-    whose cost makes recomputing them after an unrelated edit expensive)."""
-    return source_hash(import_closure(module, package_dir), package_dir.parent)
+def closure_source_hash(module: str, package_dir: Path = PACKAGE_DIR,
+                        opaque: tuple[str, ...] = ()) -> str:
+    """:func:`source_hash` of :func:`import_closure` of ``module`` (``opaque``
+    as that takes it): the key of a result that only that code can change
+    (the finite-element studies, whose cost makes recomputing them after an
+    unrelated edit expensive)."""
+    return source_hash(import_closure(module, package_dir, opaque), package_dir.parent)
 
 
 @functools.lru_cache(maxsize=None)

@@ -204,14 +204,45 @@ reach this module (which imports studies by name, so a closure through it
 would miss their code): ``tests/test_cache.py`` checks it."""
 
 
+FE_OPAQUE_MODULES = ("spmsm.model.parameters",)
+"""Modules left out of the finite-element studies' closure
+(:func:`spmsm.model.caching.import_closure`'s ``opaque``): the FE code sees
+a :class:`~spmsm.model.parameters.Parameters` only through the values of
+:func:`spmsm.fe.parameters.fe_motor_inputs` (the motor group, the magnets'
+temperature and coefficient), and their key holds those values instead of
+the whole Parameters (:func:`_fe_view`).  So a new parameter of the
+controller, the scenario or the reading (a field of that file) leaves the
+FE maps where they are, while a changed motor value, FE input or FE code
+misses them.  ``tests/test_cache.py`` checks that the FE code reads no
+other part of a Parameters."""
+
+
+def _fe_study(module: str) -> bool:
+    return module.startswith("spmsm.fe.") and module in CLOSURE_KEYED_MODULES
+
+
 def _source_key(func: Callable) -> str:
     module = getattr(func, "__module__", "")
+    if _fe_study(module):
+        return f"{module}:{closure_source_hash(module, opaque=FE_OPAQUE_MODULES)}"
     if module in CLOSURE_KEYED_MODULES:
         return f"{module}:{closure_source_hash(module)}"
     return package_source_hash()
 
 
+def _fe_view(value: Any) -> Any:
+    """A Parameters argument of an FE study as what the FE reads of it
+    (:data:`FE_OPAQUE_MODULES`); any other argument as it is."""
+    from spmsm.model.parameters import Parameters
+    if isinstance(value, Parameters):
+        from spmsm.fe.parameters import fe_motor_inputs
+        return ("fe_motor_inputs", fe_motor_inputs(value))
+    return value
+
+
 def _key(func: Callable, keyed: dict) -> tuple:
+    if _fe_study(getattr(func, "__module__", "")):
+        keyed = {k: _fe_view(v) for k, v in keyed.items()}
     return (_name(func), _source_key(func), environment(),
             tuple((k, canonical(v)) for k, v in sorted(keyed.items())))
 
