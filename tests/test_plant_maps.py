@@ -1,10 +1,12 @@
 """``plant=fe`` with ``fe_maps`` left unset: the maps come from the FE
 parameters and the results cache, from the command line, ``import spmsm``
 and the book's parameter reading; a motor the FE model cannot build is a
-one-line exit 2 with nothing written.
+one-line exit 2 with nothing written; ``tuning_inductance=fe`` resolved into
+the map's incremental inductances wherever the maps are.
 
-Cost: about 3 s with the session's reduced map in the cache (the fixture
-``fe_maps_reduced``, about 5 s the first time), two single runs."""
+Cost: about 6 s with the session's reduced map in the cache (the fixture
+``fe_maps_reduced``, about 5 s the first time), a few single runs and three
+command-line calls."""
 
 from __future__ import annotations
 
@@ -98,3 +100,79 @@ def test_the_book_injects_the_fe_models_maps_once(fe_maps_reduced, tmp_path):
     expected = plant_maps.with_fe_maps(PAPER.updated({"plant": "fe"}), FEParams(**REDUCED_MAP))
     assert injected["fe_maps"] == expected.plant.fe_maps
     assert injected["plant"] == "fe" and injected["map_n_theta"] == REDUCED_MAP["map_n_theta"]
+
+
+def test_fe_tuning_of_a_linear_map_is_its_inductance():
+    """The incremental inductance of the constant-parameter map (psi_d =
+    Ld i_d + psi_f, psi_q = Lq i_q) is Ld, Lq at any point: tuned from it,
+    the controller is Table 1's (to rounding)."""
+    from spmsm.model.flux_map import flux_map_from_constants
+    params = PAPER.updated({"Ld": 7.0e-3, "Lq": 9.0e-3})
+    fmap = flux_map_from_constants(params)
+    Ld, Lq = plant_maps.fe_tuning_inductances(params, fmap)
+    assert Ld == pytest.approx(7.0e-3, rel=1e-12) and Lq == pytest.approx(9.0e-3, rel=1e-12)
+    tuned = plant_maps.with_fe_tuning(
+        PAPER.updated({"plant": "fe", "tuning_inductance": "fe"}), fmap)
+    assert tuned.plant.tuning_inductance == "control"
+    assert (tuned.motor.Ld, tuned.motor.Lq) == pytest.approx((7.0e-3, 9.0e-3), rel=1e-12)
+    assert plant_maps.with_fe_tuning(PAPER, fmap) is PAPER
+
+
+def test_tuning_inductance_fe_tunes_from_the_maps(fe_maps_reduced):
+    """``tuning_inductance=fe`` through the public simulate: the matched
+    gains of Eq. 13 from the map's incremental Lq at the rated point (not
+    Table 1's 8.2 mH), the run the one with those inductances set by hand;
+    on the dq plant, and unresolved below the studies layer, one-line errors."""
+    from spmsm.model.flux_map import inductances
+    from spmsm.model.rated import rated_iq
+    from spmsm.sim.run import simulate as sim_simulate
+
+    fe = FEParams(**REDUCED_MAP)
+    params = PAPER.updated({"plant": "fe", "tuning_inductance": "fe"})
+    resolved = plant_maps.with_fe_maps(params, fe)
+    fmap = plant_maps.fe_flux_map(params, fe)
+    L = inductances(fmap, 0.0, rated_iq(PAPER.motor))
+    assert resolved.motor.Lq == pytest.approx(L["Lq_inc"], rel=1e-9)   # folder CSV: 10 digits
+    assert abs(resolved.motor.Lq / PAPER.motor.Lq - 1) > 0.05          # the FE is not Table 1
+    g = spmsm.schemes(resolved)["matched"]
+    assert g.Kpi == pytest.approx(spmsm.schemes(PAPER)["matched"].Kpi
+                                  * resolved.motor.Lq / PAPER.motor.Lq, rel=1e-12)
+    run = spmsm.simulate(params, fe=fe)
+    by_hand = spmsm.simulate(PAPER.updated({"plant": "fe", "Ld": L["Ld_inc"], "Lq": L["Lq_inc"]}),
+                             fe=fe)
+    assert run.metrics["load_drop_rpm"] == pytest.approx(by_hand.metrics["load_drop_rpm"],
+                                                         rel=1e-9)
+    with pytest.raises(ParameterError, match="only with plant=fe"):
+        PAPER.updated({"tuning_inductance": "fe"})
+    with pytest.raises(ParameterError, match="tuning_inductance=fe is resolved"):
+        sim_simulate(params.updated({"fe_maps": resolved.plant.fe_maps}))
+    with pytest.raises(ParameterError, match="tuning_inductance=fe is resolved"):
+        spmsm.schemes(params)
+
+
+def test_cli_tuning_inductance_fe_with_a_maps_folder(fe_maps_reduced, cli, tmp_path):
+    folder = plant_maps.with_fe_maps(PAPER.updated({"plant": "fe"}),
+                                     FEParams(**REDUCED_MAP)).plant.fe_maps
+    out = tmp_path / "run.csv"
+    r = cli("simulate", "--scheme", "matched", "--set", "plant=fe", "--set",
+            f"fe_maps={folder}", "--set", "tuning_inductance=fe", "--out", out)
+    assert r.returncode == 0, r.stderr
+    bad = cli("simulate", "--scheme", "matched", "--set", "tuning_inductance=fe", "--out",
+              tmp_path / "x.csv")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "tuning_inductance" in bad.stderr and not (tmp_path / "x.csv").exists()
+
+
+def test_the_book_injects_the_fe_tuning(fe_maps_reduced, tmp_path):
+    """``make book PARAMS=...`` with ``tuning_inductance: fe``: the chapters
+    receive the resolved inductances (and ``control``), never an unresolved
+    ``fe`` they could not simulate."""
+    from spmsm.report.book import read_parameters
+    lines = ["plant: fe", "tuning_inductance: fe"] + [f"{k}: {v}" for k, v in REDUCED_MAP.items()]
+    (tmp_path / "motor.yaml").write_text("\n".join(lines) + "\n")
+    injected = read_parameters(tmp_path / "motor.yaml")
+    expected = plant_maps.with_fe_maps(PAPER.updated({"plant": "fe", "tuning_inductance": "fe"}),
+                                       FEParams(**REDUCED_MAP))
+    assert injected["tuning_inductance"] == "control"
+    assert (injected["Ld"], injected["Lq"]) == (expected.motor.Ld, expected.motor.Lq)
+    assert injected["Lq"] != PAPER.motor.Lq

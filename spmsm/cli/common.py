@@ -72,14 +72,14 @@ def params_from_args(args) -> Parameters:
     from spmsm.fe.parameters import FE_NAMES
     fe_names = [k for k in values if k in FE_NAMES]
     params = load_parameters({k: v for k, v in values.items() if k not in FE_NAMES})
+    from spmsm.studies.plant_maps import with_fe_maps
     if not (params.plant.fe and params.plant.fe_maps is None):
         if fe_names:
             raise ParameterError(f"parameter '{fe_names[0]}' is a finite-element name: it is "
                                  f"read only with plant=fe and fe_maps unset (or by the fe "
                                  f"and fe-maps commands)")
-        return params
+        return with_fe_maps(params)              # tuning_inductance=fe from the folder's map
     from spmsm.fe.parameters import inputs_from_values
-    from spmsm.studies.plant_maps import with_fe_maps
     params, fe = inputs_from_values(values)
     return with_fe_maps(params, fe, note=lambda line: print(line, file=sys.stderr))
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from spmsm.model.parameters import PAPER, Parameters
+from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.model.rated import torque_constant
 from spmsm.paper.inputs import MANUAL_GAINS
 
@@ -67,12 +67,24 @@ class Gains:
         return {"Kpi": self.Kpi, "Kii": self.Kii, "Kpw": self.Kpw, "Kiw": self.Kiw}
 
 
+def check_tuning_resolved(params: Parameters) -> None:
+    """A one-line ParameterError for ``tuning_inductance=fe`` not yet
+    resolved into Ld, Lq (:func:`spmsm.studies.plant_maps.with_fe_maps`
+    does it where the flux map is known): tuning with Table 1's inductance
+    instead would be silent."""
+    if params.plant.tuning_inductance == "fe":
+        raise ParameterError("tuning_inductance=fe is resolved where the flux map is known "
+                             "(spmsm.simulate, the command line, the book: "
+                             "spmsm.studies.plant_maps.with_fe_maps); here set Ld and Lq")
+
+
 def current_loop_gains(params: Parameters, factor: float = CURRENT_FACTOR) -> tuple[float, float]:
     """Eq. 13: Kpi = factor L_s / Tsi, Kii = Kpi R_s / L_s.
 
     L_s is the q-axis inductance (the axis that carries the torque current;
     equal to L_d for the paper's SPMSM).
     """
+    check_tuning_resolved(params)
     L_s = params.motor.Lq
     Kpi = factor * L_s / params.timing.Tsi                 # Eq. 13
     Kii = Kpi * params.motor.Rs / L_s                       # Eq. 13

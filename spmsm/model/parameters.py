@@ -443,6 +443,8 @@ class Inverter:
 
 
 PLANT_MODELS = words(PlantModel)
+TUNING_INDUCTANCES = ("control", "fe")
+"""The values of ``tuning_inductance`` (:class:`Plant`)."""
 
 
 @dataclass(frozen=True)
@@ -483,6 +485,19 @@ class Plant:
         -0.0004, sintered SmCo5 (the FE model's XG196/96 grade;
         :mod:`spmsm.model.temperature` gives the source).  Sintered NdFeB:
         about -0.001.
+    tuning_inductance
+        The inductance the controller is tuned with (Eq. 13's L_s, the
+        decoupling's Ld and Lq): ``control`` (the default) the motor's Ld and
+        Lq above (Table 1's 8.2 mH); ``fe``, with ``plant=fe`` only, the
+        flux map's position-mean *incremental* inductances at the rated
+        point (i_d = 0, i_q of Eq. 1 and 11), the slope the current loop
+        acts on.  Resolved above the simulation layer, where the map is
+        known (:func:`spmsm.studies.plant_maps.with_fe_maps`, which the
+        command line, the public :func:`spmsm.simulate` and the book call):
+        the result has Ld and Lq set to the FE's values and
+        ``tuning_inductance`` ``control``, so it states the inductances the
+        run used; the simulation and tuning layers refuse an unresolved
+        ``fe`` (a one-line error) rather than tune with Table 1 silently.
 
     The controller always keeps the motor's 20 deg C values (Table 1):
     the drive is tuned from the data sheet, the motor heats up.
@@ -493,9 +508,14 @@ class Plant:
     T_winding_C: float = T_REF_C
     T_magnet_C: float = T_REF_C
     alpha_Br: float = ALPHA_BR_SMCO5
+    tuning_inductance: str = "control"
 
     def __post_init__(self) -> None:
         _coerce_fields(self)
+        if self.tuning_inductance == "fe" and self.plant != "fe":
+            raise ParameterError("parameter 'tuning_inductance' may be fe only with plant=fe "
+                                 "(the FE's inductance is that of the flux-map plant; on the dq "
+                                 "plant set Ld and Lq themselves)")
         for name in ("T_winding_C", "T_magnet_C"):
             _in_range(name, getattr(self, name), T_RANGE_C, "deg C",
                       "where the linear temperature laws are used")
@@ -727,6 +747,7 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "T_winding_C": ("deg C", "winding temperature of the plant (Rs at 20 deg C)"),
     "T_magnet_C": ("deg C", "magnet temperature of the plant (psi_f at 20 deg C)"),
     "alpha_Br": ("1/K", "magnets' reversible Br coefficient (SmCo5: -0.0004)"),
+    "tuning_inductance": ("", "tune with: control (Ld, Lq above) or fe (plant=fe only)"),
 }
 """Unit and one-line meaning of every parameter name (for the notebooks'
 parameter cells and the book's parameter tables)."""
@@ -745,6 +766,7 @@ _CHOICES: dict[str, tuple] = {
     "reading": READINGS,
     "dead_time_comp": DEAD_TIME_COMPENSATIONS,
     "plant": PLANT_MODELS,
+    "tuning_inductance": TUNING_INDUCTANCES,
     "current_delay": (0, 1),
 }
 _POSITIVE = frozenset({"P_N", "n_N", "f_N", "p", "Rs", "Ld", "Lq", "psi_f", "J", "Vdc",

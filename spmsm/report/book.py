@@ -102,12 +102,17 @@ def read_parameters(path: str | Path) -> dict[str, Any]:
             params, fe = inputs_from_values(values)
         else:
             params, fe = from_flat(motor_values), FEParams()
-        if params.plant.fe and params.plant.fe_maps is None:
+        if params.plant.fe:
             # every chapter runs on the FE model's maps: solved (or loaded) once
-            # here, not by each notebook side by side
+            # here, not by each notebook side by side; and tuned with the map's
+            # inductance if the file asks for it
             from spmsm.studies.plant_maps import with_fe_maps
+            given = params.plant.fe_maps
             params = with_fe_maps(params, fe, note=lambda line: print(line, file=sys.stderr))
-            values = {**values, "fe_maps": params.plant.fe_maps}
+            if given is None:
+                values = {**values, "fe_maps": params.plant.fe_maps}
+            if values.get("tuning_inductance") == "fe":
+                values = {**values, "Ld": None, "Lq": None, "tuning_inductance": None}
     except ParameterError as exc:
         raise BookError(str(exc), 2) from None
     checked = {**params.flat(), **asdict(fe)}

@@ -34,7 +34,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from spmsm.control.tuning import Gains
+from spmsm.control.tuning import Gains, check_tuning_resolved
 from spmsm.model import options
 from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature
 from spmsm.model.frames import inverse_park_cs
@@ -198,6 +198,7 @@ def scenario_row(params: Parameters, gains: Gains,
     psi_f times the magnets' remanence factor: :mod:`spmsm.model.temperature`),
     the controller's nominal ones, the gains, the limits."""
     m = params.motor
+    check_tuning_resolved(params)                   # the decoupling's Ld, Lq
     f = check_perturbation(perturb)
     if params.plant.fe and any(n in f for n in FE_FIXED):
         raise ParameterError(f"plant=fe: the flux map replaces {', '.join(FE_FIXED)}; "

@@ -14,7 +14,8 @@ user's parameter file (:func:`spmsm.report.book.read_parameters`).
   (``flux_map.csv``, ``fe_maps.json``) under the cache folder, named by its
   content;
 * :func:`with_fe_maps` -- ``params`` with ``fe_maps`` set to that folder when
-  ``plant=fe`` leaves it unset.
+  ``plant=fe`` leaves it unset, and with ``tuning_inductance=fe`` resolved
+  (:func:`with_fe_tuning`: the controller's Ld, Lq from the map).
 
 The map depends only on the motor's values (``p`` and ``psi_f`` for the
 turns calibration, ``iq_max`` for the grid), the magnets' temperature and
@@ -35,8 +36,9 @@ from spmsm.control.tuning import Gains
 from spmsm.fe.maps import FluxMapData, write_maps
 from spmsm.fe.parameters import FEParams
 from spmsm.model.caching import cache_root
-from spmsm.model.flux_map import FluxMap, flux_map_from_table
+from spmsm.model.flux_map import FluxMap, flux_map_from_table, inductances
 from spmsm.model.parameters import PAPER, Motor, Parameters, from_flat
+from spmsm.model.rated import rated_iq
 from spmsm.sim import batch as sim_batch
 from spmsm.sim import run as sim_run
 from spmsm.studies import cache
@@ -91,14 +93,37 @@ def maps_folder(params: Parameters, fe: FEParams | None = None,
     return folder
 
 
+def fe_tuning_inductances(params: Parameters, flux_map: FluxMap) -> tuple[float, float]:
+    """``(Ld, Lq)`` H that ``tuning_inductance=fe`` tunes with: the map's
+    position-mean incremental inductances at the rated point, i_d = 0 and
+    i_q = T_N / K_t (Eq. 1, 11; :func:`spmsm.model.flux_map.inductances`)."""
+    L = inductances(flux_map, 0.0, rated_iq(params.motor))
+    return L["Ld_inc"], L["Lq_inc"]
+
+
+def with_fe_tuning(params: Parameters, flux_map: FluxMap | None = None) -> Parameters:
+    """``params`` as given, unless ``tuning_inductance=fe``: then with Ld and
+    Lq the :func:`fe_tuning_inductances` of ``flux_map`` (else of the
+    ``fe_maps`` folder) and ``tuning_inductance`` ``control``, so that the
+    parameters state the inductances the controller uses."""
+    if params.plant.tuning_inductance != "fe":
+        return params
+    Ld, Lq = fe_tuning_inductances(params, sim_run.resolve_flux_map(params, flux_map))
+    return params.updated({"Ld": Ld, "Lq": Lq, "tuning_inductance": "control"})
+
+
 def with_fe_maps(params: Parameters, fe: FEParams | None = None,
                  note: Callable[[str], None] | None = None) -> Parameters:
-    """``params`` as given, unless ``plant=fe`` leaves ``fe_maps`` unset: then
-    with ``fe_maps`` the folder of the FE model's maps (:func:`maps_folder`;
-    ``note`` as :func:`fe_map_data` takes it)."""
-    if not params.plant.fe or params.plant.fe_maps is not None:
+    """``params`` as given, unless ``plant=fe``: then with ``fe_maps`` the
+    folder of the FE model's maps (:func:`maps_folder`; ``note`` as
+    :func:`fe_map_data` takes it) where it is unset, and the controller's
+    inductances from the map where ``tuning_inductance=fe``
+    (:func:`with_fe_tuning`)."""
+    if not params.plant.fe:
         return params
-    return params.updated({"fe_maps": str(maps_folder(params, fe, note))})
+    if params.plant.fe_maps is None:
+        params = params.updated({"fe_maps": str(maps_folder(params, fe, note))})
+    return with_fe_tuning(params)
 
 
 def simulate(params: Parameters = PAPER, gains: Gains | None = None,
@@ -109,6 +134,7 @@ def simulate(params: Parameters = PAPER, gains: Gains | None = None,
     ``fe_maps`` nor ``flux_map``."""
     if flux_map is None and params.plant.fe and params.plant.fe_maps is None:
         flux_map = fe_flux_map(params, fe)
+    params = with_fe_tuning(params, flux_map)
     return sim_run.simulate(params, gains, perturb, flux_map)
 
 
@@ -120,6 +146,7 @@ def simulate_batch(params: Parameters, gains: Sequence[Gains],
     :func:`simulate` takes them."""
     if flux_map is None and params.plant.fe and params.plant.fe_maps is None:
         flux_map = fe_flux_map(params, fe)
+    params = with_fe_tuning(params, flux_map)
     return sim_batch.simulate_batch(params, gains, perturbs, flux_map, **scale)
 
 
@@ -128,4 +155,5 @@ simulate_batch.__doc__ = (simulate_batch.__doc__ or "") + "\n\n" + (
     sim_batch.simulate_batch.__doc__ or "")
 
 __all__ = ["map_inputs", "fe_map_data", "fe_flux_map", "maps_folder", "with_fe_maps",
+           "fe_tuning_inductances", "with_fe_tuning",
            "simulate", "simulate_batch"]
