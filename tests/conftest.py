@@ -77,3 +77,15 @@ def fe_maps_reduced():
     from spmsm.model.parameters import PAPER
     from spmsm.studies import cache
     return cache.flux_maps(PAPER, FEParams(**REDUCED_MAP), workers=1)
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """Start the kernel-cache test's cold compile of an edited copy of the
+    package (about 45 s of one core) as soon as the tests are known, in a
+    background process, so that it runs beside the other tests
+    (``tests/test_kernel_cache.py``)."""
+    if any(item.nodeid.endswith("test_an_edit_of_the_plant_recompiles_the_kernel")
+           for item in items):
+        from test_kernel_cache import start_edited_probe
+        start_edited_probe()
+

@@ -6,8 +6,10 @@ package is run in a fresh process three times: unchanged (it must load the
 machine code the checkout compiled: same content, same key), with one
 constant of ``model/plant.py`` edited and ``sim/kernel.py`` untouched (it
 must compile anew and give another result), and restored (the first result
-again, from the cache).  Cost: one cold compile of the kernel, about 35 s
-of one core.
+again, from the cache).  Cost: one cold compile of the kernel, about 45 s
+of one core; it runs in a background process started when the tests are
+collected (``tests/conftest.py``), beside the other tests on the second
+core, so the test itself mostly waits for a finished result.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -43,21 +46,54 @@ TORQUE = "return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)"
 """The line of Eq. 7 in model/plant.py that the test edits."""
 
 
-def _probe(root: Path) -> dict:
+def _env(root: Path) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(root)
-    out = subprocess.run([sys.executable, "-c", PROBE], cwd=root, env=env, text=True,
+    return env
+
+
+def _result(returncode: int, stdout: str, stderr: str) -> dict:
+    assert returncode == 0, stderr
+    return json.loads(stdout.strip().splitlines()[-1])
+
+
+def _probe(root: Path) -> dict:
+    out = subprocess.run([sys.executable, "-c", PROBE], cwd=root, env=_env(root), text=True,
                          capture_output=True, timeout=600)
-    assert out.returncode == 0, out.stderr
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return _result(out.returncode, out.stdout, out.stderr)
+
+
+def _copy_package(root: Path) -> Path:
+    shutil.copytree(ROOT / "spmsm", root / "spmsm",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    return root
+
+
+EDITED: dict = {}
+"""The copy with Eq. 7 edited (``root``, the original ``text`` of its
+plant.py) and its probe's process (``proc``), started by
+:func:`start_edited_probe`."""
+
+
+def start_edited_probe() -> None:
+    """Copy the package, edit the torque constant of Eq. 7 in its
+    model/plant.py (5/6 of it) and start the probe on it in a background
+    process: its cold compile runs while other tests do."""
+    if EDITED:
+        return
+    root = _copy_package(Path(tempfile.mkdtemp(prefix="spmsm-edited-")))
+    plant = root / "spmsm" / "model" / "plant.py"
+    text = plant.read_text(encoding="utf-8")
+    assert text.count(TORQUE) == 1
+    plant.write_text(text.replace(TORQUE, TORQUE.replace("1.5 *", "1.25 *")), encoding="utf-8")
+    EDITED.update(root=root, text=text, proc=subprocess.Popen(
+        [sys.executable, "-c", PROBE], cwd=root, env=_env(root), text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE))
 
 
 @pytest.fixture(scope="module")
 def package_copy(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("copy")
-    shutil.copytree(ROOT / "spmsm", root / "spmsm",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
-    return root
+    return _copy_package(tmp_path_factory.mktemp("copy"))
 
 
 def test_an_edit_of_the_plant_recompiles_the_kernel(package_copy: Path) -> None:
@@ -69,24 +105,24 @@ def test_an_edit_of_the_plant_recompiles_the_kernel(package_copy: Path) -> None:
     assert same["load_drop_rpm"] == here
     assert same["hits"] >= 1 and same["misses"] == 0        # the checkout's machine code
 
-    plant = package_copy / "spmsm" / "model" / "plant.py"
-    text = plant.read_text(encoding="utf-8")
-    assert text.count(TORQUE) == 1
-    plant.write_text(text.replace(TORQUE, TORQUE.replace("1.5 *", "1.25 *")), encoding="utf-8")
-    kernel = (package_copy / "spmsm" / "sim" / "kernel.py").read_bytes()
+    start_edited_probe()                                   # started at collection already
+    root = EDITED["root"]
     try:
-        edited = _probe(package_copy)
-    finally:
-        plant.write_text(text, encoding="utf-8")
-    assert kernel == (ROOT / "spmsm" / "sim" / "kernel.py").read_bytes()   # not touched
-    assert edited["misses"] >= 1 and edited["hits"] == 0     # compiled anew
-    assert edited["cache_dir"] != same["cache_dir"]
-    # 5/6 of the torque per ampere: the load drop grows (by about 20 %)
-    assert edited["load_drop_rpm"] > 1.1 * here
+        out, err = EDITED["proc"].communicate(timeout=900)
+        edited = _result(EDITED["proc"].returncode, out, err)
+        kernel = (root / "spmsm" / "sim" / "kernel.py").read_bytes()
+        assert kernel == (ROOT / "spmsm" / "sim" / "kernel.py").read_bytes()   # not touched
+        assert edited["misses"] >= 1 and edited["hits"] == 0     # compiled anew
+        assert edited["cache_dir"] != same["cache_dir"]
+        # 5/6 of the torque per ampere: the load drop grows (by about 20 %)
+        assert edited["load_drop_rpm"] > 1.1 * here
 
-    restored = _probe(package_copy)
-    assert restored["load_drop_rpm"] == here and restored["misses"] == 0
-    shutil.rmtree(edited["cache_dir"], ignore_errors=True)  # the edited kernel is nobody's
+        (root / "spmsm" / "model" / "plant.py").write_text(EDITED["text"], encoding="utf-8")
+        restored = _probe(root)
+        assert restored["load_drop_rpm"] == here and restored["misses"] == 0
+        shutil.rmtree(edited["cache_dir"], ignore_errors=True)  # the edited kernel is nobody's
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
 
 
 def test_the_key_covers_every_module_compiled_code_reaches() -> None:
