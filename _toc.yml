@@ -16,6 +16,7 @@ chapters:
   - file: book/07d_fe_inductance
   - file: book/08_inverter
   - file: book/08b_fe_in_loop
+  - file: book/08c_envelope
   - file: book/09_gains_to_ship
   - file: book/audit
   - file: book/api

@@ -69,7 +69,7 @@ PARAMETERS_TAG = "parameters"
 """Tag of the cell papermill injects the parameters after."""
 
 
-FE_NOTEBOOKS = ("fe_check", "08b_fe_in_loop")
+FE_NOTEBOOKS = ("fe_check", "08b_fe_in_loop", "08c_envelope")
 """Chapters whose parameters cell also holds the finite-element model's names
 (:data:`spmsm.fe.parameters.NOTEBOOK_NAMES`)."""
 

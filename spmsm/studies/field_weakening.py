@@ -332,3 +332,49 @@ def id0_limit_torque(params: Parameters, speeds_rpm: Sequence[float]) -> np.ndar
 __all__ += ["CHECK_SPEEDS_OVER_BASE", "CHECK_METHODS", "HOLD_BAND", "envelope_load",
             "holds_load", "hold_run", "held_load", "envelope_check", "closed_loop_runs",
             "id0_limit_torque"]
+
+
+MISMATCHES: tuple[dict[str, float], ...] = ({"psi_f": 1.05}, {"psi_f": 0.95},
+                                            {"Ld": 0.9, "Lq": 0.9})
+"""Plant perturbations of :func:`model_dependence`: the magnets 5 % stronger
+and weaker than the controller's psi_f, the inductance 10 % lower."""
+
+
+def model_dependence(params: Parameters = PAPER, speed_over_base: float = 1.5,
+                     perturbs: Sequence[dict[str, float]] = MISMATCHES,
+                     methods: Sequence[str] = CHECK_METHODS) -> pd.DataFrame:
+    """Each method at ``speed_over_base`` x base speed under the
+    :func:`allowed_load` with the plant perturbed (the controller keeps the
+    nominal constants: the feedforward's i_d* is computed from them, the
+    voltage loop measures |u*|), matched scheme.  Columns: ``perturb``
+    (``psi_f x1.05`` ...; ``nominal`` first), ``method``, ``status``,
+    ``load_drop_rpm``, ``recovery_time_s``, ``v_limit_time_s`` (s the
+    voltage limit acted), and over the last :data:`STEADY_WINDOW_S` of the
+    load window the mean ``id_A`` and the largest |u| over u_max
+    ``u_over_umax_load``."""
+    n = speed_over_base * base_speed_rpm(params)
+    T = allowed_load(params, n)
+    u_lim = steady_motor(params).u_max_V
+    t1 = params.scenario.t_load_off
+    rows = []
+    for pert in ({}, *perturbs):
+        name = ", ".join(f"{k} x{v:g}" for k, v in pert.items()) or "nominal"
+        if set(pert) == {"Ld", "Lq"} and pert["Ld"] == pert["Lq"]:
+            name = f"Ld, Lq x{pert['Ld']:g}"
+        for method in methods:
+            p = params.updated({"field_weakening": method, "n_ref": n, "T_load": T})
+            run = simulate(p, perturb=pert or None)
+            m = run.metrics
+            row = {"perturb": name, "method": method, "status": m["status"],
+                   "load_drop_rpm": m["load_drop_rpm"], "recovery_time_s": m["recovery_time_s"],
+                   "v_limit_time_s": m["v_limit_time_s"]}
+            if len(run.trace) and run.trace["t_s"].iloc[-1] >= t1:
+                st = _steady(run.trace, t1 - STEADY_WINDOW_S, t1)
+                row.update(id_A=st["id_A"], u_over_umax_load=st["u_V"] / u_lim)
+            else:                       # an unstable run stops where it diverged
+                row.update(id_A=math.nan, u_over_umax_load=math.nan)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+__all__ += ["MISMATCHES", "model_dependence"]
