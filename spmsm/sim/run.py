@@ -259,18 +259,30 @@ def field_weakening_limits(params: Parameters, flux_map: FluxMap | None = None
                            ) -> FieldWeakeningLimits:
     """The :class:`FieldWeakeningLimits` of ``params``' plant: the envelope
     of the dq constants, or of ``flux_map`` with ``plant=fe`` (the plant's
-    physics, not the controller's nominal model).  Cached per parameters
-    and map."""
+    physics, not the controller's nominal model).  Each of the two load
+    limits is kept for the process per what the envelope reads
+    (:func:`_load_limit`), so runs at other speeds, gains, readings or
+    loads share them (the unloaded one is the same for every load)."""
+    return FieldWeakeningLimits(_load_limit(params, 0.0, flux_map),
+                                _load_limit(params, params.scenario.T_load, flux_map),
+                                float(params.scenario.n_ref))
+
+
+def _load_limit(params: Parameters, T_load_Nm: float, flux_map: FluxMap | None):
+    """:func:`spmsm.model.envelope.load_limit` of ``params`` under
+    ``T_load_Nm``, kept per what the envelope reads of ``params`` (the motor
+    values, the plant's temperature factors, the plant and its maps folder)
+    and per map (by identity; the map is held with the result, so its
+    identity cannot be reused while the entry lives)."""
     from spmsm.model.envelope import load_limit
-    key = (params, None if flux_map is None else id(flux_map))
+    pl = params.plant
+    key = (params.motor, pl.Rs_factor, pl.Br_factor, pl.plant, pl.fe_maps, float(T_load_Nm),
+           None if flux_map is None else id(flux_map))
     if key not in _FW_LIMITS:
-        if len(_FW_LIMITS) > 64:
+        if len(_FW_LIMITS) > 256:
             _FW_LIMITS.clear()
-        _FW_LIMITS[key] = FieldWeakeningLimits(load_limit(params, 0.0, flux_map),
-                                               load_limit(params, params.scenario.T_load,
-                                                          flux_map),
-                                               float(params.scenario.n_ref))
-    return _FW_LIMITS[key]
+        _FW_LIMITS[key] = (flux_map, load_limit(params, T_load_Nm, flux_map))
+    return _FW_LIMITS[key][1]
 
 
 def _fw_config(params: Parameters, limits: FieldWeakeningLimits | None) -> dict[str, float]:

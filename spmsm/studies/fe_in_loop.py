@@ -92,6 +92,11 @@ def _on_plant(params: Parameters, fmap: FluxMap | None) -> Parameters:
     return params.updated({"plant": "dq" if fmap is None else "fe"})
 
 
+TIMING_REPEATS = 5
+"""Timed batches per plant in :func:`table5_on_plants`; the best is kept (the
+others are what a shared machine added)."""
+
+
 def table5_on_plants(params: Parameters, fe: FEParams | None = None,
                      skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
                      names: Sequence[str] = SCHEMES,
@@ -100,21 +105,35 @@ def table5_on_plants(params: Parameters, fe: FEParams | None = None,
     scheme of ``names`` on each plant of :func:`plant_maps` (``flat``: its
     unskewed map instead of ``fe``'s), plus
     ``<metric>_vs_dq_pct``, the deviation from the dq plant (%), and
-    ``wall_s_per_run``, the measured wall time per run of that plant (s,
-    this machine).  Index (``plant``, ``scheme``); the gains are the
-    schemes' for ``params`` on every plant."""
+    the measured wall times per run of that plant (s, this machine):
+    ``wall_s_per_run`` for a scenario met before (the best of
+    :data:`TIMING_REPEATS` batches, after one that warms the caches: the
+    kernel, the map's inverse, the forced-ripple bound), and
+    ``wall_s_new_scenario`` for one met for the first time (a batch of the
+    same gains scaled by 1 + 1e-6, whose results are not used: on the FE
+    plant it also pays the Python bound of the forced ripple,
+    :mod:`spmsm.control.forced_ripple`, once per scenario).  Index
+    (``plant``, ``scheme``); the gains are the schemes' for ``params`` on
+    every plant."""
     maps = plant_maps(params, fe, skew_deg, flat)
     gains = [scheme(n, params) for n in names]
+    fresh = [g.scaled(1.0 + 1e-6, 1.0 + 1e-6) for g in gains]
     parts = {}
     for plant, fmap in maps.items():
         p = _on_plant(params, fmap)
-        simulate_batch(p, gains[:1], flux_map=fmap)            # compile / warm the caches
+        df = simulate_batch(p, gains, flux_map=fmap)            # compile / warm the caches
         t0 = time.perf_counter()
-        df = simulate_batch(p, gains, flux_map=fmap)
-        wall = (time.perf_counter() - t0) / len(gains)
+        simulate_batch(p, fresh, flux_map=fmap)
+        new = (time.perf_counter() - t0) / len(gains)
+        walls = []
+        for _ in range(TIMING_REPEATS):
+            t0 = time.perf_counter()
+            simulate_batch(p, gains, flux_map=fmap)
+            walls.append((time.perf_counter() - t0) / len(gains))
         df.index = pd.Index(list(names), name="scheme")
         df = df[["status", *TABLE5_METRICS]].copy()
-        df["wall_s_per_run"] = wall
+        df["wall_s_per_run"] = min(walls)
+        df["wall_s_new_scenario"] = new
         parts[plant] = df
     out = pd.concat(parts, names=["plant"])
     dq = out.xs("dq", level="plant")
