@@ -16,12 +16,14 @@ the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
   constraints, and falls at least as short as the envelope says; short of
   a point within the envelope (but beyond it at fw_margin u_max) it is
   ``not_settled``.
-* ``plant=fe`` with the dq model as a map: the feedforward (from the
-  controller's nominal constants) gives the dq steady state.
+* ``plant=fe``: the feedforward reads a table of the map's steady state;
+  with the dq model as a map it gives the dq steady state (the table equals
+  the closed form at its nodes), with the FE map the map's own.
 * An unknown option value exits 2 with one line.
 
-Cost: about 14 s with the kernel compiled (Tables 5/6 three times, ten
-single dq runs, two CLI calls: 6 s; one plant=fe run with its envelope: 8 s).
+Cost: about 21 s with the kernel compiled (Tables 5/6 three times, ten
+single dq runs, two CLI calls: 6 s; one plant=fe run with its envelope: 8 s;
+the table check 1 s; one run on the reduced FE map 6 s).
 """
 
 from __future__ import annotations
@@ -145,13 +147,20 @@ def test_the_voltage_loop_bandwidth_must_stay_below_the_current_loop():
         PAPER.updated({"fw_bandwidth": 5000.0})
 
 
+TABLE_TOL_A = 2.5e-4
+"""|i_d - i_d,envelope| of the feedforward reading the map's table, A
+(achieved: 1.7e-4 A, the table's bilinear reading of i_d(omega_e, i_q)
+between its nodes, 0.25 A and 8 rad/s apart)."""
+
+
 def test_with_a_flux_map_of_the_dq_constants_the_feedforward_gives_the_dq_steady_state():
     """``plant=fe`` with the dq model as a map (:func:`flux_map_from_constants`):
-    the feedforward, from the controller's nominal constants, reaches the
-    steady state the envelope predicts as the dq plant does (achieved:
-    3.5e-12 A: the map of linear flux linkages is interpolated exactly).
-    About 8 s (the map's numerical envelope for the not_reached verdict,
-    the forced-ripple bound)."""
+    the feedforward, now from the table of the map's steady state, reaches
+    the steady state the envelope's closed form predicts as the dq plant does,
+    to the table's interpolation (i_d: :data:`TABLE_TOL_A`; i_q 3.6e-12 A,
+    the torque balance the speed loop closes).  About 8 s (the map's
+    numerical envelope for the not_reached verdict, the forced-ripple bound,
+    the table)."""
     from spmsm.model.flux_map import flux_map_from_constants
     n, T = 5188.0, 9.55
     p = PAPER.updated({"plant": "fe", "field_weakening": "feedforward", "n_ref": n,
@@ -160,8 +169,65 @@ def test_with_a_flux_map_of_the_dq_constants_the_feedforward_gives_the_dq_steady
     assert status.is_valid(run.metrics["status"])
     tail = _tail(run, p.scenario.t_load_off - 0.01, p.scenario.t_load_off)
     i_d, i_q = _predicted(PAPER.updated({"n_ref": n, "T_load": T}), n, T)
-    assert np.abs(tail["id_A"] - i_d).max() < STEADY_TOL_A
+    assert np.abs(tail["id_A"] - i_d).max() < TABLE_TOL_A
     assert np.abs(tail["iq_A"] - i_q).max() < STEADY_TOL_A
+
+
+def test_the_feedforward_table_of_the_dq_map_is_the_closed_form():
+    """At its nodes the table of a map of the dq constants holds the closed
+    form's i_d (:func:`id_at_voltage_limit`, achieved 2.3e-14 A), and read
+    by the kernel's rule at its nodes it gives the closed-form feedforward's
+    i_d* and i_q limit, on the current circle too (achieved 2.6e-13 A;
+    between the nodes it is bilinear, :data:`TABLE_TOL_A`).  About 1 s."""
+    from spmsm.control import field_weakening as cfw
+    from spmsm.model.flux_map import flux_map_from_constants
+    from spmsm.model.frames import u_max
+    m = PAPER.motor
+    u_t = PAPER.reading.fw_margin * float(u_max(m.Vdc))
+    w_top = cfw.table_top_speed(PAPER)
+    table = cfw.feedforward_table(flux_map_from_constants(PAPER), m.Rs, u_t, m.iq_max, w_top)
+    n_q = table.shape[1] - 2
+    speeds, currents = np.linspace(0.0, w_top, table.shape[0]), np.linspace(-m.iq_max, m.iq_max, n_q)
+    worst = 0.0
+    for k in range(0, speeds.size, 8):
+        for j in range(0, n_q, 8):
+            d, _ = id_at_voltage_limit(m.Rs, m.Ld, m.Lq, m.psi_f, speeds[k], currents[j], u_t)
+            worst = max(worst, abs(max(d, -m.iq_max) - table[k, j]))
+        for demand in (currents[3 * n_q // 4], 50.0, -50.0):   # a node inside, far outside
+            a = cfw.fw_feedforward(demand, speeds[k], m.Rs, m.Ld, m.Lq, m.psi_f, u_t, m.iq_max)
+            b = cfw.fw_feedforward_table(demand, speeds[k], table, w_top, m.iq_max)
+            worst = max(worst, abs(a[0] - b[0]), abs(a[1] - b[1]))
+    assert worst < 1e-12
+    # up to twice the paper's speed, below base speed at fw_margin u_max: exactly 0
+    assert (table[: speeds.searchsorted(m.p * rpm_to_rad_s(3000.0)), :n_q] == 0.0).all()
+
+
+def test_on_the_fe_map_the_feedforward_reaches_the_maps_steady_state(fe_maps_reduced):
+    """``plant=fe`` (the reduced FE map): the flux map replaces the
+    constants, so the feedforward settles to the map's own steady state at
+    fw_margin u_max (:func:`spmsm.studies.field_weakening.map_steady_state`),
+    not the dq constants' (achieved on this map: i_d within 0.01 A, |u|
+    within 0.1 % of fw_margin u_max; the dq constants' i_d is 2.6 A
+    away); without field weakening the run is ``not_reached``.  About 8 s."""
+    from spmsm.fe.parameters import FEParams
+    from spmsm.studies import field_weakening as sfw
+    from spmsm.studies.plant_maps import fe_flux_map
+
+    from conftest import REDUCED_MAP
+    fmap = fe_flux_map(PAPER.updated({"plant": "fe"}), FEParams(**REDUCED_MAP))
+    both = sfw.fe_closed_loop(PAPER, fmap, 1.5, methods=("none", "feedforward")).set_index("method")
+    # without field weakening the FE plant is not_reached, as the dq plant: the
+    # current ripple the back-EMF harmonics force while the voltage limit holds
+    # the PIs (0.25 A p-p measured) is not a current-loop limit cycle
+    assert both.loc["none", "status"] == "not_reached" and both.loc["none", "shortfall_rpm"] > 0
+    assert both.loc["none", "osc_iq_pp_A"] < 1.5 * both.loc["none", "fe_forced_iq_pp_A"]
+    out = both.loc["feedforward"]
+    assert out["status"] == "limited"
+    assert abs(out["id_err_A"]) < 0.02 and abs(out["iq_err_A"]) < 0.02
+    assert abs(out["u_over_umax"] / PAPER.reading.fw_margin - 1) < 2e-3
+    i_d_dq, _ = _predicted(PAPER.updated({"n_ref": out["n_ref_rpm"], "T_load": out["T_load_Nm"]}),
+                           out["n_ref_rpm"], out["T_load_Nm"])
+    assert abs(out["id_pred_A"] - i_d_dq) > 1.0              # the map is not the constants
 
 
 @pytest.mark.parametrize("method", METHODS)

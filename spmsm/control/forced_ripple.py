@@ -8,7 +8,10 @@ period, locked to the rotor position.  The oscillation test
 :func:`forced_speed_ripple` bounds it before the run, from the map and the
 linear loop models of :mod:`spmsm.control.loops`, as a sum of harmonics.
 
-Operating point: the unloaded end of the run, omega_m = n_ref, i_d = 0 and
+Operating point: the unloaded end of the run, omega_m = n_ref, i_d = 0 (with
+field weakening above base speed the i_d it holds there,
+:func:`spmsm.control.field_weakening.map_unloaded_id`: the back-EMF harmonics
+and the inductances of the map at that current) and
 i_q0 = B omega_m / K_t (the friction's current).  At that current the map
 gives, over one electrical theta period P (deg; harmonic k has the
 electrical order h = k 360/P and the frequency Omega_k = h omega_e), the
@@ -119,7 +122,12 @@ class ForcedRipple:
     included) and ``speed_factor`` (their ratio); ``pp_rad_s`` and ``pp_rpm``
     the bound (twice the sum of ``speed_rad_s``), ``iq_pp_A`` twice the sum
     of ``iq_A``; ``sample_residual`` and ``triangle_pp_rpm`` (module text);
-    ``current_stable``, ``speed_stable`` whether the linear loops are."""
+    ``current_stable``, ``speed_stable`` whether the linear loops are;
+    ``iq_open_pp_A`` the bound of the i_q ripple with the current loop open,
+    4 sum_k |e_q,k / (j Omega_k L_q + R_s)| (the back-EMF harmonics on the
+    winding alone): what the currents ripple by while the voltage limit
+    holds the current PIs, which the oscillation test's current floor
+    covers (:mod:`spmsm.sim.oscillation`)."""
 
     omega_rad_s: np.ndarray
     torque_map_Nm: np.ndarray
@@ -136,6 +144,7 @@ class ForcedRipple:
     speed_stable: bool
     sample_residual: np.ndarray
     triangle_pp_rpm: float
+    iq_open_pp_A: float
 
 
 def _fourier(fmap: FluxMap, i_d: float, i_q: float) -> tuple[np.ndarray, ...]:
@@ -200,29 +209,32 @@ def _measurement(params: Parameters, omega: np.ndarray) -> np.ndarray:
 
 def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
                         n_ref_rpm: float | None = None,
-                        harmonics: int = HARMONICS) -> ForcedRipple:
+                        harmonics: int = HARMONICS, i_d_A: float = 0.0) -> ForcedRipple:
     """The bound of the position-locked speed ripple (module text) of the
     flux-map plant ``fmap`` with ``gains``, at ``n_ref_rpm`` (default the
-    scenario's reference) and no load.  ``params.motor`` gives the plant's
-    R_s, J, B and p (the inductances and K_t come from the map), its reading
-    the loops' forms and delays."""
+    scenario's reference) and no load, about the operating point i_d =
+    ``i_d_A`` (A; 0 below base speed, the field-weakening current above it,
+    :func:`spmsm.control.field_weakening.map_unloaded_id`).  ``params.motor``
+    gives the plant's R_s, J, B and p (the inductances and K_t come from the
+    map), its reading the loops' forms and delays."""
     m = params.motor
     p = m.p
     n_ref = params.scenario.n_ref if n_ref_rpm is None else float(n_ref_rpm)
     w_m = rpm_to_rad_s(n_ref)
     w_e = p * w_m
-    # the operating point: i_d = 0, i_q0 the friction's current (K_t of the map)
-    Kq = _slope(fmap, 0.0, 0.0)[1]
+    i_d0 = float(i_d_A)
+    # the operating point: i_d0, i_q0 the friction's current (K_t of the map)
+    Kq = _slope(fmap, i_d0, 0.0)[1]
     iq0 = m.B * w_m / Kq if Kq > 0.0 else 0.0
-    Kd, Kq = _slope(fmap, 0.0, iq0)
-    cd, cq, cT = _fourier(fmap, 0.0, iq0)
+    Kd, Kq = _slope(fmap, i_d0, iq0)
+    cd, cq, cT = _fourier(fmap, i_d0, iq0)
     k = np.arange(1, min(harmonics, cT.size - 1) + 1)
     order = k * 360.0 / fmap.period_deg                 # electrical order h
     omega = order * abs(w_e)
     # the back-EMF harmonics and the currents they drive
     e_d = w_e * (cq[k] - 1j * order * cd[k])
     e_q = -w_e * (cd[k] + 1j * order * cq[k])
-    ind = inductances(fmap, 0.0, iq0)
+    ind = inductances(fmap, i_d0, iq0)
     plant = dataclasses.replace(params, motor=dataclasses.replace(
         m, Ld=ind["Ld_inc"], Lq=ind["Lq_inc"], psi_f=Kq / (1.5 * p)))
     if w_e != 0.0:
@@ -232,6 +244,8 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
         Yd = Yq = np.zeros(k.shape, dtype=complex)
         ok_d = ok_q = True
     di_d, di_q = Yd * e_d, Yq * e_q
+    iq_open = (np.abs(e_q / (1j * omega * ind["Lq_inc"] + m.Rs)) if w_e != 0.0
+               else np.zeros(k.shape))                 # the current loop open
     T_tot = cT[k] + Kq * di_q + Kd * di_d
     if w_e != 0.0:
         w0 = T_tot / (1j * omega * m.J + m.B)
@@ -277,4 +291,5 @@ def forced_speed_ripple(params: Parameters, gains: Gains, fmap: FluxMap,
                         speed_factor=factor, speed_rad_s=speed, pp_rad_s=pp,
                         pp_rpm=pp * 30.0 / math.pi, iq_pp_A=4.0 * float(np.sum(iq_amp)), sample_residual=residual,
                         triangle_pp_rpm=4.0 * float(np.sum(triangle)) * 30.0 / math.pi,
-                        current_stable=bool(ok_d and ok_q), speed_stable=speed_stable)
+                        current_stable=bool(ok_d and ok_q), speed_stable=speed_stable,
+                        iq_open_pp_A=4.0 * float(np.sum(iq_open)))

@@ -304,7 +304,9 @@ class Reading:
         ``none`` (the default: i_d* = 0, the paper's control, which stops
         at the voltage limit), ``feedforward`` (i_d* from the steady-state
         voltage ellipse of Eq. 5-6 with the controller's nominal constants
-        at the measured speed, on the current circle) or ``voltage_loop``
+        at the measured speed, on the current circle; with ``plant=fe`` from
+        a table of the flux map's steady state instead, as a drive's
+        field-weakening table is made from its maps) or ``voltage_loop``
         (a PI on ``fw_margin u_max - |u*|`` that drives i_d* negative, never
         positive).  With either, i_q* is clipped to the current circle
         sqrt(iq_max^2 - i_d*^2).  Not one of the seven options a reading

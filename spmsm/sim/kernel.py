@@ -122,7 +122,7 @@ from numba import prange
 
 import numpy as np
 
-from spmsm.control.field_weakening import fw_feedforward, fw_voltage_loop
+from spmsm.control.field_weakening import fw_feedforward, fw_feedforward_table, fw_voltage_loop
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
 from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
@@ -301,11 +301,14 @@ def _indicator(code, value):
 
 
 @compiled
-def _run_one(row, cfg, opt, metrics, trace, record, inv):
+def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
     """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
     ``record``, ``trace`` (n_steps+1, len(TRACE)).  ``inv``: the inverse
     flux map (n_theta, n_psi_d, n_psi_q, 3) of ``plant=fe``
-    (:class:`spmsm.model.flux_map.InverseMap`; not read with ``plant=dq``)."""
+    (:class:`spmsm.model.flux_map.InverseMap`; not read with ``plant=dq``);
+    ``fwt``: the field-weakening feedforward's table of the flux map
+    (:func:`spmsm.control.field_weakening.feedforward_table`; read only when
+    the configuration's ``fw_table`` is 1)."""
     # the plant (true values) and the controller's nominal ones (its R_s, Rs_c,
     # is used by the field-weakening feedforward only: the current PI's zero,
     # not the decoupling, holds it)
@@ -339,6 +342,8 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     fe = opt[O.plant] == PlantModel.fe
     fw = opt[O.field_weakening]                   # spmsm.control.field_weakening
     fw_Kp, fw_KiT = cfg[C.fw_Kp], cfg[C.fw_KiT]
+    fw_tab = cfg[C.fw_table] > 0.5                # the feedforward reads the map's table
+    fw_w_top = cfg[C.fw_w_top]
     # a field-weakening run is not_reached only where the envelope puts n_ref
     # beyond the drive (unloaded: start-up and end; loaded: the load window)
     beyond_u = fw == FieldWeakening.none or cfg[C.fw_beyond_unloaded] > 0.5
@@ -374,6 +379,12 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
     if fe:                                        # the map's position-locked ripple is not either
         delta_n = max(delta_n, OSC_FORCED_MARGIN * row[R.fe_forced_pp_rpm])
     delta_i = OSC_IQ_FLOOR_OF_MAX * iq_max          # A
+    # plant=fe: while the voltage limit holds the current PIs of a run short of
+    # its reference, the back-EMF harmonics drive the current through the
+    # winding alone (forced_i, below)
+    delta_i_held = delta_i
+    if fe:
+        delta_i_held = max(delta_i, OSC_FORCED_MARGIN * row[R.fe_forced_iq_pp_A])
 
     # plant state
     i_d = 0.0
@@ -511,7 +522,10 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
             if fw == FieldWeakening.none:
                 iq_ref = iq_dem
             else:
-                if fw == FieldWeakening.feedforward:
+                if fw == FieldWeakening.feedforward and fw_tab:
+                    id_ref, iq_lim = fw_feedforward_table(iq_dem, p * w_meas, fwt, fw_w_top,
+                                                          iq_max)
+                elif fw == FieldWeakening.feedforward:
                     id_ref, iq_lim = fw_feedforward(iq_dem, p * w_meas, Rs_c, Ld_c, Lq_c,
                                                     psi_c, u_fw, iq_max)
                 else:
@@ -674,8 +688,13 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
         # a current-loop limit cycle is held by the voltage limit: it must act
         # on at least half of the current samples of the last window
         held = 2 * n_v_last * Ni >= n_steps + 1 - k_last0
+        # ... except, on the FE plant, in a run that ends short of its band: the
+        # voltage limit then holds the PIs because the speed cannot be reached,
+        # and the current ripples by what the back-EMF harmonics force through
+        # the winding alone; only a swing beyond that is the loop's
+        forced_i = fe and n_prev < lo and swing_i <= delta_i_held
         oscillating = n_closed == OSC_WINDOWS - 1 and (
-            (rep_n and halves_n) or (rep_i and last_i and held))
+            (rep_n and halves_n) or (rep_i and last_i and held and not forced_i))
     start_time = start_entry
     recovery_time = rec_entry - t_on
     n_end2 = n_prev
@@ -718,16 +737,17 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv):
 
 
 @compiled(parallel=True)
-def run_batch(rows, cfg, opt, metrics, trace, n_record, inv):
+def run_batch(rows, cfg, opt, metrics, trace, n_record, inv, fwt):
     """Simulate every row of ``rows`` (shape (n, len(ROW)), the layout of
     :mod:`spmsm.sim.layout`); ``inv`` the inverse flux map of ``plant=fe``
-    (shared by the batch; any (1, 2, 2, 3) array with ``plant=dq``).
+    (shared by the batch; any (1, 2, 2, 3) array with ``plant=dq``); ``fwt``
+    the feedforward's table of that map (any (2, 4) array when not read).
 
     ``metrics`` (n, len(METRICS)) is filled in place; the first ``n_record``
     scenarios also fill ``trace[s]`` (shape (n_steps+1, len(TRACE))).
     """
     for s in prange(rows.shape[0]):
         if s < n_record:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[s], True, inv)
+            _run_one(rows[s], cfg, opt, metrics[s], trace[s], True, inv, fwt)
         else:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[0], False, inv)
+            _run_one(rows[s], cfg, opt, metrics[s], trace[0], False, inv, fwt)

@@ -31,7 +31,7 @@ ROW = ("Rs", "Ld", "Lq", "psi_f", "J", "B", "p",      # plant (true) values
        "Rs_c", "Ld_c", "Lq_c", "psi_c",                 # controller's nominal values
        "Kpi", "Kii", "Kpw", "Kiw",                      # PI gains
        "Vdc", "iq_max",                                 # limits
-       "fe_forced_pp_rpm")                              # plant=fe: the forced ripple
+       "fe_forced_pp_rpm", "fe_forced_iq_pp_A")         # plant=fe: the forced ripple
 """The scenario row: the plant's (possibly perturbed) motor values in SI
 (``p`` pole pairs), the controller's nominal ones (``_c``; the controller's
 R_s is used by the field-weakening feedforward only), the gains (V/A, V/(A s), A s/rad, A/rad), the DC
@@ -40,14 +40,17 @@ ripple the map forces, locked to the rotor position, at the end of the run
 with this row's gains and plant values (r/min peak to peak;
 :func:`spmsm.control.forced_ripple.forced_speed_ripple`, filled in by
 :func:`spmsm.sim.run.run_rows`; 0 with ``plant=dq``), which the oscillation
-test's speed floor covers."""
+test's speed floor covers, and of the i_q ripple its back-EMF harmonics drive
+with the current loop open (A peak to peak, ``iq_open_pp_A`` there), which
+its current floor covers while the voltage limit holds the current PIs."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
        "T_load", "k_on", "k_off", "band", "steps_per_pwm", "t_dead", "encoder_counts",
        "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
        "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
        "fe_psi_d_init", "fe_psi_q_init",
-       "fw_margin", "fw_Kp", "fw_KiT", "fw_beyond_unloaded", "fw_beyond_loaded")
+       "fw_margin", "fw_Kp", "fw_KiT", "fw_beyond_unloaded", "fw_beyond_loaded",
+       "fw_table", "fw_w_top")
 """The shared configuration: plant step h (s), plant steps in the run, plant
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
@@ -64,7 +67,10 @@ psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
 fraction ``fw_margin`` of u_max it aims at, the voltage loop's gains (A/V,
 and Ki Tsi in A/V), and whether the envelope puts n_ref beyond the drive
 unloaded and under T_load (1.0/0.0; :func:`spmsm.model.envelope.load_limit`),
-which a field-weakening run's ``not_reached`` needs."""
+which a field-weakening run's ``not_reached`` needs; whether the feedforward
+reads the flux map's table (1.0 with ``plant=fe``,
+:func:`spmsm.control.field_weakening.feedforward_table`) and that table's top
+electrical speed (rad/s)."""
 
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",

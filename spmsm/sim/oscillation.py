@@ -115,6 +115,18 @@ run at 130-500 Hz, the current loop's at kHz), and its swing does not decay:
   of the samples in every case met), while a stable but ringing current loop
   (Kpi x 3 puts its pole at z = -0.5) rings after each step of i_q* without
   the limit: that is the speed loop moving it, not an oscillation of its own.
+  With ``plant=fe``, in a run whose speed ends below its band (a reference
+  beyond the drive: the voltage limit holds the PIs because of the speed
+  demand, not of a current loop), the back-EMF harmonics drive the current
+  through the winding alone; such a run oscillates only if its smallest
+  swing exceeds :data:`OSC_FORCED_MARGIN` times that ripple's bound with the
+  current loop open (``fe_forced_iq_pp_A`` of the row,
+  :func:`spmsm.control.forced_ripple.forced_speed_ripple`'s
+  ``iq_open_pp_A``; 0.8-1.2 A on the FE maps met, against the 0.16-0.25 A
+  such runs swing by).  A run that reaches its speed keeps the rule above,
+  so the current-loop limit cycles at the voltage limit (7.5 mA on the
+  synthetic cogging map: far below that bound, which is why the exception is
+  confined to runs short of their speed) are still caught.
 
 Checked on 270 random scenarios (speed and current gain scales 0.05-50,
 J x 0.5-3) against the same scenarios run to 2 s, where a transient has

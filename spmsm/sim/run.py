@@ -208,7 +208,8 @@ def scenario_row(params: Parameters, gains: Gains,
     if not params.plant.fe:                         # the hot magnets; a flux map has its own
         values["psi_f"] *= params.plant.Br_factor
     values.update(p=m.p, Rs_c=m.Rs, Ld_c=m.Ld, Lq_c=m.Lq, psi_c=m.psi_f, Vdc=m.Vdc,
-                  iq_max=m.iq_max, fe_forced_pp_rpm=0.0, **check_gains(gains).as_dict())
+                  iq_max=m.iq_max, fe_forced_pp_rpm=0.0, fe_forced_iq_pp_A=0.0,
+                  **check_gains(gains).as_dict())
     return layout.pack(layout.ROW, values)
 
 
@@ -285,26 +286,56 @@ def _load_limit(params: Parameters, T_load_Nm: float, flux_map: FluxMap | None):
     return _FW_LIMITS[key][1]
 
 
-def _fw_config(params: Parameters, limits: FieldWeakeningLimits | None) -> dict[str, float]:
+def _fw_config(params: Parameters, limits: FieldWeakeningLimits | None,
+               table: bool = False) -> dict[str, float]:
     """The configuration's field weakening (:data:`spmsm.sim.layout.CFG`
     ``fw_*``): zeros with ``field_weakening=none`` (not read); else the
     margin, the voltage loop's gains (:func:`spmsm.control.field_weakening.
-    voltage_loop_gains`) and whether the envelope puts n_ref beyond the
-    drive (``limits``, default the dq constants' :func:`field_weakening_limits`)."""
+    voltage_loop_gains`), whether the envelope puts n_ref beyond the
+    drive (``limits``, default the dq constants' :func:`field_weakening_limits`)
+    and whether the feedforward reads a flux map's table (``table``) with
+    its top speed."""
     r = params.reading
     if r.field_weakening == "none":
         return dict.fromkeys(("fw_margin", "fw_Kp", "fw_KiT", "fw_beyond_unloaded",
-                              "fw_beyond_loaded"), 0.0)
-    from spmsm.control.field_weakening import voltage_loop_gains
+                              "fw_beyond_loaded", "fw_table", "fw_w_top"), 0.0)
+    from spmsm.control.field_weakening import table_top_speed, voltage_loop_gains
     Kp, Ki = voltage_loop_gains(params)
     lim = field_weakening_limits(params) if limits is None else limits
     return {"fw_margin": r.fw_margin, "fw_Kp": Kp, "fw_KiT": Ki * params.timing.Tsi,
             "fw_beyond_unloaded": float(lim.beyond_unloaded),
-            "fw_beyond_loaded": float(lim.beyond_loaded)}
+            "fw_beyond_loaded": float(lim.beyond_loaded),
+            "fw_table": float(table), "fw_w_top": table_top_speed(params) if table else 0.0}
+
+
+_NO_FW_TABLE = np.zeros((2, 4))
+_FW_TABLES: dict = {}
+
+
+def fw_feedforward_table(params: Parameters, flux_map: FluxMap | None) -> np.ndarray | None:
+    """The table the feedforward field weakening reads with ``plant=fe``
+    (:func:`spmsm.control.field_weakening.feedforward_table` of
+    ``flux_map`` with the controller's nominal Rs and fw_margin u_max), or
+    ``None`` (another method, or the dq plant: the closed form of the
+    constants).  Kept per map (by identity, the map held with it) and per
+    those values; about 1 s to make."""
+    if flux_map is None or params.reading.field_weakening != "feedforward":
+        return None
+    from spmsm.control.field_weakening import feedforward_table, table_top_speed
+    from spmsm.model.frames import u_max
+    m = params.motor
+    u_target = params.reading.fw_margin * float(u_max(m.Vdc))
+    key = (id(flux_map), m.Rs, u_target, float(m.iq_max), table_top_speed(params))
+    if key not in _FW_TABLES:
+        if len(_FW_TABLES) > 8:
+            _FW_TABLES.clear()
+        _FW_TABLES[key] = (flux_map, np.ascontiguousarray(
+            feedforward_table(flux_map, m.Rs, u_target, m.iq_max, key[-1])))
+    return _FW_TABLES[key][1]
 
 
 def kernel_config(params: Parameters, inverse: InverseMap | None = None,
-                  fw_limits: FieldWeakeningLimits | None = None
+                  fw_limits: FieldWeakeningLimits | None = None, fw_table: bool = False
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
@@ -312,7 +343,9 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
     inverse flux map of ``plant=fe`` (its grid goes into the configuration;
     the bound of the ripple it forces is per row, :func:`forced_floors`);
     ``fw_limits`` the envelope's verdict on the reference for field
-    weakening (default: the dq constants', :func:`field_weakening_limits`)."""
+    weakening (default: the dq constants', :func:`field_weakening_limits`);
+    ``fw_table`` whether the feedforward reads a flux map's table
+    (:func:`fw_feedforward_table`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -322,7 +355,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **_observer_config(params),
-        **_fe_config(inverse), **_fw_config(params, fw_limits)})
+        **_fe_config(inverse), **_fw_config(params, fw_limits, fw_table)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
     opt = layout.pack(layout.OPT, {
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
@@ -331,30 +364,40 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
 
 
 def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.ndarray:
-    """For each kernel row (``plant=fe``), the bound of the speed ripple
-    (r/min p-p) that ``fmap`` forces at the end of the run, locked to the
-    rotor position (:func:`spmsm.control.forced_ripple.forced_speed_ripple`
+    """For each kernel row (``plant=fe``), shape (n, 2): the bound of the
+    speed ripple (r/min p-p) that ``fmap`` forces at the end of the run,
+    locked to the rotor position (:func:`spmsm.control.forced_ripple.forced_speed_ripple`
     with the row's gains and plant R_s, J, B), which the oscillation test's
-    speed floor covers (:mod:`spmsm.sim.oscillation`).  Once per distinct
-    row, and kept for the process (:func:`_forced_bound`: about 55 ms each)."""
+    speed floor covers, and of the i_q ripple (A p-p) with the current loop
+    open, which its current floor covers while the voltage limit holds the
+    current PIs (:mod:`spmsm.sim.oscillation`).  Once per distinct row, and
+    kept for the process (:func:`_forced_bound`: about 55 ms each)."""
     R = layout.R
     cols = [R.Rs, R.J, R.B, R.Kpi, R.Kii, R.Kpw, R.Kiw]
     keys = np.asarray(rows, dtype=np.float64)[:, cols]
     uniq, inverse_idx = np.unique(keys, axis=0, return_inverse=True)
     out = np.array([_forced_bound(params, fmap, *map(float, key)) for key in uniq])
-    return out[np.asarray(inverse_idx).ravel()]
+    return out[np.asarray(inverse_idx).ravel()]           # (n, 2)
 
 
 @functools.lru_cache(maxsize=4096)
 def _forced_bound(params: Parameters, fmap: FluxMap, Rs: float, J: float, B: float,
                   Kpi: float, Kii: float, Kpw: float, Kiw: float) -> float:
     """:func:`forced_floors` of one row: ``params`` and ``fmap`` (hashed by
-    identity) with the row's plant values and gains."""
+    identity) with the row's plant values and gains; about the operating
+    point field weakening holds at the unloaded end
+    (:func:`spmsm.control.field_weakening.map_unloaded_id`; i_d = 0 without
+    field weakening or below base speed)."""
     from dataclasses import replace
 
     from spmsm.control.forced_ripple import forced_speed_ripple
     plant = replace(params, motor=replace(params.motor, Rs=Rs, J=J, B=B))
-    return forced_speed_ripple(plant, Gains(Kpi, Kii, Kpw, Kiw), fmap).pp_rpm
+    i_d0 = 0.0
+    if params.reading.field_weakening != "none":
+        from spmsm.control.field_weakening import map_unloaded_id
+        i_d0 = map_unloaded_id(plant, fmap, params.scenario.n_ref)
+    bound = forced_speed_ripple(plant, Gains(Kpi, Kii, Kpw, Kiw), fmap, i_d_A=i_d0)
+    return bound.pp_rpm, bound.iq_open_pp_A
 
 
 _STATUS_NAMES = np.array(status.STATUSES, dtype=object)
@@ -483,9 +526,12 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     trace = np.zeros(shape)
     if fmap is not None:                         # the forced ripple of each row's gains
         rows = rows.copy()
-        rows[:, layout.R.fe_forced_pp_rpm] = forced_floors(params, rows, fmap)
-    cfg, opt = kernel_config(params, inverse, fw_limits)
-    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table)
+        rows[:, [layout.R.fe_forced_pp_rpm, layout.R.fe_forced_iq_pp_A]] = \
+            forced_floors(params, rows, fmap)
+    fw_table = fw_feedforward_table(params, fmap)
+    cfg, opt = kernel_config(params, inverse, fw_limits, fw_table is not None)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table,
+                     _NO_FW_TABLE if fw_table is None else fw_table)
     frame = _metrics_frame(metrics)
     if fw_limits is not None:      # not_reached with field weakening: the envelope's constraint
         frame.loc[frame["status"] == status.NOT_REACHED, "limit"] = fw_limits.limit()

@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from spmsm.model.envelope import envelope, id_at_voltage_limit, load_limit, steady_motor
+from spmsm.model.flux_map import FluxMap
 from spmsm.model.frames import rpm_to_rad_s
 from spmsm.model.options import FieldWeakening, words
 from spmsm.model.parameters import PAPER, Parameters
@@ -378,3 +379,90 @@ def model_dependence(params: Parameters = PAPER, speed_over_base: float = 1.5,
 
 
 __all__ += ["MISMATCHES", "model_dependence"]
+
+
+def map_steady_state(params: Parameters, fmap: FluxMap, n_rpm: float, T_load_Nm: float
+                     ) -> tuple[float, float, float]:
+    """The steady state field weakening aims at on the flux-map plant
+    ``fmap`` at ``n_rpm`` (r/min) under ``T_load_Nm`` (N m): the map's
+    position-mean flux linkages (:func:`spmsm.model.envelope.map_flux`), i_d
+    on the voltage ellipse at fw_margin u_max for each i_q
+    (:func:`spmsm.control.field_weakening.voltage_limit_id`, the plant's Rs),
+    and i_q where the map's mean torque meets T_load + B omega_m (Eq. 8;
+    bisection in [0, iq_max]).  Returns ``(i_d A, i_q A, |u| V)``."""
+    from spmsm.control.field_weakening import FW_BISECTIONS, voltage_limit_id
+    from spmsm.model.envelope import map_flux
+    mot = steady_motor(params)
+    flux = map_flux(fmap)
+    w_m = rpm_to_rad_s(n_rpm)
+    w_e = mot.p * w_m
+    u_t = params.reading.fw_margin * mot.u_max_V
+    T_need = T_load_Nm + params.motor.B * w_m
+
+    def state(i_q: float) -> tuple[float, float]:
+        i_d = float(voltage_limit_id(flux, mot.Rs_ohm, u_t, mot.I_max_A, np.array([w_e]),
+                                     np.array([i_q]))[0])
+        return i_d, float(flux(np.array([i_d]), np.array([i_q]))[2][0])
+
+    lo, hi = 0.0, mot.I_max_A
+    for _ in range(FW_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if state(mid)[1] < T_need else (lo, mid)
+    i_q = 0.5 * (lo + hi)
+    i_d = state(i_q)[0]
+    psi_d, psi_q, _ = flux(np.array([i_d]), np.array([i_q]))
+    u = math.hypot(mot.Rs_ohm * i_d - w_e * float(psi_q[0]),
+                   mot.Rs_ohm * i_q + w_e * float(psi_d[0]))
+    return i_d, i_q, u
+
+
+def fe_closed_loop(params: Parameters, fmap: FluxMap, speed_over_base: float = 1.5,
+                   methods: Sequence[str] = METHODS) -> pd.DataFrame:
+    """Each method on the flux-map plant ``fmap`` at ``speed_over_base``
+    times the dq constants' base speed under rated torque (where the map's
+    envelope allows it; else :data:`LOAD_FRACTION` of its torque there),
+    matched scheme: the feedforward reads the table of the map's steady
+    state (:func:`spmsm.control.field_weakening.feedforward_table`), the
+    voltage loop measures |u*|.  Columns ``method``, ``n_ref_rpm``,
+    ``T_load_Nm``, ``status``, ``limit``, ``shortfall_rpm``,
+    ``load_drop_rpm``, ``recovery_time_s``, and over the last
+    :data:`STEADY_WINDOW_S` of the load window the mean ``id_A``, ``iq_A``,
+    the mean |u| over u_max ``u_over_umax``, with the map's steady state
+    (:func:`map_steady_state`) ``id_pred_A``, ``iq_pred_A`` and the errors
+    ``id_err_A``, ``iq_err_A``; what the oscillation test met at the end
+    (``osc_speed_pp_rpm``, ``osc_iq_pp_A``) and the bounds of the forced
+    ripple it allowed for (``fe_forced_pp_rpm``, ``fe_forced_iq_pp_A``:
+    :func:`spmsm.sim.run.forced_floors`)."""
+    from spmsm.control.tuning import matched
+    from spmsm.model.envelope import envelope as model_envelope
+    from spmsm.sim.run import forced_floors, scenario_row
+    from spmsm.model.envelope import load_limit as model_load_limit
+    p_fe = params.updated({"plant": "fe"})
+    n = speed_over_base * base_speed_rpm(params)
+    T_N = rated_torque(params.motor)
+    T = T_N if model_load_limit(p_fe, T_N, fmap).n_rpm > n else \
+        LOAD_FRACTION * model_envelope(p_fe, fmap, [n]).points[0].T_max_Nm
+    u_lim = steady_motor(params).u_max_V
+    i_d_p, i_q_p, _ = map_steady_state(params, fmap, n, T)
+    t1 = params.scenario.t_load_off
+    rows = []
+    for method in methods:
+        p = p_fe.updated({"field_weakening": method, "n_ref": n, "T_load": T})
+        run = simulate(p, flux_map=fmap)
+        m = run.metrics
+        w = run.trace[(run.trace.t_s >= t1 - STEADY_WINDOW_S) & (run.trace.t_s < t1)]
+        i_d, i_q = float(w.id_A.mean()), float(w.iq_A.mean())
+        rows.append({"method": method, "n_ref_rpm": n, "T_load_Nm": T, "status": m["status"],
+                     "limit": m["limit"], "shortfall_rpm": m["shortfall_rpm"],
+                     "load_drop_rpm": m["load_drop_rpm"],
+                     "recovery_time_s": m["recovery_time_s"], "id_A": i_d, "iq_A": i_q,
+                     "u_over_umax": float(np.hypot(w.ud_V, w.uq_V).mean()) / u_lim,
+                     "id_pred_A": i_d_p, "iq_pred_A": i_q_p,
+                     "id_err_A": i_d - i_d_p, "iq_err_A": i_q - i_q_p,
+                     "osc_speed_pp_rpm": m["osc_speed_pp_rpm"], "osc_iq_pp_A": m["osc_iq_pp_A"],
+                     **dict(zip(("fe_forced_pp_rpm", "fe_forced_iq_pp_A"), map(float, forced_floors(
+                         p, np.array([scenario_row(p, matched(p))]), fmap)[0])))})
+    return pd.DataFrame(rows)
+
+
+__all__ += ["map_steady_state", "fe_closed_loop"]

@@ -25,6 +25,7 @@ speeds, loads or gains share one map.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import fields
 from pathlib import Path
 from typing import Callable, Sequence
@@ -75,8 +76,17 @@ def fe_map_data(params: Parameters, fe: FEParams | None = None,
 
 
 def fe_flux_map(params: Parameters, fe: FEParams | None = None) -> FluxMap:
-    """:func:`fe_map_data` as the kernel's :class:`~spmsm.model.flux_map.FluxMap`."""
-    return flux_map_from_table(fe_map_data(params, fe).table())
+    """:func:`fe_map_data` as the kernel's :class:`~spmsm.model.flux_map.FluxMap`,
+    one object per set of map inputs for the process (:func:`_process_map`),
+    so that what the simulation keeps per map (its inverse, the forced-ripple
+    bounds, the field-weakening table and load limits) is made once, not at
+    every call."""
+    return _process_map(map_inputs(params), FEParams() if fe is None else fe)
+
+
+@functools.lru_cache(maxsize=4)
+def _process_map(inputs: Parameters, fe: FEParams) -> FluxMap:
+    return flux_map_from_table(fe_map_data(inputs, fe).table())
 
 
 def maps_folder(params: Parameters, fe: FEParams | None = None,
