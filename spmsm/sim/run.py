@@ -312,7 +312,7 @@ _NO_FW_TABLE = np.zeros((2, 4))
 _FW_TABLES: dict = {}
 
 
-def fw_feedforward_table(params: Parameters, flux_map: FluxMap | None) -> np.ndarray | None:
+def map_feedforward_table(params: Parameters, flux_map: FluxMap | None) -> np.ndarray | None:
     """The table the feedforward field weakening reads with ``plant=fe``
     (:func:`spmsm.control.field_weakening.feedforward_table` of
     ``flux_map`` with the controller's nominal Rs and fw_margin u_max), or
@@ -345,7 +345,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
     ``fw_limits`` the envelope's verdict on the reference for field
     weakening (default: the dq constants', :func:`field_weakening_limits`);
     ``fw_table`` whether the feedforward reads a flux map's table
-    (:func:`fw_feedforward_table`)."""
+    (:func:`map_feedforward_table`)."""
     t, s, r, inv = params.timing, params.scenario, params.reading, params.inverter
     cfg = layout.pack(layout.CFG, {
         "h": t.h, "n_steps": params.n_steps, "steps_per_i": params.steps_per_current_sample,
@@ -528,7 +528,7 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
         rows = rows.copy()
         rows[:, [layout.R.fe_forced_pp_rpm, layout.R.fe_forced_iq_pp_A]] = \
             forced_floors(params, rows, fmap)
-    fw_table = fw_feedforward_table(params, fmap)
+    fw_table = map_feedforward_table(params, fmap)
     cfg, opt = kernel_config(params, inverse, fw_limits, fw_table is not None)
     kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table,
                      _NO_FW_TABLE if fw_table is None else fw_table)
