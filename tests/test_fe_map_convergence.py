@@ -10,13 +10,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from conftest import REDUCED_MAP
 from spmsm.fe.parameters import FEParams
-from spmsm.model.flux_map import flux_map_from_constants, flux_map_from_table
+from spmsm.model.flux_map import band_limited, flux_map_from_constants, flux_map_from_table
 from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.sim.run import TABLE5_METRICS
+from spmsm.studies import fe_in_loop as fl
 from spmsm.studies import fe_map_convergence as fmc
 
 from test_fe_plant import synthetic_map
@@ -79,7 +81,7 @@ def test_on_the_dq_models_map_the_grid_moves_no_closed_loop_result():
     dependence) is reproduced exactly by bilinear interpolation on any grid:
     Table 5 and the tuning runs on it and on every other node of it agree to
     1e-9 % (measured 2.4e-12 %), on the plain and the skewed plant, and its
-    speed ripple is rounding on both (below 1e-9 r/min): what the grid check
+    speed ripple (p-p and rms) is rounding on both (below 1e-9 r/min): what the grid check
     compares is the grid and nothing else."""
     lin = flux_map_from_constants(PAPER, 7, 13, tuple(np.arange(8) * 7.5))
     frame = fmc.compare({"half": fmc.closed_loop_results(PAPER, fmc.subsampled(lin), **QUICK),
@@ -89,7 +91,8 @@ def test_on_the_dq_models_map_the_grid_moves_no_closed_loop_result():
     assert loop["status_default"].isin(("ok", "limited")).all()
     assert loop["change_pct_half_to_default"].abs().max() < 1e-9
     rip = frame[frame["result"] == "ripple"]
-    assert len(rip) == 2 and rip[["half", "default"]].abs().to_numpy().max() < 1e-9
+    assert len(rip) == 2 * len(fmc.RIPPLE_METRICS)
+    assert rip[["half", "default"]].abs().to_numpy().max() < 1e-9
 
 
 def test_grid_convergence_runs_on_the_reduced_maps(fe_maps_reduced):
@@ -153,3 +156,92 @@ def test_band_limited_resampling_in_theta_is_exact_for_a_band_limited_map():
     assert np.max(np.abs(up.psi_d_Wb - exact.psi_d_Wb)) < 1e-12 * 1e-3 * span
     assert np.max(np.abs(up.T_Nm[..., ::5] - coarse.T_Nm)) < 1e-13 * span
     assert fmc.map_difference(coarse, exact)["T_Nm"] > 0.02 * span
+
+
+# -- the low-speed ripple's own map and check ---------------------------------------
+
+def test_the_ripple_map_puts_the_skew_slices_on_its_positions_and_resolves_the_remainder():
+    """:func:`ripple_positions`: for the paper's motor skewed by one cogging
+    period in 5 slices, 60 positions (2 rotor steps apart: the slice offsets
+    of 0, 12 and 24 steps fall on them; the 10th and 20th harmonics of the
+    60 deg period, which the slices keep, are below the Nyquist order 30);
+    without skew the default 24 already does; a map of the user's that
+    meets the rules (120) is kept; a band too coarse for the rules gives its
+    finest grid (the reduced test band: 40 steps per 60 deg)."""
+    fe = FEParams()
+    p = PAPER.motor.p
+    assert fl.ripple_positions(fe, p) == 60
+    assert fl.ripple_positions(fe, p, skew_deg=0.0) == 24
+    assert fl.ripple_positions(fe.updated(map_n_theta=120), p) == 120
+    assert fl.ripple_positions(fe.updated(map_n_theta=30), p) == 60       # 30 folds 20 onto 10
+    assert fl.ripple_positions(FEParams(**REDUCED_MAP), p) == 40
+
+
+def _cogging_only(base, theta_deg, lines):
+    """``base``'s currents and position means with T's position dependence
+    replaced by ``lines``: {harmonic of the 60 deg period: amplitude N m}."""
+    from spmsm.model.flux_map import FluxMap
+    x = np.radians(theta_deg) * 6
+    r = sum(a * np.cos(h * x + 0.3 * h) for h, a in lines.items())[None, None, :]
+    shape = base.psi_d_Wb.shape[:2] + (len(theta_deg),)
+    mean = [np.broadcast_to(a.mean(axis=2, keepdims=True), shape)
+            for a in (base.psi_d_Wb, base.psi_q_Wb, base.T_Nm)]
+    return FluxMap(base.id_A, base.iq_A, np.asarray(theta_deg, float),
+                   np.ascontiguousarray(mean[0]), np.ascontiguousarray(mean[1]),
+                   np.ascontiguousarray(mean[2] + r), base.period_deg)
+
+
+def test_the_skew_keeps_only_its_own_harmonics_on_the_ripple_maps_positions():
+    """The physics of the 66 % the default grid showed: a map whose torque at
+    zero current is the cogging's 5th, 7th and 10th harmonics (10th, 14th
+    and 20th of the 60 deg period, 0.058, 0.021 and 0.0025 N m as the FE
+    map's), skewed by one cogging period in 5 slices.  The slices cancel the
+    7th exactly and keep the 5th and the 10th: on the ripple map's 60
+    positions the skewed torque, read band-limited as the plant reads it
+    (120 positions), is those two to 1e-12 N m (measured 7e-16); on 24 positions the 7th folds onto the 5th (24 - 14 = 10) and
+    survives the skew (error asserted above 0.9 of the 7th); on 30, where
+    the slices do fall on the positions, the 10th folds onto the 5th
+    (30 - 20 = 10; error above 0.9 of the 10th): why the rule asks for both."""
+    base = synthetic_map(PAPER, 7, 9, 24)
+    lines = {10: 0.058, 14: 0.021, 20: 0.0025}
+    i0, j0 = int(np.argmin(np.abs(base.id_A))), int(np.argmin(np.abs(base.iq_A)))
+    assert base.id_A[i0] == 0.0 and base.iq_A[j0] == 0.0
+    err = {}
+    for n in (24, 30, fl.ripple_positions(FEParams(), PAPER.motor.p)):
+        th = np.arange(n) * 60.0 / n
+        sk = band_limited(fl.skewed_map(PAPER, _cogging_only(base, th, lines)), 120)
+        x = np.radians(sk.theta_e_deg) * 6            # as the plant reads it: 120 positions
+        kept = base.T_Nm[i0, j0].mean() + sum(lines[h] * np.cos(h * x + 0.3 * h) for h in (10, 20))
+        err[n] = float(np.max(np.abs(sk.T_Nm[i0, j0] - kept)))
+    assert err[60] < 1e-12
+    assert err[24] > 0.9 * lines[14]
+    assert err[30] > 0.9 * lines[20]
+
+
+def test_ripple_conditioning_and_its_judgement():
+    """:func:`ripple_conditioning` is the largest relative change of each
+    size over the moved runs, per (plant, case, metric), NaN for a dq
+    ripple that is rounding; :func:`judge_ripple` calls a run regular when
+    that spread is below the limit and judges the grid only for those."""
+    nominal = pd.DataFrame({"n_rpm": [50.0, 50.0], "skew_deg": [0.0, 15.0],
+                            "inverter": ["average", "switching"], "pp_rpm": [10.0, 4.0],
+                            "rms_rpm": [3.0, 1.0], "dq_pp_rpm": [1e-12, 3.8],
+                            "dq_rms_rpm": [1e-13, 1.3]})
+    moved = [nominal.assign(pp_rpm=[10.01, 4.4], rms_rpm=[3.0003, 1.2], dq_rms_rpm=[2e-13, 1.2]),
+             nominal.assign(pp_rpm=[9.98, 4.0], rms_rpm=[2.9994, 1.0])]
+    c = fmc.ripple_conditioning(nominal, moved)
+    assert c.loc[("fe", "50 r/min, average", "pp_rpm"), "conditioning_pct"] == pytest.approx(0.2)
+    assert c.loc[("fe", "50 r/min, average", "rms_rpm"), "conditioning_pct"] == pytest.approx(0.02)
+    assert c.loc[("fe_skewed", "50 r/min, switching", "rms_rpm"),
+                 "conditioning_pct"] == pytest.approx(20.0)
+    assert np.isnan(c.loc[("fe", "50 r/min, average", "rms_rpm"), "dq_conditioning_pct"])
+    assert c.loc[("fe_skewed", "50 r/min, switching", "rms_rpm"),
+                 "dq_conditioning_pct"] == pytest.approx(100 * 0.1 / 1.3)
+    frame = c.reset_index().assign(change_pct_default_to_doubled=[0.3, 0.1, 0.6, 3.0])
+    assert frame["metric"].tolist() == ["pp_rpm", "pp_rpm", "rms_rpm", "rms_rpm"]
+    j = fmc.judge_ripple(frame)
+    assert j["regular"].tolist() == [True, False, True, False]
+    assert j["below_limit"].iloc[2] == False  # noqa: E712  (regular rms: 0.6 % is judged)
+    assert j["below_limit"].iloc[[0, 1, 3]].isna().all()          # p-p and irregular: not
+    assert fmc.judge_ripple(frame.assign(change_pct_default_to_doubled=0.4))[
+        "below_limit"].iloc[2] == True  # noqa: E712

@@ -101,6 +101,14 @@ def cmd_fe_maps(args: argparse.Namespace) -> int:
     workers = whole_number(args.workers, "--workers", 1) if args.workers is not None else None
     params, fe = fe_inputs(args)
     fe.check_maps(params.motor.p)                 # the grid's rules, before anything is meshed
+    if fe.skew_deg > 0:
+        from spmsm.studies.fe_in_loop import ripple_positions
+        need = ripple_positions(fe, params.motor.p, fe.skew_deg, fe.skew_slices)
+        if need != fe.map_n_theta:
+            print(f"note: skew_deg={fe.skew_deg:g} in {fe.skew_slices} slices leaves cogging "
+                  f"harmonics that map_n_theta={fe.map_n_theta} aliases; for the low-speed "
+                  f"ripple use map_n_theta={need} (spmsm.studies.fe_in_loop.ripple_positions)",
+                  file=sys.stderr)
     from spmsm.fe.maps import flux_maps, write_maps
     progress = (lambda m: print(m, file=sys.stderr, flush=True)) if args.progress else None
     t = time.perf_counter()

@@ -16,6 +16,8 @@ sheet would.
   without and with skew, with the deviation from the dq plant;
 * :func:`ranking_holds` -- the paper's ranking (manual > matched >
   optimised on load drop and recovery) on each plant;
+* :func:`ripple_positions`, :func:`ripple_flux_map` -- the map's rotor
+  positions the low-speed ripple needs, and that map;
 * :func:`low_speed_ripple` -- speed ripple at no load at low speeds;
 * :func:`torque_per_ampere` -- position-mean torque against Eq. 7's line;
 * :func:`map_torque_ripple` -- the map's torque ripple at a current;
@@ -35,7 +37,9 @@ import numpy as np
 import pandas as pd
 
 from spmsm.fe.parameters import FEParams
-from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, inductances, skewed
+from spmsm.fe.skew import skew_factor_slices
+from spmsm.model.flux_map import (FluxMap, flux_map_from_table, forward, inductances, skewed,
+                                  slice_offsets_deg)
 from spmsm.model.parameters import Parameters
 from spmsm.model import temperature
 from spmsm.model.rated import rated_iq
@@ -67,6 +71,68 @@ def fe_flux_map(params: Parameters, fe: FEParams | None = None) -> FluxMap:
     it.  Computed once per set of FE inputs and FE code
     (:func:`spmsm.studies.plant_maps.fe_flux_map`)."""
     return plant_maps_mod.fe_flux_map(params, fe)
+
+
+def ripple_positions(fe: FEParams, p: int, skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
+                     slices: int = SKEW_SLICES) -> int:
+    """Rotor positions per 60 deg electrical that the low-speed ripple's map
+    needs, for the FE model ``fe`` of a motor of ``p`` pole pairs skewed by
+    ``skew_deg`` (mechanical) in ``slices`` slices: ``fe.map_n_theta`` if it
+    meets both rules below, else the smallest
+    number of positions on whole FE rotor steps that does (the finest the
+    FE's band has, one per rotor step, if none does).
+
+    1. *The skew's slices fall on the map's positions*: the spacing divides
+       each slice offset (:func:`spmsm.model.flux_map.slice_offsets_deg`, in
+       rotor steps), so the skewed map at its positions is the multi-slice
+       sum of FE samples, with nothing interpolated in theta.
+    2. *The skew's remainder is resolved*: with ``slices`` slices over one
+       cogging period the cogging harmonics cancel except every
+       ``slices``-th (slice factor 1, :func:`spmsm.fe.skew.skew_factor_slices`);
+       the map holds the first two of those below its Nyquist order, so that
+       neither folds onto the other.  A grid that aliases them moves the
+       skewed ripple by tens of % (24 positions: the 7th cogging harmonic
+       folds onto the 5th, which the skew keeps).
+
+    For the paper's motor (24 slots, 4 poles, 0.5 deg electrical steps),
+    15 deg in 5 slices: harmonics 10 and 20 of the 60 deg period survive,
+    slice offsets 0, 12 and 24 steps, so 60 positions (2 steps apart)."""
+    steps_60 = fe.band_steps // 3                       # rotor steps per 60 deg electrical
+    step_e_deg = 60.0 / steps_60
+    offsets = [int(round(p * o / step_e_deg)) for o in slice_offsets_deg(skew_deg, slices)]
+    per_60 = math.lcm(int(fe.slots), 2 * p) // (6 * p)  # cogging periods per 60 deg electrical
+    orders = per_60 * np.arange(1, 64)
+    kept = orders[np.abs(_slice_factor(orders, p, skew_deg, slices)) > 0.5]
+    second = int(kept[min(1, len(kept) - 1)]) if len(kept) else int(orders[0])
+
+    def fits(n: int) -> bool:
+        return (steps_60 % n == 0 and all(o % (steps_60 // n) == 0 for o in offsets)
+                and n > 2 * second)
+
+    if fits(fe.map_n_theta):
+        return int(fe.map_n_theta)
+    return next((n for n in range(1, steps_60 + 1) if fits(n)), steps_60)
+
+
+def _slice_factor(orders: np.ndarray, p: int, skew_deg: float, slices: int) -> np.ndarray:
+    """The slice factor of the harmonics of ``orders`` cycles per 60 deg
+    electrical (6 p ``orders`` per mechanical turn) for ``skew_deg``
+    (mechanical) in ``slices`` slices; 1 without skew."""
+    if skew_deg <= 0:
+        return np.ones(len(orders))
+    return np.asarray(skew_factor_slices(6 * p * np.asarray(orders, float),
+                                         math.radians(skew_deg), slices))
+
+
+def ripple_flux_map(params: Parameters, fe: FEParams | None = None,
+                    skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> FluxMap:
+    """The unskewed flux map of the low-speed ripple study: ``fe``'s
+    (default :class:`FEParams`) with :func:`ripple_positions` rotor
+    positions, the same currents; through the results cache (for the
+    paper's motor 7 x 9 x 60 points, about 2 min of FE the first time)."""
+    fe = FEParams() if fe is None else fe
+    n = ripple_positions(fe, params.motor.p, skew_deg)
+    return fe_flux_map(params, fe if n == fe.map_n_theta else fe.updated(map_n_theta=n))
 
 
 def skewed_map(params: Parameters, fmap: FluxMap, skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
@@ -161,10 +227,19 @@ def ranking_holds(t5: pd.DataFrame) -> pd.DataFrame:
 
 def speed_ripple(run_trace: pd.DataFrame, window: tuple[float, float],
                  f_line_Hz: float | None = None) -> dict[str, float]:
-    """Speed ripple of a trace over ``window`` (s): peak-to-peak (r/min),
-    the frequency of the largest spectral line of the speed less its mean
-    (Hz, resolution 1 / window length) and, with ``f_line_Hz``, the
-    amplitude (r/min) of the line nearest that frequency."""
+    """Speed ripple of a trace over ``window`` (s): peak-to-peak
+    (``pp_rpm``) and rms (``rms_rpm``, of the speed less its mean) in
+    r/min, the frequency of the largest spectral line of the speed less its
+    mean (Hz, resolution 1 / window length) and, with ``f_line_Hz``, the
+    amplitude (r/min) of the line nearest that frequency.
+
+    The rms is the robust one of the two sizes: the ripple is the line the
+    rotor position forces plus the lines the sampled speed loop folds it
+    onto (at 300 r/min the 600 Hz line and, with the speed sampled at
+    1 kHz, 400 Hz); at a round speed these are commensurate and the p-p over
+    the window is that of one fixed phase relation, at a speed 0.1 % away
+    they drift and the p-p over the same window differs by a few %, while
+    the rms (the lines' powers added) does not."""
     t0, t1 = window
     w = run_trace[(run_trace["t_s"] >= t0) & (run_trace["t_s"] <= t1)]
     n = w["n_rpm"].to_numpy(float)
@@ -173,7 +248,8 @@ def speed_ripple(run_trace: pd.DataFrame, window: tuple[float, float],
     f = np.fft.rfftfreq(len(x), d=float(np.mean(np.diff(t))))
     amp = np.abs(np.fft.rfft(x)) * 2 / len(x)
     k = int(np.argmax(amp[1:]) + 1)
-    out = {"pp_rpm": float(np.ptp(n)), "f_peak_Hz": float(f[k])}
+    out = {"pp_rpm": float(np.ptp(n)), "rms_rpm": float(np.sqrt(np.mean(x ** 2))),
+           "f_peak_Hz": float(f[k])}
     if f_line_Hz is not None:
         out["line_rpm"] = float(amp[int(np.argmin(np.abs(f - f_line_Hz)))])
     return out
@@ -187,17 +263,20 @@ def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
                      flat: FluxMap | None = None) -> pd.DataFrame:
     """Speed ripple at no load (T_load = 0) and constant speed: for each
     speed (r/min), skew (deg mechanical) and inverter model (the switching
-    one with ``params``' dead time), the peak-to-peak speed (r/min) over the
-    last ``window_s`` of the run and its main frequency against the
+    one with ``params``' dead time), the peak-to-peak and rms speed ripple
+    (r/min, :func:`speed_ripple`) over the last ``window_s`` of the run and
+    its main frequency against the
     cogging's, lcm(slots, poles) x the rotation frequency (24 x here), plus the
     dq plant's ripple for the same run (which has no position dependence).
     One row per (speed, skew, inverter).  ``flat``: the unskewed map to use
-    instead of ``fe``'s."""
+    instead of :func:`ripple_flux_map`'s (``fe``'s currents, the positions
+    the skew needs)."""
     rows = []
     g = scheme(scheme_name, params)
     slots = (FEParams() if fe is None else fe).slots
     cogging_per_turn = math.lcm(int(slots), 2 * params.motor.p)   # cogging periods per turn
-    flat = fe_flux_map(params, fe) if flat is None else flat
+    skew_max = max(skews_deg, default=0.0)
+    flat = ripple_flux_map(params, fe, skew_max) if flat is None else flat
     for skew in skews_deg:
         fmap = skewed_map(params, flat, skew) if skew else flat
         for inv in inverters:
@@ -209,9 +288,9 @@ def low_speed_ripple(params: Parameters, fe: FEParams | None = None,
                 r_dq = speed_ripple(simulate(base, g).trace, window)
                 rows.append({"n_rpm": float(n), "skew_deg": float(skew), "inverter": inv,
                              "status": run_fe.status, "pp_rpm": r["pp_rpm"],
-                             "f_peak_Hz": r["f_peak_Hz"],
+                             "rms_rpm": r["rms_rpm"], "f_peak_Hz": r["f_peak_Hz"],
                              "f_cogging_Hz": cogging_per_turn * n / 60.0,
-                             "dq_pp_rpm": r_dq["pp_rpm"]})
+                             "dq_pp_rpm": r_dq["pp_rpm"], "dq_rms_rpm": r_dq["rms_rpm"]})
     return pd.DataFrame(rows)
 
 

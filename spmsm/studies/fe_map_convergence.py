@@ -26,9 +26,20 @@ metrics) on the FE plant without and with skew, the low-speed ripple
 the tuning from the FE inductances, and the map's own numbers (cogging,
 torque ripple, torque at the current limit, incremental inductances).
 :func:`half_grid_check` compares half with default (seconds, live);
-:func:`grid_convergence` compares all three (the doubled maps are 10-30 min
-of FE the first time on a machine, 2 cores, as loaded; ``cache.fe_map_convergence``;
-its ``attrs['doubled_fe_s']`` is the time measured).
+:func:`grid_convergence` compares all three on all but the ripple
+(:data:`GRID_PARTS`; the doubled maps are about 7 min of FE the first time
+on 2 cores; ``cache.fe_map_convergence``; its ``attrs['doubled_fe_s']`` is
+the time measured).
+
+The low-speed ripple runs on a map of its own positions
+(:func:`~spmsm.studies.fe_in_loop.ripple_flux_map`, 7 x 9 x 60 for the
+paper's motor: with skew the ripple is the cogging's remainder, which 24
+positions alias), and :func:`ripple_grid_check` checks it the same way
+against its own doubled grid (13 x 17 x 120, every FE rotor step), with
+each run's own sensitivity to a 0.1 % change of speed beside it
+(:func:`ripple_conditioning`, :func:`judge_ripple`): a size that moves by
+more than :data:`CHANGE_LIMIT_PCT` under that change is irregular, and no
+grid can show the bound on it.
 :func:`largest_changes` condenses either to one row per (result, metric,
 scheme) against :data:`CHANGE_LIMIT_PCT`; :func:`axis_attribution` splits
 the doubled grid's change into its current and its position part, and
@@ -65,6 +76,37 @@ GRIDS = ("half", "default", "doubled")
 CLOSED_LOOP = ("table5", "ripple", "tuning")
 """The ``result`` groups of :func:`closed_loop_results` that are closed-loop
 runs (the bound applies to these); ``map`` rows are the map's own numbers."""
+
+PARTS = ("table5", "ripple", "tuning", "map")
+"""The groups :func:`closed_loop_results` can run."""
+
+GRID_PARTS = ("table5", "tuning", "map")
+"""What :func:`grid_convergence` checks on the FE inputs' own grid; the
+low-speed ripple runs on a map of its own positions
+(:func:`~spmsm.studies.fe_in_loop.ripple_flux_map`) and has its own check,
+:func:`ripple_grid_check`."""
+
+RIPPLE_METRICS = ("pp_rpm", "rms_rpm")
+"""The sizes of the low-speed ripple that are compared: peak to peak and rms
+(:func:`~spmsm.studies.fe_in_loop.speed_ripple`)."""
+
+RIPPLE_JUDGED = "rms_rpm"
+"""The size of the ripple the grid check judges: the rms.  The p-p of a
+ripple that the sampled speed loop folds onto other lines depends, at a
+round speed, on their phase relation over the window (it moves by a few %
+when the speed moves by 0.1 %); the rms adds their powers.  The p-p's
+changes are given beside it."""
+
+DQ_RIPPLE_FLOOR_RPM = 1e-9
+"""A dq-plant ripple below this (r/min) is rounding (the average inverter's):
+its relative spread is left out (NaN)."""
+
+CONDITIONING_REL = 1e-3
+"""The relative change of the speed reference with which
+:func:`ripple_grid_check` probes each ripple run's own sensitivity: a
+result that moves by more than :data:`CHANGE_LIMIT_PCT` when the speed
+moves by 0.1 % cannot show a grid change below that limit, whatever the
+grid."""
 
 KEYS = ("result", "plant", "scheme", "case", "metric")
 """The columns that identify one number of :func:`closed_loop_results`."""
@@ -149,17 +191,19 @@ def default_and_half(params: Parameters, fe: FEParams | None = None
 def closed_loop_results(params: Parameters, flat: FluxMap,
                         skew_deg: float = fl.SKEW_ONE_SLOT_PITCH_DEG,
                         speeds_rpm: Sequence[float] = fl.LOW_SPEEDS_RPM,
-                        inverters: Sequence[str] = ("average", "switching")) -> pd.DataFrame:
+                        inverters: Sequence[str] = ("average", "switching"),
+                        parts: Sequence[str] = PARTS) -> pd.DataFrame:
     """The numbers chapter 08b shows, run on the unskewed map ``flat`` (and
     on it skewed by ``skew_deg`` deg mechanical), one row each, columns
-    :data:`KEYS`, ``status`` and ``value``:
+    :data:`KEYS`, ``status`` and ``value``; ``parts`` which of the groups
+    below (:data:`PARTS`):
 
     * ``table5``: :func:`~spmsm.studies.fe_in_loop.table5_on_plants` on the
       plants ``fe`` and ``fe_skewed``, per scheme, the five Table 5 metrics
       (s, %, r/min, s, A);
     * ``ripple``: :func:`~spmsm.studies.fe_in_loop.low_speed_ripple` (matched
-      scheme) at ``speeds_rpm`` (r/min) under ``inverters``, ``pp_rpm``, case
-      ``"<n> r/min, <inverter>"``;
+      scheme) at ``speeds_rpm`` (r/min) under ``inverters``, the metrics
+      :data:`RIPPLE_METRICS` (r/min), case ``"<n> r/min, <inverter>"``;
     * ``tuning``: :func:`~spmsm.studies.fe_in_loop.tuning_from_fe` on ``fe``,
       the five metrics, case the inductance tuned with;
     * ``map``: the maps' cogging p-p, torque ripple at the rated current
@@ -172,22 +216,29 @@ def closed_loop_results(params: Parameters, flat: FluxMap,
         rows.append({"result": result, "plant": plant, "scheme": scheme, "case": case,
                      "metric": metric, "status": str(status), "value": float(value)})
 
-    t5 = fl.table5_on_plants(params, skew_deg=skew_deg, flat=flat)
-    for (plant, scheme), r in t5.drop(index="dq", level="plant").iterrows():
-        for m in TABLE5_METRICS:
-            add("table5", plant, scheme, "paper scenario", m, r["status"], r[m])
-    rip = fl.low_speed_ripple(params, speeds_rpm=speeds_rpm, skews_deg=(0.0, skew_deg),
-                              inverters=inverters, flat=flat)
-    for _, r in rip.iterrows():
-        plant = "fe_skewed" if r["skew_deg"] else "fe"
-        add("ripple", plant, "matched", f"{r['n_rpm']:g} r/min, {r['inverter']}", "pp_rpm",
-            r["status"], r["pp_rpm"])
-    tun = fl.tuning_from_fe(params, flat)
-    for (tuning, scheme), r in tun.iterrows():
-        for m in TABLE5_METRICS:
-            add("tuning", "fe", scheme, tuning, m, r["status"], r[m])
-    maps = fl.plant_maps(params, skew_deg=skew_deg, flat=flat)
-    for plant in ("fe", "fe_skewed"):
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        raise ParameterError(f"closed_loop_results: unknown part(s) {unknown}; "
+                             f"choose from {', '.join(PARTS)}")
+    if "table5" in parts:
+        t5 = fl.table5_on_plants(params, skew_deg=skew_deg, flat=flat)
+        for (plant, scheme), r in t5.drop(index="dq", level="plant").iterrows():
+            for m in TABLE5_METRICS:
+                add("table5", plant, scheme, "paper scenario", m, r["status"], r[m])
+    if "ripple" in parts:
+        rip = fl.low_speed_ripple(params, speeds_rpm=speeds_rpm, skews_deg=(0.0, skew_deg),
+                                  inverters=inverters, flat=flat)
+        for _, r in rip.iterrows():
+            for m in RIPPLE_METRICS:
+                add("ripple", "fe_skewed" if r["skew_deg"] else "fe", "matched",
+                    ripple_case(r["n_rpm"], r["inverter"]), m, r["status"], r[m])
+    if "tuning" in parts:
+        tun = fl.tuning_from_fe(params, flat)
+        for (tuning, scheme), r in tun.iterrows():
+            for m in TABLE5_METRICS:
+                add("tuning", "fe", scheme, tuning, m, r["status"], r[m])
+    maps = fl.plant_maps(params, skew_deg=skew_deg, flat=flat) if "map" in parts else {}
+    for plant in [k for k in ("fe", "fe_skewed") if k in maps]:
         fmap = maps[plant]
         add("map", plant, "-", "i = 0", "cogging_pp_Nm", "-", fl.cogging_pp(fmap))
         tr = fl.map_torque_ripple(params, fmap)
@@ -199,6 +250,11 @@ def closed_loop_results(params: Parameters, flat: FluxMap,
         for m in ("Ld_inc", "Lq_inc"):
             add("map", plant, "-", "rated i_q", f"{m}_H", "-", L[m])
     return pd.DataFrame(rows)
+
+
+def ripple_case(n_rpm: float, inverter: str) -> str:
+    """The ``case`` label of a ripple run: ``"<n> r/min, <inverter>"``."""
+    return f"{n_rpm:g} r/min, {inverter}"
 
 
 def compare(results: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
@@ -305,7 +361,8 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
                            doubled_grid(fe) if fine is None else fine,
                            workers=workers)
     maps["doubled"] = flux_map_from_table(data.table())
-    out = compare({k: closed_loop_results(params, maps[k], skew_deg, speeds_rpm, inverters)
+    out = compare({k: closed_loop_results(params, maps[k], skew_deg, speeds_rpm, inverters,
+                                          parts=GRID_PARTS)
                    for k in GRIDS})
     out.attrs = {"shapes": {k: tuple(maps[k].shape) for k in GRIDS},
                  "map_difference": {
@@ -314,6 +371,97 @@ def grid_convergence(params: Parameters, fe: FEParams | None = None,
                  "shared_nodes": shared_nodes(maps["default"], maps["doubled"]),
                  "doubled_fe_s": float(data.timing["total_s"]),
                  "doubled_solves": int(data.solver["solves"])}
+    return out
+
+
+def ripple_grid_check(params: Parameters, fe: FEParams | None = None,
+                      skew_deg: float = fl.SKEW_ONE_SLOT_PITCH_DEG,
+                      speeds_rpm: Sequence[float] = fl.LOW_SPEEDS_RPM,
+                      inverters: Sequence[str] = ("average", "switching"),
+                      workers: int | None = None) -> pd.DataFrame:
+    """The grid check of the low-speed ripple, on the map it runs on
+    (:func:`~spmsm.studies.fe_in_loop.ripple_flux_map`: ``fe``'s currents,
+    :func:`~spmsm.studies.fe_in_loop.ripple_positions` positions; 7 x 9 x 60
+    for the paper's motor): :func:`compare` of its half (:func:`subsampled`),
+    itself and its :func:`doubled_grid` (13 x 17 x 120, every FE rotor step;
+    through the results cache, 12.5 min of FE on 2 cores the first time)
+    on the ripple runs, one row per (plant, case, metric: p-p and rms),
+    plus the run's own sensitivity on the map itself:
+
+    * ``conditioning_pct`` -- the largest |change| (%) of the ripple when
+      the speed reference moves by +-:data:`CONDITIONING_REL`;
+    * ``dq_conditioning_pct`` -- the same of the dq plant's ripple in the
+      same runs (the dq plant has no map: its spread is the run's own);
+    * ``regular`` -- ``conditioning_pct`` below :data:`CHANGE_LIMIT_PCT`;
+    * ``below_limit`` -- for a regular run's :data:`RIPPLE_JUDGED` (rms),
+      whether the change from this map to the doubled one is below
+      :data:`CHANGE_LIMIT_PCT`; NA for the p-p and for an irregular run (no
+      grid can show that bound on a number that moves by more when the
+      speed moves by 0.1 %).
+
+    ``attrs``: ``shapes``, ``map_difference`` (this map against the doubled
+    one), ``shared_nodes``, ``doubled_fe_s``, ``doubled_solves``."""
+    fe = FEParams() if fe is None else fe
+    n_theta = fl.ripple_positions(fe, params.motor.p, skew_deg)
+    own = fe.updated(map_n_theta=n_theta)
+    base = fl.ripple_flux_map(params, fe, skew_deg)
+    data = cache.flux_maps(plant_maps.map_inputs(params), doubled_grid(own), workers=workers)
+    maps = {"half": subsampled(base), "default": base,
+            "doubled": flux_map_from_table(data.table())}
+    out = compare({k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters,
+                                          parts=("ripple",)) for k, v in maps.items()})
+    nominal = fl.low_speed_ripple(params, speeds_rpm=speeds_rpm, skews_deg=(0.0, skew_deg),
+                                  inverters=inverters, flat=base)
+    moved = [fl.low_speed_ripple(params, speeds_rpm=[n * (1 + e) for n in speeds_rpm],
+                                 skews_deg=(0.0, skew_deg), inverters=inverters, flat=base)
+             for e in (-CONDITIONING_REL, CONDITIONING_REL)]
+    out = judge_ripple(out.join(ripple_conditioning(nominal, moved),
+                                on=["plant", "case", "metric"]))
+    out.attrs = {"shapes": {k: tuple(v.shape) for k, v in maps.items()},
+                 "map_difference": {"default_to_doubled": map_difference(base, maps["doubled"])},
+                 "shared_nodes": shared_nodes(base, maps["doubled"]),
+                 "doubled_fe_s": float(data.timing["total_s"]),
+                 "doubled_solves": int(data.solver["solves"])}
+    return out
+
+
+def ripple_conditioning(nominal: pd.DataFrame, moved: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Each ripple run's own sensitivity: ``nominal`` a frame of
+    :func:`~spmsm.studies.fe_in_loop.low_speed_ripple`, ``moved`` the same
+    runs (same order) with the speed reference moved a little.  One row per
+    (``plant``, ``case``, ``metric``) as :func:`closed_loop_results` names
+    them (``metric`` of :data:`RIPPLE_METRICS`), with ``conditioning_pct``
+    and ``dq_conditioning_pct``: the largest |change| (%) of the FE plant's
+    and of the dq plant's ripple over ``moved`` (NaN where the dq ripple is
+    below :data:`DQ_RIPPLE_FLOOR_RPM`)."""
+    plant = np.where(nominal["skew_deg"].to_numpy() > 0, "fe_skewed", "fe")
+    case = [ripple_case(n, i) for n, i in zip(nominal["n_rpm"], nominal["inverter"])]
+    parts = []
+    for metric in RIPPLE_METRICS:
+        part = pd.DataFrame({"plant": plant, "case": case, "metric": metric})
+        for col, name in ((metric, "conditioning_pct"), (f"dq_{metric}", "dq_conditioning_pct")):
+            ref = nominal[col].to_numpy(float)
+            spread = np.max([np.abs(deviation_pct(m[col].to_numpy(float), ref)) for m in moved],
+                            axis=0)
+            if col.startswith("dq_"):
+                spread = np.where(ref < DQ_RIPPLE_FLOOR_RPM, np.nan, spread)
+            part[name] = spread
+        parts.append(part)
+    return pd.concat(parts).set_index(["plant", "case", "metric"])
+
+
+def judge_ripple(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` (a :func:`compare` frame of ripple runs with ``metric`` and
+    ``conditioning_pct``) with ``regular`` (the size's own sensitivity below
+    :data:`CHANGE_LIMIT_PCT`) and ``below_limit``: for a regular row of
+    :data:`RIPPLE_JUDGED`, whether ``change_pct_default_to_doubled`` is
+    below the limit; NA for the other metric and for an irregular run."""
+    out = frame.copy()
+    out["regular"] = out["conditioning_pct"] < CHANGE_LIMIT_PCT
+    change = out["change_pct_default_to_doubled"].abs()
+    judged = out["regular"] & (out["metric"] == RIPPLE_JUDGED)
+    out["below_limit"] = pd.Series(np.where(judged, change < CHANGE_LIMIT_PCT, pd.NA),
+                                   index=out.index, dtype="object")
     return out
 
 
@@ -400,7 +548,8 @@ def theta_interpolation_check(params: Parameters, fe: FEParams | None = None,
     return out
 
 
-__all__ = ["CHANGE_LIMIT_PCT", "GRIDS", "CLOSED_LOOP", "KEYS", "doubled_grid", "half_steps",
+__all__ = ["CHANGE_LIMIT_PCT", "GRIDS", "CLOSED_LOOP", "PARTS", "GRID_PARTS", "CONDITIONING_REL",
+           "KEYS", "RIPPLE_METRICS", "RIPPLE_JUDGED", "DQ_RIPPLE_FLOOR_RPM", "ripple_case", "ripple_grid_check", "ripple_conditioning", "judge_ripple", "doubled_grid", "half_steps",
            "subsampled", "map_difference", "default_and_half", "closed_loop_results",
            "compare", "largest_changes", "half_grid_check", "shared_nodes",
            "grid_convergence", "axis_attribution", "theta_resampled", "THETA_RESAMPLED",
