@@ -263,3 +263,27 @@ def load_sampling_figure(sampling: dict) -> Figure:
     ax.grid(alpha=0.3)
     legend_below(fig, ax, ncol=1)
     return fig
+
+
+def skew_figure(flat, skewed, predicted_cogging: np.ndarray | None = None) -> Figure:
+    """The FE check without and with skew (two :class:`~spmsm.fe.study.FEResult`):
+    the cogging torque over one cogging period (left; ``predicted_cogging``,
+    N m on the same angles, drawn dotted if given) and the phase back-EMF
+    over one electrical period at rated speed (right)."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(FIGURE_WIDTH_IN, 3.4), layout="constrained")
+    label = f"{skewed.inputs['skew_deg']:g}° skew, {skewed.inputs['skew_slices']} slices"
+    for r, name, style in ((flat, "no skew", "-"), (skewed, label, "-")):
+        a1.plot(r.cog["angle_mech_deg"], r.cog["torque_Nm"], style, lw=1.2, label=name)
+        a2.plot(r.emf["angle_elec_deg"], r.emf["e_a"], style, lw=1.2, label=name)
+    if predicted_cogging is not None:
+        a1.plot(flat.cog["angle_mech_deg"], predicted_cogging, "k:", lw=1.4,
+                label="unskewed FE × slice factors")
+    a1.set_xlabel("rotor angle (deg mech)")
+    a1.set_ylabel("cogging torque (N m)")
+    a2.set_xlabel("rotor angle (deg elec)")
+    a2.set_ylabel("phase back-EMF $e_a$ (V)")
+    for ax in (a1, a2):
+        ax.axhline(0, color="k", lw=0.6)
+        ax.grid(alpha=0.3)
+    legend_below(fig, a1, ncol=3)
+    return fig
