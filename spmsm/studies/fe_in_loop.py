@@ -425,19 +425,22 @@ def fe_in_loop_study(params: Parameters, fe: FEParams | None = None,
                      skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG) -> Mapping[str, object]:
     """Everything the chapter shows, in one cached call: ``table5``
     (:func:`table5_on_plants`), ``ranking`` (:func:`ranking_holds`),
-    ``ripple`` (:func:`low_speed_ripple`), ``torque_per_ampere`` and
-    ``torque_ripple`` / ``cogging_pp_Nm`` per FE plant, and ``tuning``
-    (:func:`tuning_from_fe` on the unskewed map)."""
+    ``ripple`` (:func:`low_speed_ripple`), ``torque_per_ampere`` per FE
+    plant, ``torque_ripple`` / ``cogging_pp_Nm`` per FE plant on the ripple
+    map's positions (:func:`ripple_flux_map`: the skewed map's position
+    dependence is the skew's remainder, which the Table 5 map's positions
+    alias), and ``tuning`` (:func:`tuning_from_fe` on the unskewed map)."""
     maps = plant_maps(params, fe, skew_deg)
     t5 = table5_on_plants(params, fe, skew_deg)
+    flat = ripple_flux_map(params, fe, skew_deg)          # positions that resolve the skew
+    by_position = {"fe": flat, "fe_skewed": skewed_map(params, flat, skew_deg)}
     return {
         "table5": t5,
         "ranking": ranking_holds(t5),
         "ripple": low_speed_ripple(params, fe, skews_deg=(0.0, skew_deg)),
         "torque_per_ampere": {k: torque_per_ampere(params, v) for k, v in maps.items()
                               if v is not None},
-        "torque_ripple": {k: map_torque_ripple(params, v) for k, v in maps.items()
-                          if v is not None},
-        "cogging_pp_Nm": {k: cogging_pp(v) for k, v in maps.items() if v is not None},
+        "torque_ripple": {k: map_torque_ripple(params, v) for k, v in by_position.items()},
+        "cogging_pp_Nm": {k: cogging_pp(v) for k, v in by_position.items()},
         "tuning": tuning_from_fe(params, maps["fe"]),
     }
