@@ -74,7 +74,7 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-FE_BATCH_PAIRS = 3
+FE_BATCH_PAIRS = 5
 """Interleaved (dq, fe) batch pairs of :func:`run_benchmark`'s throughput ratio."""
 
 
@@ -142,7 +142,9 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     dq and fe run alternately and the median taken of each pair's ratio
     (``fe_over_dq_time``, of ``repeats`` single runs: > 1 is slower;
     ``fe_over_dq_throughput``, of :data:`FE_BATCH_PAIRS` batches: < 1 is
-    slower); with ``compile``,
+    slower; the FE batch's first run, which pays the forced-ripple bound once
+    per scenario, is timed apart: ``fe_batch_first_s`` and
+    ``fe_new_scenario_once_s``, that cost per scenario); with ``compile``,
     the cold compile and warm load of :func:`compile_times` too (about 40 s
     more)."""
     params = PAPER
@@ -171,18 +173,29 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     fmap = fe_bench_map(params)
     run_rows(fe, row, flux_map=fmap)                          # inverts the map once
     # dq and fe interleaved, pair by pair, and the median of the pairs'
-    # ratios: on a shared machine the load changes from one second to the next
+    # ratios: on a shared machine the load changes from one second to the next.
+    # Once untimed first: the first 40 pairs of a process were measured to
+    # spread from 0.7 to 2.8 (10th to 90th percentile), the next 40 from 1.6
+    # to 1.8; why, not established
+    _paired_times(lambda: run_rows(params, row), lambda: run_rows(fe, row, flux_map=fmap),
+                  repeats)
     pairs = _paired_times(lambda: run_rows(params, row),
                           lambda: run_rows(fe, row, flux_map=fmap), repeats)
     fe_metrics_only = statistics.median(t for _, t in pairs)
     fe_over_dq_time = statistics.median(t / t0 for t0, t in pairs)
     n_fe = max(n_batch // 4, 2)
     dq_rows, fe_rows = _batch_rows(params, gains, n_fe), _batch_rows(fe, gains, n_fe)
-    run_rows(fe, fe_rows[:2], flux_map=fmap)
+    # the batch's first run pays, once per scenario and in Python, the bound of
+    # the speed ripple the map forces (the run status's allowance): timed on its
+    # own, so that the pairs time the kernel's repeated work only
+    t0 = time.perf_counter()
+    run_rows(fe, fe_rows, flux_map=fmap)
+    t_fe_first = time.perf_counter() - t0
     pairs = _paired_times(lambda: run_rows(params, dq_rows),
                           lambda: run_rows(fe, fe_rows, flux_map=fmap), FE_BATCH_PAIRS)
     t_fe_batch = statistics.median(t for _, t in pairs)
     fe_over_dq_throughput = statistics.median(t0 / t for t0, t in pairs)
+    fe_new_scenario = (t_fe_first - t_fe_batch) / n_fe
     fe_throughput = n_fe * steps / t_fe_batch
     out = {
         "single_run_s": single,
@@ -204,6 +217,8 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
         "fe_batch_scenario_steps_per_s": fe_throughput,
         "fe_over_dq_time": fe_over_dq_time,
         "fe_over_dq_throughput": fe_over_dq_throughput,
+        "fe_batch_first_s": t_fe_first,
+        "fe_new_scenario_once_s": fe_new_scenario,
         "threads": int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1)),
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
