@@ -245,3 +245,23 @@ def test_ripple_conditioning_and_its_judgement():
     assert j["below_limit"].iloc[[0, 1, 3]].isna().all()          # p-p and irregular: not
     assert fmc.judge_ripple(frame.assign(change_pct_default_to_doubled=0.4))[
         "below_limit"].iloc[2] == True  # noqa: E712
+
+
+def test_fe_maps_says_how_many_positions_a_skewed_map_needs(monkeypatch, capsys):
+    """``fe-maps`` with a skew its positions alias prints one note naming the
+    count :func:`ripple_positions` asks for, before any FE (stopped here at
+    the solve); with enough positions, or no skew, it says nothing."""
+    import spmsm.fe.maps as maps
+    from spmsm.cli import main
+
+    def stop(*args, **kwargs):
+        raise RuntimeError("stopped before the FE")
+
+    monkeypatch.setattr(maps, "flux_maps", stop)
+    for sets, note in ((["skew_deg=15"], "use map_n_theta=60"),
+                       (["skew_deg=15", "map_n_theta=60"], None), ([], None)):
+        args = ["fe-maps", "--bench"] + [a for s in sets for a in ("--set", s)]
+        with pytest.raises(RuntimeError, match="stopped"):
+            main(args)
+        err = capsys.readouterr().err
+        assert (note in err and err.count("\n") == 1) if note else "note:" not in err
