@@ -226,12 +226,9 @@ def closed_loop_results(params: Parameters, flat: FluxMap,
             for m in TABLE5_METRICS:
                 add("table5", plant, scheme, "paper scenario", m, r["status"], r[m])
     if "ripple" in parts:
-        rip = fl.low_speed_ripple(params, speeds_rpm=speeds_rpm, skews_deg=(0.0, skew_deg),
-                                  inverters=inverters, flat=flat)
-        for _, r in rip.iterrows():
-            for m in RIPPLE_METRICS:
-                add("ripple", "fe_skewed" if r["skew_deg"] else "fe", "matched",
-                    ripple_case(r["n_rpm"], r["inverter"]), m, r["status"], r[m])
+        rows += ripple_rows(fl.low_speed_ripple(params, speeds_rpm=speeds_rpm,
+                                                skews_deg=(0.0, skew_deg), inverters=inverters,
+                                                flat=flat))
     if "tuning" in parts:
         tun = fl.tuning_from_fe(params, flat)
         for (tuning, scheme), r in tun.iterrows():
@@ -255,6 +252,16 @@ def closed_loop_results(params: Parameters, flat: FluxMap,
 def ripple_case(n_rpm: float, inverter: str) -> str:
     """The ``case`` label of a ripple run: ``"<n> r/min, <inverter>"``."""
     return f"{n_rpm:g} r/min, {inverter}"
+
+
+def ripple_rows(rip: pd.DataFrame) -> list[dict]:
+    """The rows of :func:`closed_loop_results`' ``ripple`` group from a frame
+    of :func:`~spmsm.studies.fe_in_loop.low_speed_ripple`: one per run and
+    metric of :data:`RIPPLE_METRICS`."""
+    return [{"result": "ripple", "plant": "fe_skewed" if r["skew_deg"] else "fe",
+             "scheme": "matched", "case": ripple_case(r["n_rpm"], r["inverter"]), "metric": m,
+             "status": str(r["status"]), "value": float(r[m])}
+            for _, r in rip.iterrows() for m in RIPPLE_METRICS]
 
 
 def compare(results: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
@@ -408,10 +415,13 @@ def ripple_grid_check(params: Parameters, fe: FEParams | None = None,
     data = cache.flux_maps(plant_maps.map_inputs(params), doubled_grid(own), workers=workers)
     maps = {"half": subsampled(base), "default": base,
             "doubled": flux_map_from_table(data.table())}
-    out = compare({k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters,
-                                          parts=("ripple",)) for k, v in maps.items()})
     nominal = fl.low_speed_ripple(params, speeds_rpm=speeds_rpm, skews_deg=(0.0, skew_deg),
                                   inverters=inverters, flat=base)
+    results = {k: closed_loop_results(params, v, skew_deg, speeds_rpm, inverters,
+                                      parts=("ripple",))
+               for k, v in maps.items() if k != "default"}
+    results["default"] = pd.DataFrame(ripple_rows(nominal))       # the same runs, once
+    out = compare({k: results[k] for k in maps})
     moved = [fl.low_speed_ripple(params, speeds_rpm=[n * (1 + e) for n in speeds_rpm],
                                  skews_deg=(0.0, skew_deg), inverters=inverters, flat=base)
              for e in (-CONDITIONING_REL, CONDITIONING_REL)]
@@ -549,7 +559,7 @@ def theta_interpolation_check(params: Parameters, fe: FEParams | None = None,
 
 
 __all__ = ["CHANGE_LIMIT_PCT", "GRIDS", "CLOSED_LOOP", "PARTS", "GRID_PARTS", "CONDITIONING_REL",
-           "KEYS", "RIPPLE_METRICS", "RIPPLE_JUDGED", "DQ_RIPPLE_FLOOR_RPM", "ripple_case", "ripple_grid_check", "ripple_conditioning", "judge_ripple", "doubled_grid", "half_steps",
+           "KEYS", "RIPPLE_METRICS", "RIPPLE_JUDGED", "DQ_RIPPLE_FLOOR_RPM", "ripple_case", "ripple_rows", "ripple_grid_check", "ripple_conditioning", "judge_ripple", "doubled_grid", "half_steps",
            "subsampled", "map_difference", "default_and_half", "closed_loop_results",
            "compare", "largest_changes", "half_grid_check", "shared_nodes",
            "grid_convergence", "axis_attribution", "theta_resampled", "THETA_RESAMPLED",
