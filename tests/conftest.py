@@ -79,11 +79,21 @@ def fe_maps_reduced():
     return cache.flux_maps(PAPER, FEParams(**REDUCED_MAP), workers=1)
 
 
+LAST_FILES = ("test_book.py", "test_user_book.py")
+"""Test files run last: they execute every chapter on all cores (nbval, the
+user's book), so they run after the kernel-cache test's background compile
+has finished, and the compile overlaps the lighter tests instead."""
+
+
 def pytest_collection_modifyitems(session, config, items) -> None:
     """Start the kernel-cache test's cold compile of an edited copy of the
     package (about 45 s of one core) as soon as the tests are known, in a
     background process, so that it runs beside the other tests
-    (``tests/test_kernel_cache.py``)."""
+    (``tests/test_kernel_cache.py``); and move :data:`LAST_FILES` to the end
+    (a stable sort: the order within each part stays)."""
+    items.sort(key=lambda item: item.path.name in LAST_FILES)
+    if config.option.collectonly:
+        return                                  # nothing runs: no compile to start
     if any(item.nodeid.endswith("test_an_edit_of_the_plant_recompiles_the_kernel")
            for item in items):
         from test_kernel_cache import start_edited_probe
