@@ -38,9 +38,9 @@ each i_q starts from the previous i_q's, the others from the bilinear
 predictor A(i_q', theta) + A(i_q, theta') - A(i_q', theta') of the three
 neighbours solved before (i_q' the previous current, theta' the previous
 position), which saves about one Newton iteration in five.  The chains run
-in parallel processes (``workers``; forked, so the problem is not pickled),
-each from a fresh preconditioner, so the result does not depend on how
-they are spread.
+in parallel processes (``workers``; :data:`START_METHOD`) or on a Dask
+cluster (``scheduler``), each from a fresh preconditioner, so the result
+does not depend on how they are spread.
 
 :func:`flux_maps` returns a :class:`FluxMapData`; :func:`write_maps` writes
 ``flux_map.csv`` (columns :data:`COLUMNS`, one row per grid point, sorted
@@ -69,6 +69,7 @@ from spmsm.fe.parameters import FEParams
 from spmsm.fe.solver import Problem, build_problem
 from spmsm.fe.study import Calibration, calibrate, dq_flux, no_load_sweep, phase_currents, theta_e
 from spmsm.model.parameters import ParameterError, Parameters
+from spmsm.model.processes import CONNECT_TIMEOUT_S, die_with_parent
 
 COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
 """The columns of ``flux_map.csv``, in this order (the contract with the
@@ -171,9 +172,14 @@ def map_grid(params: Parameters, fe: FEParams, pb: Problem, cal: Calibration) ->
 
 # -- one i_d row --------------------------------------------------------------------
 
+START_METHOD = "fork"
+"""How the worker processes start (:mod:`multiprocessing`): ``fork`` where
+the platform has it (the problem is inherited, not pickled), else ``spawn``
+(each worker imports the package, seconds, and unpickles the problem, about
+7 MB for the default mesh)."""
+
 _SHARED: dict = {}
-"""The problem, calibration and grid of the map being computed, for the
-worker processes (inherited by fork, not pickled)."""
+"""The problem, calibration and grid in a worker process (:func:`_init_worker`)."""
 
 
 def _chains(grid: MapGrid) -> list[tuple[int, tuple[int, ...]]]:
@@ -186,12 +192,15 @@ def _chains(grid: MapGrid) -> list[tuple[int, tuple[int, ...]]]:
     return [(a, h) for a in range(len(grid.i_d)) for h in halves if h]
 
 
-def _chain(task: tuple[int, tuple[int, ...]]) -> tuple:
-    """Solve one chain (i_d row ``a``, i_q indices ``js``): (a, js, psi_d,
-    psi_q, T (len(js), n_theta), Newton iterations, largest residual)."""
+def _chain(pb: Problem, cal: Calibration, grid: MapGrid, task: tuple[int, tuple[int, ...]]
+           ) -> tuple:
+    """Solve one chain (i_d row ``a``, i_q indices ``js``) from a fresh
+    preconditioner, so that its results do not depend on what ran before:
+    (a, js, psi_d, psi_q, T (len(js), n_theta), Newton iterations, largest
+    residual)."""
     a, js = task
-    pb, cal, grid = _SHARED["pb"], _SHARED["cal"], _SHARED["grid"]
-    pb.__dict__["_lu"] = None                      # fresh preconditioner: chain results alone
+    pb = copy.copy(pb)                             # own factors, also among threads
+    pb.reset_preconditioner()
     n_s = len(skewmod.offset_steps(pb))
     n_th = len(grid.k)
     psi_d, psi_q, T = (np.empty((len(js), n_th)) for _ in range(3))
@@ -219,6 +228,56 @@ def _chain(task: tuple[int, tuple[int, ...]]) -> tuple:
     return a, js, psi_d, psi_q, T, its, res
 
 
+def _init_worker(parent: int, pb: Problem, cal: Calibration, grid: MapGrid) -> None:
+    """Worker-process initializer: tie the worker to its parent, keep the map's inputs."""
+    die_with_parent(parent)
+    _SHARED.update(pb=pb, cal=cal, grid=grid)
+
+
+def _chain_in_worker(task: tuple[int, tuple[int, ...]]) -> tuple:
+    return _chain(_SHARED["pb"], _SHARED["cal"], _SHARED["grid"], task)
+
+
+def _run_local(pb: Problem, cal: Calibration, grid: MapGrid, tasks: list, n_workers: int):
+    """The chains' results in task order, on ``n_workers`` local processes (1: this one)."""
+    if n_workers == 1:
+        yield from (_chain(pb, cal, grid, t) for t in tasks)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    method = START_METHOD if START_METHOD in multiprocessing.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context(method),
+                             initializer=_init_worker,
+                             initargs=(os.getpid(), pb, cal, grid)) as pool:
+        yield from pool.map(_chain_in_worker, tasks)
+
+
+def _run_dask(pb: Problem, cal: Calibration, grid: MapGrid, tasks: list, scheduler):
+    """The chains' results in task order on a Dask cluster: ``scheduler`` a
+    ``distributed.Client`` or a scheduler's address."""
+    try:
+        from distributed import Client
+    except ImportError:                                   # pragma: no cover
+        raise ParameterError("option 'scheduler' needs dask.distributed installed") from None
+    own = not isinstance(scheduler, Client)
+    if own:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ParameterError(f"option 'scheduler': cannot reach '{scheduler}' ({exc})"
+                                 ) from None
+    else:
+        client = scheduler
+    try:
+        shared = client.scatter([pb, cal, grid], broadcast=True)
+        futures = [client.submit(_chain, *shared, t, pure=False) for t in tasks]
+        for future in futures:                      # in order; the rest run meanwhile
+            yield future.result()
+    finally:
+        if own:
+            client.close()
+
+
 def _workers(workers: int | None, tasks: int) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     n = (cores or 1) if workers is None else workers
@@ -228,7 +287,8 @@ def _workers(workers: int | None, tasks: int) -> int:
 
 
 def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
-              progress: Callable[[str], None] | None = None) -> FluxMapData:
+              progress: Callable[[str], None] | None = None,
+              scheduler=None) -> FluxMapData:
     """The flux maps of the motor ``params.motor`` (its ``p``, ``psi_f`` for
     the turns calibration, ``iq_max`` for the grid) on the FE model ``fe``,
     with the magnets at ``params.plant.T_magnet_C`` (remanence times
@@ -236,7 +296,9 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     :mod:`spmsm.model.temperature`).
 
     ``workers``: processes for the i_d rows (``None``: every core this
-    process may use; 1: this process); a result-neutral option.  Checks
+    process may use; 1: this process); ``scheduler``: instead, a Dask
+    cluster (a ``distributed.Client`` or a scheduler's address); both
+    result-neutral.  Checks
     ``fe`` (:meth:`FEParams.check`, :meth:`FEParams.check_maps`) before
     anything is meshed; a broken rule is a one-line ParameterError."""
     motor = params.motor
@@ -266,28 +328,18 @@ def flux_maps(params: Parameters, fe: FEParams, workers: int | None = None,
     psi_d, psi_q, T = (np.empty(shape) for _ in range(3))
     its: list[int] = []
     res = 0.0
-    _SHARED.update(pb=pb, cal=cal, grid=grid)
     tasks = _chains(grid)
-    pool = None
     t1 = time.perf_counter()
-    try:
-        if n_workers == 1:
-            results = map(_chain, tasks)
-        else:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-            pool = ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context("fork"))
-            results = pool.map(_chain, tasks)
-        for done, (a, js, pd_, pq_, T_, it_, r_) in enumerate(results, 1):
-            psi_d[a, list(js)], psi_q[a, list(js)], T[a, list(js)] = pd_, pq_, T_
-            its.extend(it_)
-            res = max(res, r_)
-            if progress:
-                progress(f"flux map: chain {done}/{len(tasks)} (i_d row {a + 1})")
-    finally:
-        _SHARED.clear()
-        if pool is not None:
-            pool.shutdown()
+    if scheduler is not None:
+        results = _run_dask(pb, cal, grid, tasks, scheduler)
+    else:
+        results = _run_local(pb, cal, grid, tasks, n_workers)
+    for done, (a, js, pd_, pq_, T_, it_, r_) in enumerate(results, 1):
+        psi_d[a, list(js)], psi_q[a, list(js)], T[a, list(js)] = pd_, pq_, T_
+        its.extend(it_)
+        res = max(res, r_)
+        if progress:
+            progress(f"flux map: chain {done}/{len(tasks)} (i_d row {a + 1})")
     t_maps = time.perf_counter() - t1
     offs = skewmod.offsets_deg(pb)
     return FluxMapData(

@@ -11,8 +11,10 @@ method with the exact Jacobian
 
     nu grad dA . grad v + 2 (d nu / d B^2) (grad A . grad dA)(grad A . grad v)
 
-(symmetric positive definite for a monotone B-H curve) and a backtracking
-line search on the residual; it stops at a relative residual below
+(symmetric positive definite for a monotone B-H curve), each step solved
+inexactly by conjugate gradients preconditioned with kept LU factors (to
+the forcing term :data:`ETA_GAMMA`), and a backtracking line search with
+sufficient decrease on the residual; it stops at a relative residual below
 ``newton_tol``.  P1 triangles; the fixed mesh's element matrices are
 precomputed once (the rotor turns rigidly, so they do not change); the
 band's are rebuilt per step.  Sources and the linear reference assembly use
@@ -40,7 +42,8 @@ NU0 = 1.0 / MU0
 class Solution:
     """One solve: ``A`` (n_red,) reduced potentials, Wb/m; ``k`` rotor step;
     ``band`` the band at k; ``nu`` (t,) reluctivity per fixed-mesh element;
-    ``iterations``, ``residual`` (relative) of Newton's method."""
+    ``iterations``, ``residual`` (relative) of Newton's method and
+    ``history`` its relative residual before each step and at the end."""
 
     A: np.ndarray
     k: int
@@ -48,6 +51,7 @@ class Solution:
     nu: np.ndarray
     iterations: int
     residual: float
+    history: tuple[float, ...] = ()
 
 
 @dataclass
@@ -98,6 +102,23 @@ class Problem:
     def step(self) -> float:
         """Rotor step, rad (mechanical)."""
         return bandmod.step_angle(self.mesh)
+
+    def preconditioner(self) -> "Preconditioner":
+        """The LU factors kept for the Newton steps (empty at first)."""
+        pc = self.__dict__.get("_pc")
+        if pc is None:
+            pc = self.__dict__["_pc"] = Preconditioner()
+        return pc
+
+    def reset_preconditioner(self) -> None:
+        """Drop the kept factors: the next solve factorises afresh, so what
+        follows does not depend on what was solved before."""
+        self.__dict__.pop("_pc", None)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state.pop("_pc", None)                 # SuperLU factors do not pickle
+        return state
 
 
 def magnet_remanence(fe: FEParams, p: int, centroids: np.ndarray) -> np.ndarray:
@@ -214,29 +235,92 @@ def _apply(pb: Problem, nu: np.ndarray, A: np.ndarray) -> np.ndarray:
     return pb.red.P.T @ full
 
 
-def _newton_step(pb: Problem, J: sp.spmatrix, b: np.ndarray, rtol: float = 1e-4) -> np.ndarray:
-    """Solve J x = b by conjugate gradients preconditioned with the LU
-    factors of an earlier Jacobian (kept on ``pb``; the Jacobian changes
-    little between Newton steps and rotor steps), refactorising after a
-    step that needed more than 8 CG iterations.  Relative accuracy ``rtol`` (an inexact
-    Newton step: the outer iteration still converges to ``newton_tol``)."""
-    from scipy.sparse.linalg import LinearOperator, cg, splu
-    lu = pb.__dict__.get("_lu")
-    for attempt in range(2):
-        if lu is None or lu.shape != J.shape:
-            lu = splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                      options=dict(SymmetricMode=True))
-            pb.__dict__["_lu"] = lu
-        M = LinearOperator(J.shape, matvec=lu.solve, dtype=float)
-        count = [0]
-        x, info = cg(J, b, M=M, rtol=rtol, atol=0.0, maxiter=40,
-                     callback=lambda _: count.__setitem__(0, count[0] + 1))
-        if count[0] > 8:                 # preconditioner has aged: refactor next time
-            pb.__dict__["_lu"] = None
-        if info == 0:
-            return x
-        lu = None
-    return _lu_solve(J, b)
+ETA_MAX = 1e-4
+"""Loosest relative tolerance of an inner (linear) solve of Newton's method."""
+ETA_GAMMA = 0.1
+"""Forcing term of the inner solves (Eisenstat and Walker's second choice):
+eta_k = ETA_GAMMA (r_k / r_(k-1))^2, at most :data:`ETA_MAX`, so that the
+inner error stays a fraction of the linearisation error and the outer
+iteration keeps Newton's quadratic rate."""
+REFACTOR_CG = 20
+"""Conjugate-gradient iterations beyond which the preconditioner is
+refactorised before the next Newton step."""
+CG_MAXIT = 60
+"""Most conjugate-gradient iterations of one inner solve."""
+KEPT_FACTORS = 48
+"""Most rotor steps whose factors a :class:`Preconditioner` keeps."""
+ARMIJO = 0.5
+"""Sufficient decrease of the line search: a step of length alpha is taken
+when it shrinks the residual by the factor 1 - ARMIJO alpha (a weaker rule
+lets Newton's method cycle between two states)."""
+
+
+class Preconditioner:
+    """LU factors (SuperLU, symmetric mode, minimum-degree order) of earlier
+    Jacobians, one per rotor step ``k`` (``lu``): at one step the Jacobian
+    changes little between Newton steps and between neighbouring currents."""
+
+    def __init__(self) -> None:
+        self.lu: dict = {}
+        self.factorisations = 0
+
+    def get(self, k: int):
+        """The factors kept for step ``k``, or None."""
+        return self.lu.get(k)
+
+    def factor(self, J: sp.spmatrix, k: int):
+        """Factorise ``J`` and keep the factors for step ``k``; returns them."""
+        from scipy.sparse.linalg import splu
+        lu = splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+        self.lu.pop(k, None)
+        self.lu[k] = lu
+        while len(self.lu) > KEPT_FACTORS:               # the oldest go first
+            del self.lu[next(iter(self.lu))]
+        self.factorisations += 1
+        return lu
+
+
+def _pcg(J: sp.spmatrix, b: np.ndarray, lu, rtol: float,
+         maxiter: int) -> tuple[np.ndarray, int]:
+    """Conjugate gradients for the SPD system J x = b, preconditioned by the
+    factors ``lu``, from x = 0 to ||b - J x|| <= rtol ||b||: (x, iterations),
+    -1 when not converged."""
+    x = np.zeros_like(b)
+    r = b.copy()
+    stop = rtol * np.linalg.norm(b)
+    z = lu.solve(r)
+    p = z.copy()
+    rz = r @ z
+    for it in range(1, maxiter + 1):
+        q = J @ p
+        alpha = rz / (p @ q)
+        x += alpha * p
+        r -= alpha * q
+        if np.linalg.norm(r) <= stop:
+            return x, it
+        z = lu.solve(r)
+        rz, rz_old = r @ z, rz
+        p = z + (rz / rz_old) * p
+    return x, -1
+
+
+def _newton_step(pb: Problem, J: sp.spmatrix, b: np.ndarray, rtol: float, k: int) -> np.ndarray:
+    """Solve J x = b to relative accuracy ``rtol`` (an inexact Newton step)
+    by conjugate gradients preconditioned with the problem's kept factors at
+    rotor step ``k`` (:meth:`Problem.preconditioner`), refactorised when they
+    fail or after a step that needed more than :data:`REFACTOR_CG` iterations."""
+    M = pb.preconditioner()
+    lu = M.get(k)
+    fresh = lu is None or lu.shape != J.shape
+    if fresh:
+        lu = M.factor(J, k)
+    x, n = _pcg(J, b, lu, rtol, CG_MAXIT)
+    if n < 0 and not fresh:
+        x, n = _pcg(J, b, M.factor(J, k), rtol, CG_MAXIT)
+    if n < 0 or n > REFACTOR_CG:
+        M.lu.pop(k, None)
+    return x if n >= 0 else _lu_solve(J, b)
 
 
 def _lu_solve(K: sp.spmatrix, b: np.ndarray) -> np.ndarray:
@@ -254,7 +338,8 @@ def solve(pb: Problem, k: int, currents=(0.0, 0.0, 0.0), turns: float = 1.0,
     """Field with the rotor turned by ``k`` steps, phase currents
     ``currents`` (A, with ``turns`` series turns per phase), magnets at
     ``magnets`` times their remanence.  ``frozen_nu`` (t,): a linear solve
-    with these reluctivities (frozen permeability); ``A0`` a start."""
+    with these reluctivities (frozen permeability); ``A0`` a start (then the
+    factors kept at step ``k`` precondition the first Newton step)."""
     bd = bandmod.band_at(pb.mesh, k)
     Kb = bandmod.band_matrix(bd, pb.red, NU0)
     f = pb.red.P.T @ (magnets * pb.f_mag + current_source(pb, currents, turns))
@@ -263,6 +348,8 @@ def solve(pb: Problem, k: int, currents=(0.0, 0.0, 0.0), turns: float = 1.0,
         A = _lu_solve(_stiffness(pb, frozen_nu) + Kb, f)
         return Solution(A, k, bd, frozen_nu, 1, 0.0)
     nonlinear = pb.fe.mu_iron is None
+    if A0 is None:                     # a cold start factorises afresh: a function of its inputs
+        pb.preconditioner().lu.pop(k, None)
     A = np.zeros(pb.red.n_red) if A0 is None else A0.copy()
     nu = pb.nu_lin.copy()
 
@@ -280,8 +367,15 @@ def solve(pb: Problem, k: int, currents=(0.0, 0.0, 0.0), turns: float = 1.0,
     nu, dnu = reluctivity(A)
     r = residual(A, nu)
     res = np.linalg.norm(r) / fnorm
-    it = 0
-    while res > pb.fe.newton_tol and it < pb.fe.newton_maxit:
+    tol = pb.fe.newton_tol
+    eta, it = ETA_MAX, 0
+    history = [float(res)]
+    while res > tol and it < pb.fe.newton_maxit:
+        if not nonlinear:
+            eta = 0.1 * tol / res                  # one step: the exact solution
+        elif it:
+            eta = min(ETA_MAX, ETA_GAMMA * (history[-1] / history[-2]) ** 2)
+        eta = max(eta, 0.1 * tol / res)           # no more accuracy than the last step needs
         it += 1
         extra = None
         if nonlinear:
@@ -289,20 +383,21 @@ def solve(pb: Problem, k: int, currents=(0.0, 0.0, 0.0), turns: float = 1.0,
             gp = np.einsum("ti,tia->ta", g, pb.G)
             extra = (2 * dnu * pb.area)[:, None, None] * gp[:, :, None] * gp[:, None, :]
         J = _stiffness(pb, nu, extra) + Kb
-        dA = _newton_step(pb, J, -r)
+        dA = _newton_step(pb, J, -r, eta, k)
         alpha = 1.0
         for _ in range(8):
             A_new = A + alpha * dA
             nu_new, dnu_new = reluctivity(A_new)
             r_new = residual(A_new, nu_new)
-            if np.linalg.norm(r_new) <= np.linalg.norm(r) or not nonlinear:
+            if np.linalg.norm(r_new) <= (1 - ARMIJO * alpha) * np.linalg.norm(r) or not nonlinear:
                 break
             alpha /= 2
         A, nu, dnu, r = A_new, nu_new, dnu_new, r_new
         res = np.linalg.norm(r) / fnorm
+        history.append(float(res))
         if not nonlinear:
             break
-    return Solution(A, k, bd, nu, it, float(res))
+    return Solution(A, k, bd, nu, it, float(res), tuple(history))
 
 
 def linear_stiffness_skfem(pb: Problem, nu: np.ndarray) -> sp.csr_matrix:

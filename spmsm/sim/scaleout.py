@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from spmsm.model.parameters import Parameters
+from spmsm.model.processes import CONNECT_TIMEOUT_S
 from spmsm.sim.run import run_rows
 
 DEFAULT_CHUNK = 256
@@ -97,9 +98,6 @@ def run_rows_chunked(params: Parameters, rows: np.ndarray, *, workers: int | Non
             numba.set_num_threads(before)
     return pd.concat(frames, ignore_index=True)
 
-
-CONNECT_TIMEOUT_S = 10.0
-"""How long to wait for a Dask scheduler to answer before the one-line error."""
 
 
 def _run_on_dask(params: Parameters, chunks: list[np.ndarray], address: str,
