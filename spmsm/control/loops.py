@@ -35,6 +35,7 @@ from reference to measured output has fallen 3 dB below its DC value.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 
@@ -104,7 +105,15 @@ def current_plant_continuous(params: Parameters, axis: str = "q") -> ct.Transfer
 def current_plant(params: Parameters, axis: str = "q") -> ct.TransferFunction:
     """Eq. 12 sampled with a zero-order hold at Tsi:
     G(z) = (1 - a) / (R_s (z - a)), a = exp(-R_s Tsi / L), A/V."""
-    return ct.c2d(current_plant_continuous(params, axis), params.timing.Tsi, "zoh")
+    return _sampled_current_plant(axis_inductance(params.motor, axis), params.motor.Rs,
+                                  params.timing.Tsi)
+
+
+@functools.lru_cache(maxsize=256)
+def _sampled_current_plant(L: float, Rs: float, Tsi: float) -> ct.TransferFunction:
+    """:func:`current_plant` by its values, sampled once per set of them (a
+    margin search evaluates many gains on one plant)."""
+    return ct.c2d(ct.tf([1.0], [L, Rs]), Tsi, "zoh")
 
 
 def current_controller(params: Parameters, gains: Gains) -> ct.TransferFunction:
@@ -162,14 +171,8 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False,
     of omega_m over the preceding Tsw.
     """
     m, t = params.motor, params.timing
-    L, R, J, B, Kt = m.Lq, m.Rs, m.J, m.B, torque_constant(m)
-    A = np.array([[-R / L, 0.0, 0.0],
-                  [Kt / J, -B / J, 0.0],      # Eq. 8, 11
-                  [0.0, 1.0, 0.0]])
-    Bu = np.array([[1.0 / L, 0.0], [0.0, -1.0 / J], [0.0, 0.0]])     # inputs u, T_L
-    plant_c = ct.ss(A, Bu, np.eye(3), np.zeros((3, 2)))
-    Pd = ct.c2d(plant_c, t.Tsi, "zoh")
-    Ap, Bp, Bp_load = np.asarray(Pd.A), np.asarray(Pd.B)[:, :1], np.asarray(Pd.B)[:, 1:]
+    Ap, Bd = _sampled_mechanics(m.Lq, m.Rs, m.J, m.B, torque_constant(m), t.Tsi)
+    Bp, Bp_load = Bd[:, :1], Bd[:, 1:]
     Ci = np.array([[1.0, 0.0, 0.0]])
     Ac, Bc, Cc, Dc = _ss_matrices(current_controller(params, gains))
     nc = Ac.shape[0]
@@ -232,6 +235,23 @@ def speed_plant(params: Parameters, gains: Gains, with_load: bool = False,
     if with_current:
         C_avg[1, 0] = 1.0
     return ct.ss(A_avg, B_avg, C_avg, np.zeros((C_avg.shape[0], B_avg.shape[1])), t.Tsw)
+
+
+@functools.lru_cache(maxsize=256)
+def _sampled_mechanics(L: float, R: float, J: float, B: float, Kt: float,
+                       Tsi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The continuous q axis and mechanics of :func:`speed_plant` (states
+    i_q, omega_m, q; inputs u, T_L) sampled with a ZOH at Tsi: ``(A, B)``,
+    read-only, once per set of values."""
+    A = np.array([[-R / L, 0.0, 0.0],
+                  [Kt / J, -B / J, 0.0],      # Eq. 8, 11
+                  [0.0, 1.0, 0.0]])
+    Bu = np.array([[1.0 / L, 0.0], [0.0, -1.0 / J], [0.0, 0.0]])     # inputs u, T_L
+    Pd = ct.c2d(ct.ss(A, Bu, np.eye(3), np.zeros((3, 2))), Tsi, "zoh")
+    Ad, Bd = np.array(Pd.A, dtype=float), np.array(Pd.B, dtype=float)
+    Ad.flags.writeable = False
+    Bd.flags.writeable = False
+    return Ad, Bd
 
 
 def speed_controller(params: Parameters, gains: Gains) -> ct.TransferFunction:
