@@ -1,7 +1,9 @@
 """Commands ``fe``: the open finite-element check of the motor (Sections
 2.2-2.3 of the paper), and its timing with ``--bench``; ``fe-maps``: the
 flux maps psi_d, psi_q, T over i_d x i_q x rotor position
-(:mod:`spmsm.fe.maps`), and their timing with ``--bench``.
+(:mod:`spmsm.fe.maps`), and their timing with ``--bench``; ``fe-data``: the
+state of the shipped FE results of the paper's motor
+(:mod:`spmsm.studies.fe_data`), and their refresh.
 
 Only the parser is built at import (``python -m spmsm --help`` stays fast):
 the FE model, numpy and pandas are imported by the command when it runs.
@@ -131,8 +133,33 @@ def cmd_fe_maps(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fe_data(args: argparse.Namespace) -> int:
+    """List the shipped FE results and their state (exit 1 when one is
+    stale); with ``--refresh`` recompute the stale ones (``--all``: every
+    one) and say which were stale."""
+    from pathlib import Path
+
+    from spmsm.studies import fe_data_refresh as fe_data
+    folder = Path(args.dir) if args.dir else None
+    if args.refresh:
+        def note(line: str) -> None:
+            print(line, file=sys.stderr, flush=True)
+        found = fe_data.refresh(folder, every=args.all, progress=note)
+    else:
+        found = fe_data.states(folder)
+    for st in found:
+        why = f" ({st.why})" if st.why else ""
+        done = " -> recomputed" if args.refresh and (args.all or st.state != fe_data.CURRENT) \
+            else ""
+        print(f"{st.state:8s} {st.path.name}  {st.study}{why}{done}")
+    stale = sum(st.state != fe_data.CURRENT for st in found)
+    print(f"{len(found)} shipped FE result(s), {stale} stale"
+          + (", recomputed" if args.refresh and stale else ""))
+    return 1 if stale and not args.refresh else 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``fe`` and ``fe-maps``."""
+    """Add ``fe``, ``fe-maps`` and ``fe-data``."""
     p = sub.add_parser("fe", help="open finite-element check: psi_f, Ld, Lq, back-EMF, cogging")
     add_params_args(p, help="YAML file of motor and FE parameter names and values "
                             "(the rest keep the paper's and the model's defaults)")
@@ -163,3 +190,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--progress", action="store_true", help="progress lines on stderr")
     m.add_argument("--bench", action="store_true", help="print the times of the steps as JSON")
     m.set_defaults(func=cmd_fe_maps)
+
+    d = sub.add_parser(
+        "fe-data",
+        help="state of the shipped FE results of the paper's motor; --refresh recomputes",
+        description="The FE results shipped with the package (spmsm/studies/shipped): each "
+                    "file's state against the FE code and inputs (current or stale; exit 1 "
+                    "if one is stale).  --refresh recomputes the stale files in place and "
+                    "says which they were.  A corrupt file is an error of one line "
+                    "(exit 2).")
+    d.add_argument("--refresh", action="store_true",
+                   help="recompute the stale files (minutes: the FE studies themselves)")
+    d.add_argument("--all", action="store_true", help="with --refresh: recompute every file")
+    d.add_argument("--dir", metavar="DIR", default=None,
+                   help="a folder of such files instead of the package's")
+    d.set_defaults(func=cmd_fe_data)

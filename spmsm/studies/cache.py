@@ -35,9 +35,15 @@ folder is always safe.  ``SPMSM_CACHE=off`` (or ``0``, ``no``, ``false``) switch
 the cache off: every call computes.
 
 **Once per build**: while one process computes a study, another that asks
-for the same key waits for it (a lock file per key, :func:`_key_lock`)
-and then loads it, so notebooks executed side by side do not compute the
-same study twice.
+for the same key waits for it (a lock per key, :func:`_key_lock`: held by
+the computing process alone, released when it ends, however it ends) and
+then loads it, so notebooks executed side by side do not compute the same
+study twice.
+
+**Shipped FE results**: an FE study of the paper's motor whose FE inputs and
+FE code are those of a file shipped with the package
+(:mod:`spmsm.studies.fe_data`) returns that file's result before anything
+else is looked up; any other call is computed and cached as above.
 
 Everything the command line runs (``python -m spmsm montecarlo`` ...) calls
 the studies directly and is not cached; only the book uses this module.
@@ -54,6 +60,8 @@ import inspect
 import os
 import platform
 import sys
+import threading
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable, Iterator, TypeVar
@@ -62,6 +70,7 @@ from joblib import Memory
 from joblib import hash as joblib_hash
 
 from spmsm.model.caching import cache_root, closure_source_hash, package_source_hash
+from spmsm.studies import fe_data
 
 try:                                   # POSIX; elsewhere two processes may compute twice
     import fcntl
@@ -160,7 +169,7 @@ def _name(obj: Any) -> str:
     return f"{obj.__module__}.{obj.__qualname__}"
 
 
-def _key_arguments(func: Callable, args: tuple, kwargs: dict) -> tuple[dict, dict]:
+def key_arguments(func: Callable, args: tuple, kwargs: dict) -> tuple[dict, dict]:
     """``(keyed, neutral)``: the call's arguments by name with the defaults
     filled in, and the :data:`RESULT_NEUTRAL` ones (``**scale`` included)."""
     bound = inspect.signature(func).bind(*args, **kwargs)
@@ -183,7 +192,7 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
     name, the package's source hash, :func:`environment` and the
     :func:`canonical` arguments.  Two calls with the same key compute the same
     result."""
-    return _key(func, _key_arguments(func, args, kwargs)[0])
+    return _key(func, key_arguments(func, args, kwargs)[0])
 
 
 CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.fe.calibration",
@@ -240,11 +249,24 @@ def _fe_view(value: Any) -> Any:
     return value
 
 
-def _key(func: Callable, keyed: dict) -> tuple:
+def fe_inputs_view(func: Callable, keyed: dict) -> tuple:
+    """The keyed arguments of a call as the key holds them: an FE study's
+    Parameters as what the FE reads of it, every value :func:`canonical`."""
     if _fe_study(getattr(func, "__module__", "")):
         keyed = {k: _fe_view(v) for k, v in keyed.items()}
-    return (_name(func), _source_key(func), environment(),
-            tuple((k, canonical(v)) for k, v in sorted(keyed.items())))
+    return tuple((k, canonical(v)) for k, v in sorted(keyed.items()))
+
+
+def _key(func: Callable, keyed: dict) -> tuple:
+    return (_name(func), _source_key(func), environment(), fe_inputs_view(func, keyed))
+
+
+def shipped_key(func: Callable, keyed: dict) -> fe_data.Key:
+    """The key of an FE study's shipped result (:mod:`spmsm.studies.fe_data`):
+    the study, its FE inputs and the FE code, not the library versions (an
+    FE result is the same to the solver's tolerance under another NumPy)."""
+    return fe_data.key_of(_name(func), fe_inputs_view(func, keyed),
+                          _source_key(func).rpartition(":")[2])
 
 
 # -- the cached call -------------------------------------------------------------
@@ -270,22 +292,101 @@ def _memorized(func: Callable, location: str) -> Any:
                                              ignore=["arguments", "neutral"])
 
 
+LOCK_POLL_S = 0.5
+"""How often a process waiting for a key's lock tries it again, s."""
+
+LOCK_NOTE_AFTER_S = 2.0
+"""A process that has waited this long for a key says once what it waits for, s."""
+
+LOCK_TAKEOVER_S = 60.0
+"""A lock still refused this long after its recorded holder process ended
+is taken over (its file replaced), s: the holder is gone, whatever holds the
+file now does not compute the result."""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:                # another user's process: alive
+        return True
+    return True
+
+
 @contextlib.contextmanager
-def _key_lock(location: str, key: tuple) -> Iterator[None]:
+def _key_lock(location: str, key: tuple, study: str = "a study") -> Iterator[None]:
     """Hold an exclusive lock on the key while its result is looked up or
     computed: a second process asking for the same key waits, then finds
-    the result stored."""
+    the result stored.
+
+    The lock is a POSIX record lock (``fcntl.lockf``) on a file that holds
+    the holder's process id: it belongs to the process that took it, is not
+    inherited by the worker processes it forks, and is released by the
+    kernel when that process ends, however it ends.  A waiting process says
+    once, on stderr, what it waits for and who holds it; if the recorded
+    holder has ended and the lock is still refused after
+    :data:`LOCK_TAKEOVER_S`, it takes the lock over."""
     if fcntl is None:                  # pragma: no cover
         yield
         return
     folder = Path(location) / "locks"
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / f"{joblib_hash(key)}.lock", "a+b") as fh:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+    path = folder / f"{joblib_hash(key)}.lock"
+    with _THREAD_LOCKS_GUARD:                  # a record lock does not exclude threads
+        in_process = _THREAD_LOCKS.setdefault(str(path), threading.Lock())
+    with in_process:
+        yield from _process_lock(path, study)
+
+
+_THREAD_LOCKS: dict[str, threading.Lock] = {}
+_THREAD_LOCKS_GUARD = threading.Lock()
+
+
+def _process_lock(path: Path, study: str) -> Iterator[None]:
+    t0 = time.monotonic()
+    noted = False
+    gone_since: float | None = None
+    while True:
+        fh = open(path, "a+b")
         try:
+            fcntl.lockf(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _holder(fh)
+            fh.close()
+            waited = time.monotonic() - t0
+            if not noted and waited >= LOCK_NOTE_AFTER_S:
+                noted = True
+                print(f"note: waiting for {study}, computed by process {holder or '?'} "
+                      f"(lock {path})", file=sys.stderr, flush=True)
+            if holder and not _alive(holder):
+                gone_since = gone_since if gone_since is not None else time.monotonic()
+                if time.monotonic() - gone_since >= LOCK_TAKEOVER_S:
+                    print(f"note: taking over the lock of {study} from ended process "
+                          f"{holder} ({path})", file=sys.stderr, flush=True)
+                    path.unlink(missing_ok=True)
+                    continue
+            time.sleep(LOCK_POLL_S)
+            continue
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(str(os.getpid()).encode())
+            fh.flush()
             yield
         finally:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+            fh.close()                 # closing releases the record lock
+        return
+
+
+def _holder(fh) -> int | None:
+    """The process id written in a lock file, if any."""
+    try:
+        fh.seek(0)
+        text = fh.read().decode().strip()
+        return int(text) if text else None
+    except (OSError, ValueError):
+        return None
 
 
 def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
@@ -307,18 +408,30 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
         where = results_dir() if location == DEFAULT else location
         if where is None or not enabled():
             return func(*args, **kwargs)
-        keyed, neutral = _key_arguments(func, args, kwargs)
+        keyed, neutral = key_arguments(func, args, kwargs)
+        shipped = shipped_key(func, keyed) if _fe_study(func.__module__) else None
+        if shipped is not None:
+            found, result = fe_data.lookup(shipped)
+            if found:
+                fe_data.export(shipped, keyed, result, fe_inputs_view(func, keyed))
+                return result
         key = _key(func, keyed)
         where = str(where)
-        with _key_lock(where, key):
-            return _memorized(func, where)(key, keyed, neutral)
+        with _key_lock(where, key, _name(func)):
+            result = _memorized(func, where)(key, keyed, neutral)
+        if shipped is not None:
+            fe_data.export(shipped, keyed, result, fe_inputs_view(func, keyed))
+        return result
 
     def in_cache(*args: Any, **kwargs: Any) -> bool:
         """Whether the result of this call is stored (it would be loaded)."""
         where = results_dir() if location == DEFAULT else location
         if where is None or not enabled():
             return False
-        keyed, neutral = _key_arguments(func, args, kwargs)
+        keyed, neutral = key_arguments(func, args, kwargs)
+        if _fe_study(func.__module__) and any(
+                e.key == shipped_key(func, keyed) for e in fe_data.entries()):
+            return True
         return bool(_memorized(func, str(where)).check_call_in_cache(
             _key(func, keyed), keyed, neutral))
 
