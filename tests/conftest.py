@@ -10,6 +10,14 @@
 * expensive results shared across test modules live in ``tests/helpers.py``
   (computed once per session); the FE model, the built book and the wheel
   are module fixtures of the only modules that use them.
+* **a results cache of their own**: before anything is imported, the tests
+  point ``SPMSM_CACHE_DIR`` at a new, empty temporary folder (removed at the
+  end), so every run computes what it needs as a newcomer's would, and
+  never reads or writes the user's own cache.  Only the compiled kernel is
+  shared (``NUMBA_CACHE_DIR``, default the user's ``<cache>/numba``): it is
+  keyed on content.  ``SPMSM_TEST_CACHE_DIR=DIR`` keeps the results in
+  ``DIR`` instead (a developer re-running tests on purpose warm; neither
+  ``make test`` nor CI sets it).
 """
 
 from __future__ import annotations
@@ -17,12 +25,37 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _own_results_cache() -> Path | None:
+    """Point ``SPMSM_CACHE_DIR`` at the tests' own folder (see the module
+    text); return the folder to remove at the end, if it is a temporary one."""
+    from spmsm.model.caching import cache_root
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_root() / "numba"))
+    chosen = os.environ.get("SPMSM_TEST_CACHE_DIR")
+    if chosen:
+        os.environ["SPMSM_CACHE_DIR"] = chosen
+        return None
+    folder = Path(tempfile.mkdtemp(prefix="spmsm-test-cache-"))
+    os.environ["SPMSM_CACHE_DIR"] = str(folder)
+    return folder
+
+
+TEST_CACHE = _own_results_cache()
+"""The temporary results cache of this test session (None: ``SPMSM_TEST_CACHE_DIR``)."""
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    if TEST_CACHE is not None:
+        shutil.rmtree(TEST_CACHE, ignore_errors=True)
 
 
 @dataclass

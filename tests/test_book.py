@@ -189,25 +189,13 @@ def test_golden_is_current(name: str) -> None:
     assert not injected, f"book/{name} was executed with parameters: golden files use the paper's"
 
 
-def test_nbval_golden_notebooks(tmp_path: Path) -> None:
-    """nbval re-executes every golden notebook and compares every output.
-
-    It runs on a copy of book/, so that what the notebooks write (tables/)
-    does not touch the working tree; nbval starts each kernel in the
-    notebook's folder, as the runner does, and finds ``spmsm`` through
-    PYTHONPATH.  The notebooks are shared out over the cores, one nbval
-    process per notebook, in the build's order
-    (:func:`spmsm.report.notebooks.execution_order`).  Their kernels use the
-    results cache (``spmsm.studies.cache``) of the build and of the other
-    tests: it is keyed on the study, its arguments and the package's source,
-    so a hit is the same computation, and a study two chapters share is
-    computed once.
-    """
-    if not golden_notebooks():
-        pytest.skip("no executed notebooks in book/ yet (run `make book`)")
+def _nbval_every_golden_notebook(tmp_path: Path, env: dict[str, str]) -> list[str]:
+    """nbval of every golden notebook, on a copy of book/, one nbval process
+    per notebook shared out over the cores in the build's order; returns the
+    failures (empty when every output agrees)."""
     copy = tmp_path / "book"
     shutil.copytree(BOOK, copy, ignore=shutil.ignore_patterns(".*", "__pycache__"))
-    env = dict(os.environ)
+    env = dict(env)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
     cmd = [sys.executable, "-m", "pytest", "--nbval", "--nbval-current-env",
            "--nbval-sanitize-with", str(SANITIZE), "-p", "no:cacheprovider",
@@ -235,6 +223,51 @@ def test_nbval_golden_notebooks(tmp_path: Path) -> None:
         t.start()
     for t in threads:
         t.join()
+    return failures
+
+
+def test_nbval_golden_notebooks(tmp_path: Path) -> None:
+    """nbval re-executes every golden notebook and compares every output.
+
+    It runs on a copy of book/, so that what the notebooks write (tables/)
+    does not touch the working tree; nbval starts each kernel in the
+    notebook's folder, as the runner does, and finds ``spmsm`` through
+    PYTHONPATH.  The notebooks are shared out over the cores, one nbval
+    process per notebook, in the build's order
+    (:func:`spmsm.report.notebooks.execution_order`).  Their kernels use the
+    tests' own results cache (``tests/conftest.py``: empty at the start of
+    the session), so a study two chapters share is computed once, and every
+    result comes from the code, or for the paper's FE motor from the
+    shipped FE data (``spmsm.studies.fe_data``).
+    """
+    if not golden_notebooks():
+        pytest.skip("no executed notebooks in book/ yet (run `make book`)")
+    failures = _nbval_every_golden_notebook(tmp_path, dict(os.environ))
+    assert not failures, "\n".join(failures)
+
+
+PORTABILITY = {"generic_cpu": {"NUMBA_CPU_NAME": "generic"},
+               "one_thread": {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                              "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}}
+"""Other machine code and other threads than the build's: the golden text
+must not depend on them (numbers printed only to the digits their method
+supports)."""
+
+
+@pytest.mark.portability
+@pytest.mark.parametrize("variant", sorted(PORTABILITY))
+def test_nbval_golden_notebooks_elsewhere(tmp_path: Path, variant: str) -> None:
+    """nbval of every golden notebook with the kernel compiled for a generic
+    CPU (a fresh numba cache), or with one thread for BLAS, OpenMP and numba,
+    each with an empty results cache of its own: the text is the same as on
+    the machine that built the book.  Not in the default run (a whole cold
+    book each): ``pytest -m portability tests/test_book.py``."""
+    if not golden_notebooks():
+        pytest.skip("no executed notebooks in book/ yet (run `make book`)")
+    env = dict(os.environ, **PORTABILITY[variant],
+               SPMSM_CACHE_DIR=str(tmp_path / "cache"))
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    failures = _nbval_every_golden_notebook(tmp_path, env)
     assert not failures, "\n".join(failures)
 
 

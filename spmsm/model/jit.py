@@ -31,10 +31,12 @@ from spmsm.model.caching import PACKAGE_DIR, cache_root, compiled_source_hash
 
 def kernel_cache_dir() -> Path:
     """The folder of this package version's compiled code:
-    ``<cache_root>/numba/<first 16 hex digits of the compiled-source hash>``
-    (or under ``$NUMBA_CACHE_DIR`` when the user set it)."""
+    ``<cache_root>/numba/<first 16 hex digits of the compiled-source hash>``,
+    or ``$NUMBA_CACHE_DIR/<the same>`` when that is set (the tests point it
+    at the user's ``<cache_root>/numba`` while their results cache is a
+    temporary folder: machine code is keyed on content and may be shared)."""
     base = os.environ.get("NUMBA_CACHE_DIR")
-    root = Path(base) / "spmsm" if base else cache_root() / "numba"
+    root = Path(base) if base else cache_root() / "numba"
     return root / compiled_source_hash()[:16]
 
 
