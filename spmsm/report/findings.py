@@ -11,7 +11,8 @@ functions return Markdown, frames and a figure; they print nothing.
 * :func:`key_findings` -- what reproduces and how closely, what does not
   and why, and what lies beyond the paper (Markdown);
 * :func:`deviation_figure` -- |deviation| of every printed number;
-* :func:`budget_note` -- what a page computed at a reduced study budget says.
+* :func:`budget_note`, :func:`fe_budget_note` -- what a page computed at a reduced
+  study budget says.
 """
 
 from __future__ import annotations
@@ -344,6 +345,13 @@ def budget_note(budget: StudyBudget) -> str:
             f"computed with {budget.describe()}, where the book has {FULL.describe()}. "
             "It is a quick look: the numbers of its searches are those of smaller searches, "
             "not the book's.")
+
+
+def fe_budget_note(budget: StudyBudget) -> str:
+    """The note a finite-element page computed at a reduced study budget
+    shows (Markdown): what it leaves out."""
+    return (f"> **Reduced study budget** (`study_budget = \"{budget.name}\"`): this page was "
+            f"computed {budget.describe_fe()}; the book computes them.")
 
 
 def motor_summary(params: Parameters) -> str:

@@ -168,12 +168,43 @@ def rounded(value, digits: int = 5):
     return significant(v, digits) + 0.0
 
 
+def supported_digits(rel_spread: float, most: int = 5) -> int:
+    """The significant digits a result known to ``rel_spread`` (relative,
+    e.g. the spread of an optimiser's seeds) supports: down to the spread's
+    first significant figure (0.4 % -> 3, 2.5e-5 -> 5), at least 1 and at
+    most ``most`` (also for a spread of 0 or NaN)."""
+    if not (math.isfinite(rel_spread) and rel_spread > 0):
+        return most
+    return max(1, min(most, math.floor(-math.log10(rel_spread)) + 1))
+
+
 def display_frame(df: pd.DataFrame, digits: int = 5) -> pd.DataFrame:
     """``df`` with every float rounded to ``digits`` significant digits, in
     columns of dtype object, so that rows of very different magnitude share
     a column and each value shows as it is."""
     return pd.DataFrame({c: pd.Series([rounded(v, digits) for v in df[c]], index=df.index,
                                       dtype=object) for c in df.columns})
+
+
+def display_rows(df: pd.DataFrame, digits: int, by_row: dict | None = None) -> pd.DataFrame:
+    """:func:`display_frame` with ``digits`` significant digits, and those of
+    ``by_row`` (index label -> digits) for the rows it names."""
+    out = display_frame(df, digits)
+    for label, d in (by_row or {}).items():
+        if label in out.index:
+            out.loc[label] = [rounded(v, d) for v in df.loc[label]]
+    return out
+
+
+def display_columns(df: pd.DataFrame, digits: int, by_column: dict | None = None
+                    ) -> pd.DataFrame:
+    """:func:`display_frame` with ``digits`` significant digits, and those of
+    ``by_column`` (column -> digits) for the columns it names."""
+    out = display_frame(df, digits)
+    for col, d in (by_column or {}).items():
+        if col in out.columns:
+            out[col] = pd.Series([rounded(v, d) for v in df[col]], index=df.index, dtype=object)
+    return out
 
 
 def rounded_frame(df: pd.DataFrame, digits: int | dict = 2) -> pd.DataFrame:

@@ -73,7 +73,8 @@ FE_NOTEBOOKS = ("fe_check", "08b_fe_in_loop", "08c_envelope")
 """Chapters whose parameters cell also holds the finite-element model's names
 (:data:`spmsm.fe.parameters.NOTEBOOK_NAMES`)."""
 
-BUDGET_NOTEBOOKS = ("07_beyond", "07b_optimum", "07c_robustness", "intro")
+BUDGET_NOTEBOOKS = ("07_beyond", "07b_optimum", "07c_robustness", "intro", "fe_check",
+                    "08b_fe_in_loop")
 """Chapters whose parameters cell also holds :data:`BUDGET_NAME`: their
 searches have a size (:mod:`spmsm.studies.budget`)."""
 
@@ -207,8 +208,10 @@ def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any
     order = execution_order(notebooks)
     jobs = min(jobs, len(order))
     start = time.perf_counter()
-    print(f"executing {len(order)} notebooks, {jobs} at a time", flush=True)
     try:
+        if jobs > 1:
+            compile_kernel()
+        print(f"executing {len(order)} notebooks, {jobs} at a time", flush=True)
         if jobs == 1:
             with _stderr_to(log):
                 outcomes = (_execute_job(nb, staging, parameters, root) for nb in order)
@@ -217,7 +220,7 @@ def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any
             context = multiprocessing.get_context("spawn")
             with concurrent.futures.ProcessPoolExecutor(
                     jobs, mp_context=context, initializer=_send_stderr_to,
-                    initargs=(str(log),)) as pool:
+                    initargs=(str(log), os.getpid())) as pool:
                 futures = {pool.submit(_execute_job, nb, staging, parameters, root): nb
                            for nb in order}
                 done = ((futures[f], f.result())
@@ -243,6 +246,23 @@ def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any
             os.environ["PYTHONPATH"] = env_path
 
 
+def compile_kernel() -> float:
+    """Compile the simulation kernel in this process, or load it from its
+    cache (:mod:`spmsm.model.jit`), before notebooks start side by side: on
+    a machine that has never compiled it, each kernel process would
+    otherwise compile the same machine code at once (30-45 s each, on the
+    same cores).  Returns the seconds it took (0.3 s when it was cached)."""
+    t0 = time.perf_counter()
+    from spmsm.model.parameters import PAPER
+    from spmsm.sim.run import simulate
+    simulate(PAPER)
+    seconds = time.perf_counter() - t0
+    if seconds > 5:
+        print(f"simulation kernel compiled in {seconds:.0f} s (once per version of its code)",
+              flush=True)
+    return seconds
+
+
 def _report(outcomes: Iterator[tuple[Path, tuple[str | None, float, bool]]],
             root: Path) -> str | None:
     """Print one line per finished notebook; return the first failure's
@@ -256,9 +276,12 @@ def _report(outcomes: Iterator[tuple[Path, tuple[str | None, float, bool]]],
     return None
 
 
-def _send_stderr_to(path: str) -> None:
-    """In a worker process: file descriptor 2 (inherited by the kernels) to
-    ``path``, for good."""
+def _send_stderr_to(path: str, parent: int) -> None:
+    """In a worker process: end with the book's process
+    (:func:`spmsm.model.processes.die_with_parent`), and file descriptor 2
+    (inherited by the kernels) to ``path``, for good."""
+    from spmsm.model.processes import die_with_parent
+    die_with_parent(parent)
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
     os.dup2(fd, 2)
     os.close(fd)

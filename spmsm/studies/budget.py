@@ -2,7 +2,8 @@
 
 Chapter 07 ("Beyond the paper's grid") and the key findings of the intro run
 a stability map, an optimiser, worst-case searches and a Monte Carlo whose
-sizes are a choice, not a result.  :data:`FULL` is the book's; :data:`REDUCED`
+sizes are a choice, not a result; the finite-element chapters run grid
+checks and sweeps that a first look at a motor can leave out.  :data:`FULL` is the book's; :data:`REDUCED`
 is a quick look (a user's first run of the book with another motor, the
 tests), and a chapter computed with it says so on its page.  The notebooks
 take the budget by name from their parameter ``study_budget``
@@ -55,6 +56,11 @@ class StudyBudget:
     """Monte Carlo: random plants per scheme."""
     mc_seed: int = 2024
     """Monte Carlo: seed of the draw."""
+    fe_checks: bool = True
+    """The finite-element chapters' checks: each flux map against one of twice
+    its density (minutes of FE: up to 13 x 17 x 120 solves) and the FE
+    model's sweeps over geometry and sampling (cogging sweep, sensitivity
+    ranges, inverse calibration, load sampling)."""
 
     @property
     def reduced(self) -> bool:
@@ -89,6 +95,13 @@ class StudyBudget:
                 f"round{'' if self.worst_rounds == 1 else 's'}, and {self.mc_samples} "
                 f"Monte Carlo plants")
 
+    def describe_fe(self) -> str:
+        """What the finite-element chapters leave out at this budget, in words."""
+        return ("" if self.fe_checks else
+                "without the grid checks of the flux maps (each map against one of twice "
+                "its density) and without the FE sweeps over geometry and sampling (cogging "
+                "sweep, sensitivity ranges, inverse calibration, load sampling)")
+
 
 FULL = StudyBudget("full")
 """The book's budget: the numbers of the committed chapters."""
@@ -96,9 +109,11 @@ FULL = StudyBudget("full")
 REDUCED = StudyBudget("reduced", map_speed_points=12, map_current_points=10,
                       opt_popsize=3, opt_maxiter=2, opt_polish_evals=40, opt_local_starts=1,
                       opt_seeds=(1, 2), opt_coarse_speed=4, opt_coarse_current=3,
-                      worst_points=3, worst_starts=1, worst_rounds=1, mc_samples=200)
+                      worst_points=3, worst_starts=1, worst_rounds=1, mc_samples=200,
+                      fe_checks=False)
 """A quick look, about a tenth of the work: coarser map, shorter searches,
-fewer random plants.  Its numbers are those of smaller searches, not the
+fewer random plants, the finite-element chapters without their grid checks
+and sweeps (a motor's own FE results are computed from nothing).  Its numbers are those of smaller searches, not the
 book's."""
 
 BUDGETS = {b.name: b for b in (FULL, REDUCED)}
