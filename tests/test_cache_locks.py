@@ -1,4 +1,4 @@
-"""A killed study never blocks the next (spmsm.studies.cache's key locks).
+"""A killed study never blocks the next (spmsm.studies.key_lock).
 
 * a study killed mid-way, its worker processes included, leaves no process
   behind and no lock held: a second run of it completes;
@@ -18,8 +18,9 @@ from pathlib import Path
 
 import psutil
 import pytest
+from joblib import hash as joblib_hash
 
-from spmsm.studies import cache
+from spmsm.studies import key_lock as locks
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,7 +30,7 @@ MAP_STUDY = textwrap.dedent("""
     from spmsm.model.parameters import PAPER
     from spmsm.studies import cache
     data = cache.flux_maps(PAPER, FEParams(band_steps=120, mesh_scale=2.0, map_n_id=4,
-                                           map_n_iq=5, map_n_theta=20), workers=2)
+                                           map_n_iq=5, map_n_theta=8), workers=2)
     print("done", data.psi_d.shape, flush=True)
 """)
 """A flux map on a reduced grid with two worker processes: a few seconds of
@@ -53,7 +54,10 @@ def test_a_study_killed_mid_way_leaves_nothing_behind(tmp_path: Path) -> None:
         if len(workers) >= 2:
             break
         time.sleep(0.05)
-    assert len(workers) >= 2, "the study's workers did not start"
+    if len(workers) < 2:
+        first.kill()
+        out, err = first.communicate()
+        pytest.fail(f"the study's workers did not start: {out} {err[-2000:]}")
     locks = list((tmp_path / "results" / "locks").glob("*.lock"))
     assert locks, "the study holds no key lock"
     os.kill(first.pid, signal.SIGKILL)                   # mid-way: its workers are busy
@@ -65,7 +69,7 @@ def test_a_study_killed_mid_way_leaves_nothing_behind(tmp_path: Path) -> None:
     second = _start(tmp_path)
     out, err = second.communicate(timeout=300)
     assert second.returncode == 0, err
-    assert "done (4, 5, 20)" in out
+    assert "done (4, 5, 8)" in out
     assert "waiting for" not in err, err                 # nothing held the lock any more
     assert time.monotonic() - t0 < 300
 
@@ -96,10 +100,10 @@ def _ended_pid() -> int:
 
 def test_a_waiting_process_says_once_what_it_waits_for(tmp_path: Path, monkeypatch,
                                                        capsys) -> None:
-    monkeypatch.setattr(cache, "LOCK_NOTE_AFTER_S", 0.2)
-    monkeypatch.setattr(cache, "LOCK_POLL_S", 0.05)
+    monkeypatch.setattr(locks, "LOCK_NOTE_AFTER_S", 0.2)
+    monkeypatch.setattr(locks, "LOCK_POLL_S", 0.05)
     key = ("a study", 1)
-    path = tmp_path / "locks" / f"{cache.joblib_hash(key)}.lock"
+    path = tmp_path / "locks" / f"{joblib_hash(key)}.lock"
     path.parent.mkdir()
     holder = _hold(path, recorded=None)
     try:
@@ -107,7 +111,7 @@ def test_a_waiting_process_says_once_what_it_waits_for(tmp_path: Path, monkeypat
         t0 = time.monotonic()
         import threading
         threading.Timer(1.0, holder.kill).start()
-        with cache._key_lock(str(tmp_path), key, "spmsm.fe.maps.flux_maps"):
+        with locks.key_lock(str(tmp_path), joblib_hash(key), "spmsm.fe.maps.flux_maps"):
             waited = time.monotonic() - t0
     finally:
         holder.kill()
@@ -123,17 +127,17 @@ def test_a_lock_whose_holder_has_ended_is_taken_over(tmp_path: Path, monkeypatch
     """The file's recorded holder has ended, yet something still holds the
     file (it never computes the result): after LOCK_TAKEOVER_S the waiter
     replaces the file and goes on."""
-    monkeypatch.setattr(cache, "LOCK_NOTE_AFTER_S", 0.1)
-    monkeypatch.setattr(cache, "LOCK_POLL_S", 0.05)
-    monkeypatch.setattr(cache, "LOCK_TAKEOVER_S", 0.5)
+    monkeypatch.setattr(locks, "LOCK_NOTE_AFTER_S", 0.1)
+    monkeypatch.setattr(locks, "LOCK_POLL_S", 0.05)
+    monkeypatch.setattr(locks, "LOCK_TAKEOVER_S", 0.5)
     key = ("another study", 2)
-    path = tmp_path / "locks" / f"{cache.joblib_hash(key)}.lock"
+    path = tmp_path / "locks" / f"{joblib_hash(key)}.lock"
     path.parent.mkdir()
     ended = _ended_pid()
     squatter = _hold(path, recorded=ended)
     try:
         t0 = time.monotonic()
-        with cache._key_lock(str(tmp_path), key, "spmsm.fe.maps.flux_maps"):
+        with locks.key_lock(str(tmp_path), joblib_hash(key), "spmsm.fe.maps.flux_maps"):
             waited = time.monotonic() - t0
             assert path.read_text() == str(os.getpid())
     finally:
@@ -152,7 +156,7 @@ def test_the_lock_is_not_inherited_by_forked_workers(tmp_path: Path) -> None:
         pytest.skip("no fork here")
     key = ("forked", 3)
     r, w = os.pipe()
-    with cache._key_lock(str(tmp_path), key, "x"):
+    with locks.key_lock(str(tmp_path), joblib_hash(key), "x"):
         pid = os.fork()
         if pid == 0:                                    # the child: outlive the block
             os.close(r)
@@ -162,7 +166,7 @@ def test_the_lock_is_not_inherited_by_forked_workers(tmp_path: Path) -> None:
     os.close(w)
     assert os.read(r, 2) == b"up"
     try:
-        path = tmp_path / "locks" / f"{cache.joblib_hash(key)}.lock"
+        path = tmp_path / "locks" / f"{joblib_hash(key)}.lock"
         probe = subprocess.run(
             [sys.executable, "-c", "import fcntl, sys; fh = open(sys.argv[1], 'a+b'); "
              "fcntl.lockf(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB); print('free')",

@@ -321,3 +321,18 @@ def test_fe_rejects_bad_skew_too(tmp_path, cli):
     """``fe`` takes the skew names with the same rules.  Milliseconds."""
     r = cli("fe", "--out", tmp_path / "o", "--set", "skew_slices=0")
     assert r.returncode == 2 and "skew_slices" in r.stderr
+
+
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(cli):
+    """``fe-maps --scheduler`` with nobody listening: one line naming the
+    option, exit status 2, no file written."""
+    import socket
+    with socket.socket() as s:                          # a free port, then closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    got = cli("fe-maps", "--bench", "--set", "band_steps=120", "--set", "mesh_scale=2.0",
+              "--set", "map_n_id=2", "--set", "map_n_iq=3", "--set", "map_n_theta=4",
+              "--scheduler", f"tcp://127.0.0.1:{port}")
+    assert got.returncode == 2, got.stderr
+    lines = got.stderr.strip().splitlines()
+    assert len(lines) == 1 and "option 'scheduler'" in lines[0] and str(port) in lines[0]

@@ -92,6 +92,20 @@ def bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dask_client(address: str):
+    """A client of the Dask scheduler at ``address``, connected before
+    anything is meshed; a one-line UsageError when nobody answers."""
+    from distributed import Client
+
+    from spmsm.model.processes import CONNECT_TIMEOUT_S
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(f"option 'scheduler': cannot reach '{address}' "
+                         f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                         ) from None
+
+
 def cmd_fe_maps(args: argparse.Namespace) -> int:
     """Compute the flux maps and write ``flux_map.csv`` and ``fe_maps.json``
     to ``--out`` (both or neither); with ``--bench`` print the step times as
@@ -113,8 +127,13 @@ def cmd_fe_maps(args: argparse.Namespace) -> int:
                   file=sys.stderr)
     from spmsm.fe.maps import flux_maps, write_maps
     progress = (lambda m: print(m, file=sys.stderr, flush=True)) if args.progress else None
+    client = _dask_client(args.scheduler) if args.scheduler else None
     t = time.perf_counter()
-    data = flux_maps(params, fe, workers=workers, progress=progress)
+    try:
+        data = flux_maps(params, fe, workers=workers, progress=progress, scheduler=client)
+    finally:
+        if client is not None:
+            client.close()
     if out is not None:
         try:
             write_maps(data, out)
@@ -187,6 +206,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--workers", default=None, metavar="N",
                    help="processes for the i_d rows (default: all cores; the result does "
                         "not depend on it)")
+    m.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="solve the i_d rows on a running Dask distributed cluster "
+                        "(tcp://HOST:8786) instead of local processes; the result is the same")
     m.add_argument("--progress", action="store_true", help="progress lines on stderr")
     m.add_argument("--bench", action="store_true", help="print the times of the steps as JSON")
     m.set_defaults(func=cmd_fe_maps)

@@ -35,7 +35,8 @@ folder is always safe.  ``SPMSM_CACHE=off`` (or ``0``, ``no``, ``false``) switch
 the cache off: every call computes.
 
 **Once per build**: while one process computes a study, another that asks
-for the same key waits for it (a lock per key, :func:`_key_lock`: held by
+for the same key waits for it (a lock per key,
+:func:`spmsm.studies.key_lock.key_lock`: held by
 the computing process alone, released when it ends, however it ends) and
 then loads it, so notebooks executed side by side do not compute the same
 study twice.
@@ -51,7 +52,6 @@ the studies directly and is not cached; only the book uses this module.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import importlib
@@ -60,22 +60,16 @@ import inspect
 import os
 import platform
 import sys
-import threading
-import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Callable, Iterator, TypeVar
+from typing import Any, Callable, TypeVar
 
 from joblib import Memory
 from joblib import hash as joblib_hash
 
 from spmsm.model.caching import cache_root, closure_source_hash, package_source_hash
 from spmsm.studies import fe_data
-
-try:                                   # POSIX; elsewhere two processes may compute twice
-    import fcntl
-except ImportError:                    # pragma: no cover
-    fcntl = None  # type: ignore[assignment]
+from spmsm.studies.key_lock import key_lock
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -292,103 +286,6 @@ def _memorized(func: Callable, location: str) -> Any:
                                              ignore=["arguments", "neutral"])
 
 
-LOCK_POLL_S = 0.5
-"""How often a process waiting for a key's lock tries it again, s."""
-
-LOCK_NOTE_AFTER_S = 2.0
-"""A process that has waited this long for a key says once what it waits for, s."""
-
-LOCK_TAKEOVER_S = 60.0
-"""A lock still refused this long after its recorded holder process ended
-is taken over (its file replaced), s: the holder is gone, whatever holds the
-file now does not compute the result."""
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:                # another user's process: alive
-        return True
-    return True
-
-
-@contextlib.contextmanager
-def _key_lock(location: str, key: tuple, study: str = "a study") -> Iterator[None]:
-    """Hold an exclusive lock on the key while its result is looked up or
-    computed: a second process asking for the same key waits, then finds
-    the result stored.
-
-    The lock is a POSIX record lock (``fcntl.lockf``) on a file that holds
-    the holder's process id: it belongs to the process that took it, is not
-    inherited by the worker processes it forks, and is released by the
-    kernel when that process ends, however it ends.  A waiting process says
-    once, on stderr, what it waits for and who holds it; if the recorded
-    holder has ended and the lock is still refused after
-    :data:`LOCK_TAKEOVER_S`, it takes the lock over."""
-    if fcntl is None:                  # pragma: no cover
-        yield
-        return
-    folder = Path(location) / "locks"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{joblib_hash(key)}.lock"
-    with _THREAD_LOCKS_GUARD:                  # a record lock does not exclude threads
-        in_process = _THREAD_LOCKS.setdefault(str(path), threading.Lock())
-    with in_process:
-        yield from _process_lock(path, study)
-
-
-_THREAD_LOCKS: dict[str, threading.Lock] = {}
-_THREAD_LOCKS_GUARD = threading.Lock()
-
-
-def _process_lock(path: Path, study: str) -> Iterator[None]:
-    t0 = time.monotonic()
-    noted = False
-    gone_since: float | None = None
-    while True:
-        fh = open(path, "a+b")
-        try:
-            fcntl.lockf(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            holder = _holder(fh)
-            fh.close()
-            waited = time.monotonic() - t0
-            if not noted and waited >= LOCK_NOTE_AFTER_S:
-                noted = True
-                print(f"note: waiting for {study}, computed by process {holder or '?'} "
-                      f"(lock {path})", file=sys.stderr, flush=True)
-            if holder and not _alive(holder):
-                gone_since = gone_since if gone_since is not None else time.monotonic()
-                if time.monotonic() - gone_since >= LOCK_TAKEOVER_S:
-                    print(f"note: taking over the lock of {study} from ended process "
-                          f"{holder} ({path})", file=sys.stderr, flush=True)
-                    path.unlink(missing_ok=True)
-                    continue
-            time.sleep(LOCK_POLL_S)
-            continue
-        try:
-            fh.seek(0)
-            fh.truncate()
-            fh.write(str(os.getpid()).encode())
-            fh.flush()
-            yield
-        finally:
-            fh.close()                 # closing releases the record lock
-        return
-
-
-def _holder(fh) -> int | None:
-    """The process id written in a lock file, if any."""
-    try:
-        fh.seek(0)
-        text = fh.read().decode().strip()
-        return int(text) if text else None
-    except (OSError, ValueError):
-        return None
-
-
 def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
     """``func`` with its results kept on disk under its :func:`call_key`.
 
@@ -417,7 +314,7 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
                 return result
         key = _key(func, keyed)
         where = str(where)
-        with _key_lock(where, key, _name(func)):
+        with key_lock(where, joblib_hash(key), _name(func)):
             result = _memorized(func, where)(key, keyed, neutral)
         if shipped is not None:
             fe_data.export(shipped, keyed, result, fe_inputs_view(func, keyed))
