@@ -132,7 +132,10 @@ def test_power_is_torque_times_speed_and_peaks_above_base(paper_pair):
         np.testing.assert_allclose(P, T * n * math.pi / 30, rtol=1e-14, atol=0)
         assert n[np.argmax(P)] > env.n_base_rpm
         assert np.all(np.diff(T) <= 1e-12 * T[0])
-        assert abs(T[-1]) < 1e-12 * T[0] and n[-1] == env.n_max_rpm    # achieved 3e-15
+        assert abs(T[-1]) < 1e-12 * T[0]                                # achieved 3e-15
+        # the numerical envelope on the closed form's speeds: its own maximum
+        # speed is the closed form's to its root finder's last digits (5e-13)
+        assert abs(n[-1] / env.n_max_rpm - 1) < 1e-12
 
 
 def test_numerical_envelope_of_a_salient_motor_beats_a_dense_grid():

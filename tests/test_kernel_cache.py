@@ -86,8 +86,11 @@ def start_edited_probe() -> None:
     text = plant.read_text(encoding="utf-8")
     assert text.count(TORQUE) == 1
     plant.write_text(text.replace(TORQUE, TORQUE.replace("1.5 *", "1.25 *")), encoding="utf-8")
+    # a numba cache of its own: the edited kernel is compiled cold whatever an
+    # interrupted earlier session left in the shared cache
+    env = dict(_env(root), NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="spmsm-edited-numba-"))
     EDITED.update(root=root, text=text, proc=subprocess.Popen(
-        [sys.executable, "-c", PROBE], cwd=root, env=_env(root), text=True,
+        [sys.executable, "-c", PROBE], cwd=root, env=env, text=True,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE))
 
 

@@ -119,3 +119,13 @@ def test_tables_and_the_api_run_outside_the_repository(installed, tmp_path):
     where, stat, drop = res.stdout.split()
     assert Path(where).is_relative_to(installed.parent.parent)        # the wheel, not the checkout
     assert stat in ("ok", "limited") and 0.0 < float(drop) < 1500.0
+
+
+def test_the_wheel_ships_the_fe_results_and_they_are_current(installed, tmp_path):
+    """Every shipped FE result is in the wheel, and the installed package
+    finds them all current (its FE code is the checkout's)."""
+    shipped = sorted(p.name for p in (ROOT / "spmsm" / "studies" / "shipped").glob("*.npz"))
+    res = _run(installed, "-m", "spmsm", "fe-data", cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    listed = sorted(ln.split()[1] for ln in res.stdout.splitlines() if ln.startswith("current"))
+    assert listed == shipped and shipped

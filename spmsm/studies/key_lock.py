@@ -8,7 +8,8 @@ a file that also holds the holder's process id:
   not inherit it, and the kernel releases it when that process ends,
   however it ends (a study killed mid-way blocks nothing);
 * a process that waits says once, on stderr, what it waits for and who
-  holds it;
+  holds it (not inside a notebook's kernel, where stderr is the page's
+  output);
 * if the recorded holder has ended and the file is still refused after
   :data:`LOCK_TAKEOVER_S`, the waiter replaces the file and goes on;
 * threads of one process exclude each other through an in-process lock
@@ -91,13 +92,13 @@ def _process_lock(path: Path, study: str) -> Iterator[None]:
             waited = time.monotonic() - t0
             if not noted and waited >= LOCK_NOTE_AFTER_S:
                 noted = True
-                print(f"note: waiting for {study}, computed by process {holder or '?'} "
-                      f"(lock {path})", file=sys.stderr, flush=True)
+                _note(f"note: waiting for {study}, computed by process {holder or '?'} "
+                      f"(lock {path})")
             if holder and not _alive(holder):
                 gone_since = gone_since if gone_since is not None else time.monotonic()
                 if time.monotonic() - gone_since >= LOCK_TAKEOVER_S:
-                    print(f"note: taking over the lock of {study} from ended process "
-                          f"{holder} ({path})", file=sys.stderr, flush=True)
+                    _note(f"note: taking over the lock of {study} from ended process "
+                          f"{holder} ({path})")
                     path.unlink(missing_ok=True)
                     continue
             time.sleep(LOCK_POLL_S)
@@ -111,6 +112,15 @@ def _process_lock(path: Path, study: str) -> Iterator[None]:
         finally:
             fh.close()                 # closing releases the record lock
         return
+
+
+def _note(line: str) -> None:
+    """``line`` on stderr, unless this process is a notebook's kernel (its
+    stderr is the page's output, which must not depend on who waited)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if type(shell).__name__ != "ZMQInteractiveShell":
+        print(line, file=sys.stderr, flush=True)
 
 
 def _holder(fh) -> int | None:
