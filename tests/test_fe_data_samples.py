@@ -15,7 +15,8 @@ own stored arguments, not against itself:
 
 The tolerances stand just above what is achieved: Newton stops at a
 relative residual of ``newton_tol`` = 1e-8, so two solves of one point
-from different starts agree to about that (the maps: 2e-9 measured).
+from different starts agree to that or better (each constant states what
+it achieved).
 """
 
 from __future__ import annotations
@@ -27,12 +28,15 @@ from spmsm.studies import fe_data, fe_data_refresh
 
 SHIPPED = fe_data.entries()
 
-REL_MAP = 1e-8
-"""Flux map corners: relative to the largest |value| of the map's quantity."""
-REL_POTENTIAL = 1e-8
-"""No-load potential: relative to its largest |value|."""
-REL_SCALAR = 1e-7
-"""A row of a sweep (inductances, cogging, torque), relative."""
+REL_MAP = 5e-10
+"""Flux map corners, relative to the largest |value| of the map's quantity
+(achieved: 2.2e-10, the torque; the fluxes 7e-11)."""
+REL_POTENTIAL = 2e-8
+"""No-load potential, relative to its largest |value| (achieved: 1.0e-8 for
+the skewed rotor, whose sweep reaches step 0 by warm starts; 0 unskewed)."""
+REL_SCALAR = 2e-9
+"""A row of a sweep (inductances, cogging, torque), relative (achieved: 6.8e-10,
+the load sampling's torque from another start; 0 for the others)."""
 
 
 def _study(entry) -> str:
@@ -53,7 +57,6 @@ def test_every_shipped_study_has_a_sample_here() -> None:
 
 def _close(a, b, scale: float, rel: float, what: str) -> None:
     err = float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float)))) / scale
-    print(f"{what}: {err:.2e}")
     assert err <= rel, f"{what}: {err:.2e} of its scale (allowed {rel:g})"
 
 
