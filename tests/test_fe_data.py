@@ -101,7 +101,7 @@ def test_the_format_builds_no_class_outside_the_package() -> None:
 def _one_shipped(tmp_path: Path) -> Path:
     if not SHIPPED:
         pytest.skip("no shipped FE results")
-    small = min(SHIPPED, key=lambda e: e.path.stat().st_size)
+    small = min((e for e in SHIPPED if e.header["arrays"]), key=lambda e: e.path.stat().st_size)
     folder = tmp_path / "shipped"
     folder.mkdir()
     return Path(shutil.copy2(small.path, folder / small.path.name))
@@ -245,7 +245,7 @@ def test_a_cached_fe_study_of_the_papers_motor_returns_the_shipped_result(tmp_pa
     data = cache.flux_maps(PAPER, FEParams())
     assert data.psi_d.shape == (7, 9, 24)
     [entry] = [e for e in SHIPPED if e.key.study.endswith("flux_maps")
-               and fe_data_refresh.arguments_of(e)["fe"] == FEParams()]
+               and fe_data_refresh.arguments_of(e) == {"params": PAPER, "fe": FEParams()}]
     np.testing.assert_array_equal(data.psi_d, fe_data.load(entry.path).psi_d)
     exported = tmp_path / "export" / entry.path.name
     assert exported.is_file()

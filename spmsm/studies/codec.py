@@ -55,8 +55,8 @@ class _Writer:
 
     def array(self, value: np.ndarray) -> dict:
         value = np.ascontiguousarray(value)
-        if value.dtype.kind not in "biufcM?" or value.dtype.hasobject:
-            if value.dtype.kind in "OUS":
+        if value.dtype.kind not in "biufcmMUS?" or value.dtype.hasobject:
+            if value.dtype.kind == "O":
                 return {"__objarray__": [self.encode(v) for v in value.ravel().tolist()],
                         "shape": list(value.shape)}
             raise CodecError(f"cannot store an array of dtype {value.dtype}")
