@@ -326,9 +326,10 @@ def cached(func: F, *, location: str | Path | None = DEFAULT) -> F:
         if where is None or not enabled():
             return False
         keyed, neutral = key_arguments(func, args, kwargs)
-        if _fe_study(func.__module__) and any(
-                e.key == shipped_key(func, keyed) for e in fe_data.entries()):
-            return True
+        if _fe_study(func.__module__):
+            shipped = shipped_key(func, keyed)
+            if any(e.key == shipped for e in fe_data.entries()):
+                return True
         return bool(_memorized(func, str(where)).check_call_in_cache(
             _key(func, keyed), keyed, neutral))
 
