@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -435,3 +436,32 @@ def test_cli_bad_input(tmp_path, args, option):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and option in lines[0]
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+_PATH_OF_A_SEARCH = """
+import hashlib
+from spmsm.model.parameters import PAPER
+from spmsm.studies import optimize
+r = optimize.optimize(PAPER, "F", seed=1, popsize=2, maxiter=1, polish_evals=80,
+                      coarse=(3, 3), method="feasibility", local_starts=1)
+x = r.evaluations[list(optimize.VARIABLES)].to_numpy()
+print(len(x), hashlib.sha256(x.tobytes()).hexdigest())
+"""
+
+
+def test_the_search_does_not_depend_on_the_blas_thread_count():
+    """The same search under one and under two OpenBLAS threads visits the
+    same points, bit for bit.  Without the search's own one-thread limit it
+    does not: at this budget SLSQP's iterates part after about 50
+    simulations (3e-14 in ln gain, 3e-9 one iteration later) and end on a
+    Kpi of 35.25 against 37.85 V/A."""
+    import subprocess
+    import sys
+    paths = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        r = subprocess.run([sys.executable, "-c", _PATH_OF_A_SEARCH], env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        paths.append(r.stdout.split())
+    assert paths[0] == paths[1]

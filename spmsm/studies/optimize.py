@@ -96,7 +96,12 @@ plane whose best feasible point joins the initial population:
     (:func:`optimize_seeds`): the seeds agree on the objective and the gains.
 
 Everything is deterministic: the same inputs give the same point, bit for
-bit, whatever the number of workers.
+bit, whatever the number of workers and of cores.  The search runs with
+one BLAS thread (``threadpoolctl``): SLSQP's linear algebra sums in an
+order that depends on OpenBLAS's thread count, and its iterates amplify
+that last-bit difference (3e-14 to 3e-9 in one iteration), so that with
+the machine's own thread count one seed ends on gains 0.2 % apart on a
+one-core and a two-core machine (``tests/test_optimize.py``).
 
 References: R. Storn, K. Price, "Differential evolution", J. Global Optim.
 11 (1997) 341-359; K. Deb, "An efficient constraint handling method for
@@ -116,6 +121,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
+from threadpoolctl import threadpool_limits
 
 from spmsm.paper import inputs
 from spmsm.paper.compare import deviation_pct
@@ -403,8 +409,9 @@ class _Prepared:
 
 def _prepare(params: Parameters, objective: str, coarse: tuple[int, int],
              constraints: Constraints, scale: dict) -> _Prepared:
-    gbest = grid_best(params, objective, constraints=constraints, **scale)
-    start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
+    with threadpool_limits(limits=1, user_api="blas"):     # as the search (module text)
+        gbest = grid_best(params, objective, constraints=constraints, **scale)
+        start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
     return _Prepared(gbest, start, cmap)
 
 
@@ -445,7 +452,19 @@ def _search(params: Parameters, objective: str, prepared: _Prepared, t0: float, 
             seed: int, popsize: int, maxiter: int, polish_evals: int,
             constraints: Constraints, method: str, local_starts: int,
             scale: dict) -> Result:
-    """The search of :func:`optimize` from its coarse start."""
+    """The search of :func:`optimize` from its coarse start, with one BLAS
+    thread (see the module text)."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _search_one_thread(params, objective, prepared, t0, seed=seed, popsize=popsize,
+                                  maxiter=maxiter, polish_evals=polish_evals,
+                                  constraints=constraints, method=method,
+                                  local_starts=local_starts, scale=scale)
+
+
+def _search_one_thread(params: Parameters, objective: str, prepared: _Prepared, t0: float, *,
+                       seed: int, popsize: int, maxiter: int, polish_evals: int,
+                       constraints: Constraints, method: str, local_starts: int,
+                       scale: dict) -> Result:
     column = OBJECTIVES[objective]
     base = tuning.matched(params)
     gbest, start = prepared.grid_best, prepared.start
