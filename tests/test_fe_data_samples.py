@@ -21,6 +21,8 @@ it achieved).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -60,13 +62,22 @@ def _close(a, b, scale: float, rel: float, what: str) -> None:
     assert err <= rel, f"{what}: {err:.2e} of its scale (allowed {rel:g})"
 
 
+@functools.lru_cache(maxsize=None)
+def _corner_map(params, corners_fe):
+    """The map of ``corners_fe`` (a 2 x 2 x 1 grid: the corners at the first
+    rotor position), once per set of inputs: the maps of one motor that
+    differ only in their grid's density share these solves (four of the
+    five shipped maps)."""
+    from spmsm.fe.maps import flux_maps
+    return flux_maps(params, corners_fe, workers=1)
+
+
 @pytest.mark.parametrize("entry", _by("flux_maps"), ids=lambda e: e.path.name)
 def test_flux_map_corners_recomputed(entry) -> None:
-    from spmsm.fe.maps import flux_maps
     args = fe_data_refresh.arguments_of(entry)
     data = fe_data.load(entry.path)
-    corners = flux_maps(args["params"], args["fe"].updated(map_n_id=2, map_n_iq=2, map_n_theta=1),
-                        workers=1)
+    corners = _corner_map(args["params"],
+                          args["fe"].updated(map_n_id=2, map_n_iq=2, map_n_theta=1))
     ia, ib = [0, -1], [0, -1]
     for q in ("psi_d", "psi_q", "torque"):
         full = getattr(data, q)

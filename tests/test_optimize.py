@@ -442,7 +442,7 @@ _PATH_OF_A_SEARCH = """
 import hashlib
 from spmsm.model.parameters import PAPER
 from spmsm.studies import optimize
-r = optimize.optimize(PAPER, "F", seed=1, popsize=2, maxiter=1, polish_evals=80,
+r = optimize.optimize(PAPER, "F", seed=1, popsize=2, maxiter=1, polish_evals=40,
                       coarse=(3, 3), method="feasibility", local_starts=1)
 x = r.evaluations[list(optimize.VARIABLES)].to_numpy()
 print(len(x), hashlib.sha256(x.tobytes()).hexdigest())
@@ -452,9 +452,10 @@ print(len(x), hashlib.sha256(x.tobytes()).hexdigest())
 def test_the_search_does_not_depend_on_the_blas_thread_count():
     """The same search under one and under two OpenBLAS threads visits the
     same points, bit for bit.  Without the search's own one-thread limit it
-    does not: at this budget SLSQP's iterates part after about 50
-    simulations (3e-14 in ln gain, 3e-9 one iteration later) and end on a
-    Kpi of 35.25 against 37.85 V/A."""
+    does not: SLSQP's iterates amplify the thread-dependent last bits of its
+    linear algebra (measured without the limit: these 58 points differ, the
+    optimum's Kpi by 9e-10 relative; with 80 simulations the two end on
+    35.25 against 37.85 V/A; the book's seed 1 on 31.671 against 31.599)."""
     import subprocess
     import sys
     paths = []
