@@ -97,11 +97,11 @@ plane whose best feasible point joins the initial population:
 
 Everything is deterministic: the same inputs give the same point, bit for
 bit, whatever the number of workers and of cores.  The search runs with
-one BLAS thread (``threadpoolctl``): SLSQP's linear algebra sums in an
-order that depends on OpenBLAS's thread count, and its iterates amplify
-that last-bit difference (3e-14 to 3e-9 in one iteration), so that with
-the machine's own thread count one seed ends on gains 0.2 % apart on a
-one-core and a two-core machine (``tests/test_optimize.py``).
+one BLAS thread (``threadpoolctl``): the last bits of OpenBLAS's results
+depend on its thread count, and SLSQP's iterates amplify them (3e-14 in
+ln gain at one iterate, 3e-9 at the next), so that the book's seed 1
+ended on Kpi = 31.67 V/A under one BLAS thread and 31.60 V/A under two
+(``tests/test_optimize.py`` runs a search under both).
 
 References: R. Storn, K. Price, "Differential evolution", J. Global Optim.
 11 (1997) 341-359; K. Deb, "An efficient constraint handling method for
