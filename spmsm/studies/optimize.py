@@ -407,11 +407,15 @@ class _Prepared:
     coarse_map: pd.DataFrame
 
 
+_ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
+"""The search and its start run with one BLAS thread (see the module text)."""
+
+
+@_ONE_BLAS_THREAD
 def _prepare(params: Parameters, objective: str, coarse: tuple[int, int],
              constraints: Constraints, scale: dict) -> _Prepared:
-    with threadpool_limits(limits=1, user_api="blas"):     # as the search (module text)
-        gbest = grid_best(params, objective, constraints=constraints, **scale)
-        start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
+    gbest = grid_best(params, objective, constraints=constraints, **scale)
+    start, cmap = coarse_start(params, objective, *coarse, constraints=constraints, **scale)
     return _Prepared(gbest, start, cmap)
 
 
@@ -448,23 +452,12 @@ def optimize(params: Parameters = PAPER, objective: str = "F", *, seed: int = 1,
                    method=method, local_starts=local_starts, scale=dict(scale))
 
 
+@_ONE_BLAS_THREAD
 def _search(params: Parameters, objective: str, prepared: _Prepared, t0: float, *,
             seed: int, popsize: int, maxiter: int, polish_evals: int,
             constraints: Constraints, method: str, local_starts: int,
             scale: dict) -> Result:
-    """The search of :func:`optimize` from its coarse start, with one BLAS
-    thread (see the module text)."""
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _search_one_thread(params, objective, prepared, t0, seed=seed, popsize=popsize,
-                                  maxiter=maxiter, polish_evals=polish_evals,
-                                  constraints=constraints, method=method,
-                                  local_starts=local_starts, scale=scale)
-
-
-def _search_one_thread(params: Parameters, objective: str, prepared: _Prepared, t0: float, *,
-                       seed: int, popsize: int, maxiter: int, polish_evals: int,
-                       constraints: Constraints, method: str, local_starts: int,
-                       scale: dict) -> Result:
+    """The search of :func:`optimize` from its coarse start."""
     column = OBJECTIVES[objective]
     base = tuning.matched(params)
     gbest, start = prepared.grid_best, prepared.start
