@@ -35,7 +35,8 @@ The switching instants of a period are computed from the duties (no search):
 :func:`piece_bounds` lists, in time order, those that fall inside one plant
 step; the voltage is constant between two consecutive ones.
 
-All functions are compiled with numba and inlined into the kernel.
+All functions are compiled with numba and called by the kernel (:mod:`spmsm.sim.kernel`
+says why they are not inlined by numba).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ EDGES_PER_PERIOD = 12
 end of dead time)."""
 
 
-@compiled(inline=True)
+@compiled
 def svpwm_duties(u_alpha, u_beta, Vdc):
     """Duty cycles (0-1) of the three legs for the stationary-frame voltage
     command ``(u_alpha, u_beta)`` (V, amplitude-invariant): min-max
@@ -71,7 +72,7 @@ def svpwm_duties(u_alpha, u_beta, Vdc):
     return d_a, d_b, d_c
 
 
-@compiled(inline=True)
+@compiled
 def compensate(d, i, t_dead, Tp):
     """A duty with the sign compensation of dead time: d + sign(i) t_dead/Tp,
     clipped to [0, 1] (no change for i = 0)."""
@@ -82,14 +83,14 @@ def compensate(d, i, t_dead, Tp):
     return min(max(d, 0.0), 1.0)
 
 
-@compiled(inline=True)
+@compiled
 def carrier_edges(d, t0, Tp):
     """Commanded rising and falling edge (s) of one leg with duty ``d`` in the
     carrier period starting at ``t0`` (centre-aligned)."""
     return t0 + 0.5 * (1.0 - d) * Tp, t0 + 0.5 * (1.0 + d) * Tp
 
 
-@compiled(inline=True)
+@compiled
 def pole_state(t, rise, fall, t_dead, i):
     """Pole state (1.0 high, 0.0 low) of one leg at time ``t`` (s) for the
     commanded edges ``rise``, ``fall`` and the phase current ``i`` (A).
@@ -105,7 +106,7 @@ def pole_state(t, rise, fall, t_dead, i):
     return 0.0
 
 
-@compiled(inline=True)
+@compiled
 def dead_interval_start(t, rise, fall, t_dead):
     """Start (s) of the dead interval of one leg that contains ``t``, or NaN
     when ``t`` is in none."""
@@ -116,7 +117,7 @@ def dead_interval_start(t, rise, fall, t_dead):
     return math.nan
 
 
-@compiled(inline=True)
+@compiled
 def alpha_beta(s_a, s_b, s_c, Vdc):
     """Stationary-frame voltage (V) of the pole states: the Clarke transform
     of the pole voltages s_x Vdc against the negative rail.  Their common
@@ -126,7 +127,7 @@ def alpha_beta(s_a, s_b, s_c, Vdc):
     return clarke(Vdc * s_a, Vdc * s_b, Vdc * s_c)
 
 
-@compiled(inline=True)
+@compiled
 def piece_bounds(edges, t_a, t_b, out):
     """The instants of ``edges`` (the 6 commanded edges of a period; each is
     also followed by the end of its dead interval, passed as edges[6:12])
@@ -156,7 +157,7 @@ def piece_bounds(edges, t_a, t_b, out):
 # ---------------------------------------------------------------------------
 
 
-@compiled(inline=True)
+@compiled
 def plan_carrier(edges, u_d, u_q, iq_ref, w, theta, p, Vdc, t0, Tp, t_dead, comp):
     """Lay out the 12 switching instants of the carrier period starting at
     ``t0`` into ``edges`` (rises a, b, c, falls a, b, c, then each plus
@@ -187,7 +188,7 @@ def plan_carrier(edges, u_d, u_q, iq_ref, w, theta, p, Vdc, t0, Tp, t_dead, comp
     return u_alpha
 
 
-@compiled(inline=True)
+@compiled
 def poles(t, edges, t_dead, i_a, i_b, i_c):
     """The three pole states at ``t`` for the planned period, with the
     currents ``i_a, i_b, i_c`` deciding any dead interval (for the trace)."""
@@ -196,7 +197,7 @@ def poles(t, edges, t_dead, i_a, i_b, i_c):
             pole_state(t, edges[2], edges[5], t_dead, i_c))
 
 
-@compiled(inline=True)
+@compiled
 def latched_pole(x, t_mid, edges, t_dead, i_now, latch_edge, latch_i):
     """Pole state of leg ``x`` over a piece with midpoint ``t_mid``: inside a
     dead interval the current is the one latched at the interval's start
@@ -211,7 +212,7 @@ def latched_pole(x, t_mid, edges, t_dead, i_now, latch_edge, latch_i):
     return pole_state(t_mid, edges[x], edges[3 + x], t_dead, i_now)
 
 
-@compiled(inline=True)
+@compiled
 def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
                     t_a, h, edges, bounds, t_dead, latch_edge, latch_i):
     """Advance the plant over one plant step [t_a, t_a + h] under the

@@ -5,8 +5,13 @@ values each) over the same time grid.  Each scenario runs in one thread from
 start to end with nothing shared, so a result does not depend on the batch it
 was in or on the number of threads.
 
-The loop of :func:`_run_one` only sequences small compiled pieces, each
-inlined by numba (so the split costs nothing at run time):
+The loop of :func:`_run_one` only sequences small compiled pieces.  Those of
+the plant and the controller (:mod:`spmsm.model`, :mod:`spmsm.control`) are
+inlined by numba; those of this layer (this module's indicators and status,
+:mod:`spmsm.sim.inverter`, :mod:`spmsm.sim.oscillation`) are compiled as
+functions of their own and left to LLVM to inline: numba's inlining of them
+took half of the cold compile (116 s against 56 s on 2 cores) and they run
+as fast either way (the bench's dq, FE and switching batches within 5 %):
 
 * :func:`spmsm.model.plant.rk4_step` — one RK4 step of Eq. 5-8 under the
   average inverter; with ``inverter=switching``,
@@ -145,7 +150,7 @@ from spmsm.sim.status import (CODE_LIMITED, CODE_NOT_REACHED, CODE_NOT_SETTLED, 
 # ---------------------------------------------------------------------------
 
 
-@compiled(inline=True)
+@compiled
 def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max, i_ff):
     """One sample of the speed PI (rad/s in, A out) plus the feedforward
     ``i_ff`` (A; the load observer's, 0 without), with the iq_max clip and
@@ -162,7 +167,7 @@ def _speed_loop(w_ref, w_meas, I_w, e_prev, Kpw, KiT_w, form, aw, iq_max, i_ff):
     return iq_cmd, I_w, e_w, clipped
 
 
-@compiled(inline=True)
+@compiled
 def _current_loop(i_d, i_q, w, id_ref, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, KiT_i, form,
                   aw, p, Ld_c, Lq_c, psi_c, u_limit, vlim):
     """One sample of the two current PIs (A in, V out) with dq decoupling
@@ -198,7 +203,7 @@ def _current_loop(i_d, i_q, w, id_ref, iq_ref, I_d, I_q, ed_prev, eq_prev, Kpi, 
 # ---------------------------------------------------------------------------
 
 
-@compiled(inline=True)
+@compiled
 def _startup_update(start_entry, first_band, rise10, rise90, n_max,
                     t_prev, n_prev, t, n, lo, hi, n_ref):
     """One sample of the start-up window: start time (sustained band entry),
@@ -213,7 +218,7 @@ def _startup_update(start_entry, first_band, rise10, rise90, n_max,
     return start_entry, first_band, rise10, rise90, n_max
 
 
-@compiled(inline=True)
+@compiled
 def _load_update(rec_entry, n_min, itae, t_prev, n_prev, t, n, lo, hi, n_ref, t_on, h):
     """One sample of the load window: sustained band entry (s; pass
     ``t_prev`` = NaN at the load step), minimum speed (r/min) and the ITAE of
@@ -225,7 +230,7 @@ def _load_update(rec_entry, n_min, itae, t_prev, n_prev, t, n, lo, hi, n_ref, t_
     return rec_entry, n_min, itae
 
 
-@compiled(inline=True)
+@compiled
 def _iq_error_update(sq_all, sq_load, sq_steady, err0, err1, h, k, k_on, k_off, k_steady0):
     """Eq. 15 error as a time integral over one plant step (trapezoid of the
     squared error between its two ends, A^2 s; the reference is constant
@@ -240,7 +245,7 @@ def _iq_error_update(sq_all, sq_load, sq_steady, err0, err1, h, k, k_on, k_off, 
     return sq_all, sq_load, sq_steady
 
 
-@compiled(inline=True)
+@compiled
 def _limit_seen(k, k_q0, k_on, k_q1, k_off, k_q2, seen0, seen1, seen2):
     """Record that a limit acted at step ``k``: in the last quarter of the
     start-up window [k_q0, k_on), of the load window [k_q1, k_off) or of the
@@ -254,7 +259,7 @@ def _limit_seen(k, k_q0, k_on, k_q1, k_off, k_q2, seen0, seen1, seen2):
     return seen0, seen1, seen2
 
 
-@compiled(inline=True)
+@compiled
 def _decide_status(diverged, oscillating, short0, short1, short2, unsettled, limited):
     """The status code (module text).  ``short*``: the shortfall of each
     phase in r/min, NaN where the phase reached its reference or no limit is
@@ -274,7 +279,7 @@ def _decide_status(diverged, oscillating, short0, short1, short2, unsettled, lim
     return CODE_OK, 0.0
 
 
-@compiled(inline=True)
+@compiled
 def _shortfall(n_end, lo, n_ref, limit_at_end):
     """n_ref - n_end (r/min) when the phase ended below the band with a limit
     acting in its last quarter, else NaN."""
@@ -283,13 +288,13 @@ def _shortfall(n_end, lo, n_ref, limit_at_end):
     return math.nan
 
 
-@compiled(inline=True)
+@compiled
 def _flag(b):
     """A boolean as the 1.0/0.0 of a metrics row."""
     return 1.0 if b else 0.0
 
 
-@compiled(inline=True)
+@compiled
 def _indicator(code, value):
     """An indicator as written: NaN for an unstable run."""
     return math.nan if code == CODE_UNSTABLE else value

@@ -1,5 +1,5 @@
 """The oscillation test of the run status: a swing tracker with
-hysteresis, compiled with numba and inlined into the kernel
+hysteresis, compiled with numba and called by the kernel
 (:mod:`spmsm.sim.kernel`, which decides ``unstable`` from its verdict).
 
 Observed: the second half of the unloaded end of the run,
@@ -155,7 +155,7 @@ OSC_ENCODER_STEPS = 2.0
 OSC_FORCED_MARGIN = 1.5
 
 
-@compiled(inline=True)
+@compiled
 def osc_start(x):
     """A fresh swing tracker at the sample ``x`` (module text, *Oscillation
     test*).  Its state is a tuple of 13 floats:
@@ -171,7 +171,7 @@ def osc_start(x):
     return (0.0, x, x, 0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf)
 
 
-@compiled(inline=True)
+@compiled
 def osc_sample(st, x, delta):
     """Follow ``x`` with the hysteresis ``delta``: a reversal is counted when
     ``x`` has come back by more than ``delta`` from its last extreme, with
@@ -205,7 +205,7 @@ def osc_sample(st, x, delta):
     return (d, ext, turn, n_rev, total, smallest) + st[6:]
 
 
-@compiled(inline=True)
+@compiled
 def osc_close_window(st, j):
     """End window ``j`` (0 to OSC_WINDOWS-1) and open the next; the tracker
     itself runs on across the boundary."""
@@ -221,7 +221,7 @@ def osc_close_window(st, j):
             s1, n1, s2, n2, st[12], smallest)
 
 
-@compiled(inline=True)
+@compiled
 def osc_verdict(st):
     """After the last window is closed.  Returns ``(repeated, by_halves,
     mean_swing, by_last, last_smallest)``: every window reversed at least
