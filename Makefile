@@ -24,8 +24,10 @@ $(STAMP): requirements.txt pyproject.toml
 	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3" >/dev/null
 	@touch $(STAMP)
 
+# The files on pytest-xdist workers, one per core up to 4 (tests/conftest.py);
+# the 15 slowest steps are listed at the end.
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --maxprocesses 4 --dist loadfile --durations=15
 
 # Without PARAMS: re-execute the committed notebooks in book/ with the paper's
 # values and build _build/html.  With PARAMS: execute into $(BOOK_OUT)/book

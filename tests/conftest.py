@@ -18,6 +18,12 @@
   keyed on content.  ``SPMSM_TEST_CACHE_DIR=DIR`` keeps the results in
   ``DIR`` instead (a developer re-running tests on purpose warm; neither
   ``make test`` nor CI sets it).
+* **on every core**: ``make test`` runs the files on pytest-xdist workers
+  (``--dist loadfile``: a file's tests, and so its module fixtures, stay on
+  one worker).  The workers share the session's one results cache, so a
+  study two files need is computed once (the other waits on its lock,
+  :mod:`spmsm.studies.key_lock`); :func:`pytest_collection_modifyitems`
+  says in which order the files start.
 """
 
 from __future__ import annotations
@@ -35,17 +41,27 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+SESSION_CACHE_VAR = "SPMSM_TEST_SESSION_CACHE"
+"""Where the session's results cache is told to its xdist workers (they
+inherit the environment of the process that starts them)."""
+
+
 def _own_results_cache() -> Path | None:
     """Point ``SPMSM_CACHE_DIR`` at the tests' own folder (see the module
-    text); return the folder to remove at the end, if it is a temporary one."""
+    text); return the folder to remove at the end, if it is a temporary one
+    and this is the session's first process (not an xdist worker)."""
     from spmsm.model.caching import cache_root
     os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_root() / "numba"))
+    shared = os.environ.get(SESSION_CACHE_VAR)
+    if shared and os.environ.get("PYTEST_XDIST_WORKER"):
+        os.environ["SPMSM_CACHE_DIR"] = shared
+        return None
     chosen = os.environ.get("SPMSM_TEST_CACHE_DIR")
     if chosen:
-        os.environ["SPMSM_CACHE_DIR"] = chosen
+        os.environ["SPMSM_CACHE_DIR"] = os.environ[SESSION_CACHE_VAR] = chosen
         return None
     folder = Path(tempfile.mkdtemp(prefix="spmsm-test-cache-"))
-    os.environ["SPMSM_CACHE_DIR"] = str(folder)
+    os.environ["SPMSM_CACHE_DIR"] = os.environ[SESSION_CACHE_VAR] = str(folder)
     return folder
 
 
@@ -113,17 +129,39 @@ def fe_maps_reduced():
 
 
 LAST_FILES = ("test_book.py", "test_user_book.py")
-"""Test files run last: they execute every chapter on all cores (nbval, the
-user's book), so they run after the kernel-cache test's background compile
-has finished, and the compile overlaps the lighter tests instead."""
+"""Test files run last in a serial session: they execute every chapter on all
+cores (nbval, the user's book), so they run after the kernel-cache test's
+background compile has finished, and the compile overlaps the lighter tests
+instead."""
+
+FIRST_FILES_ON_WORKERS = ("test_anti_windup.py", "test_fe.py", "test_book.py",
+                          "test_user_book.py")
+"""The files xdist workers start with, in this order (``--dist loadfile``
+hands the files out in the collected order, two to each worker at the
+start): the first worker compiles the kernel (a minute of one core) while
+the second runs the FE model, which does not need it; then the two longest
+files (nbval of the golden book, the user's book: minutes each, their
+notebooks two at a time) start early, so that the short files fill in
+around them instead of one long file finishing last."""
+
+
+def _on_xdist_worker() -> bool:
+    return bool(os.environ.get("PYTEST_XDIST_WORKER"))
 
 
 def pytest_collection_modifyitems(session, config, items) -> None:
-    """Start the kernel-cache test's cold compile of an edited copy of the
-    package (about 45 s of one core) as soon as the tests are known, in a
-    background process, so that it runs beside the other tests
-    (``tests/test_kernel_cache.py``); and move :data:`LAST_FILES` to the end
-    (a stable sort: the order within each part stays)."""
+    """Order the files (:data:`LAST_FILES` last in a serial session,
+    :data:`FIRST_FILES_ON_WORKERS` first on xdist workers; a stable sort, so
+    the order within each part stays).  In a serial session, also start the
+    kernel-cache test's cold compile of an edited copy of the package (about
+    a minute of one core) as soon as the tests are known, in a background
+    process, so that it runs beside the other tests
+    (``tests/test_kernel_cache.py``); on workers the test starts it itself,
+    and the other worker's tests run beside it."""
+    if _on_xdist_worker():
+        rank = {name: i for i, name in enumerate(FIRST_FILES_ON_WORKERS)}
+        items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+        return
     items.sort(key=lambda item: item.path.name in LAST_FILES)
     if config.option.collectonly:
         return                                  # nothing runs: no compile to start
@@ -131,4 +169,3 @@ def pytest_collection_modifyitems(session, config, items) -> None:
            for item in items):
         from test_kernel_cache import start_edited_probe
         start_edited_probe()
-
