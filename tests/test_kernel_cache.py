@@ -108,7 +108,7 @@ def test_an_edit_of_the_plant_recompiles_the_kernel(package_copy: Path) -> None:
     assert same["load_drop_rpm"] == here
     assert same["hits"] >= 1 and same["misses"] == 0        # the checkout's machine code
 
-    start_edited_probe()                                   # started at collection already
+    start_edited_probe()                 # in a serial session started at collection already
     root = EDITED["root"]
     try:
         out, err = EDITED["proc"].communicate(timeout=900)

@@ -271,3 +271,30 @@ def test_sensitivity_peak_bounds_the_margins(loop):
         m = loops.current_margins(PAPER, g) if loop == "current" else loops.speed_margins(PAPER, g)
         assert m.phase_margin_deg >= math.degrees(2 * math.asin(1 / (2 * ms))) - 1e-6
         assert m.gain_margin_dB >= 20 * math.log10(ms / (ms - 1)) - 1e-6
+
+
+def test_the_stacked_state_space_response_is_python_controls_to_the_last_bit():
+    """margins.response evaluates a state space in one stacked solve; each
+    point must be the value python-control's point-by-point loop gives, bit
+    for bit (the book's margins and bandwidths are printed from it), for the
+    speed loop (open and closed) under the three readings; and a first-order
+    lag gives its analytic response."""
+    from spmsm.model.parameters import PAPER
+    from spmsm.studies import schemes
+    checked = 0
+    for reading in ("paper", "firmware", "practice"):
+        params = PAPER.updated({"reading": reading})
+        gains = schemes.scheme("matched", params)
+        open_loop = loops.speed_open_loop(params, gains)
+        for sys in (open_loop, ct.feedback(open_loop, 1)):
+            assert isinstance(sys, ct.StateSpace) and sys.nstates > 1
+            w = np.geomspace(1e-2, math.pi / sys.dt, 500)
+            library = np.asarray(sys(np.exp(1j * w * sys.dt)), dtype=complex)
+            assert np.array_equal(margins.response(sys, w).view(float), library.view(float))
+            checked += 1
+    assert checked == 6
+    a, T = 0.9, 1e-3                                   # x+ = a x + u, y = x: 1 / (z - a)
+    lag = ct.ss([[a, 0.0], [0.0, 0.5]], [[1.0], [0.0]], [[1.0, 0.0]], [[0.0]], T)
+    w = np.geomspace(1.0, math.pi / T, 50)
+    z = np.exp(1j * w * T)
+    np.testing.assert_allclose(margins.response(lag, w), 1.0 / (z - a), rtol=1e-14)
