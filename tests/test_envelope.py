@@ -297,3 +297,31 @@ def test_command_plant_fe_reads_the_fe_maps_folder(tmp_path, cli):
     assert doc["plant"] == "fe" and doc["method"] == "numerical"
     for name in SPEEDS:
         assert doc[name] == pytest.approx(getattr(dq, name), rel=SPEED_TOL)
+
+
+def test_the_map_flux_is_exact_on_a_bilinear_map_and_numpys_interpolant_to_the_last_bit():
+    """On the flux map of a salient motor's constants, psi_d, psi_q and T of
+    Eq. 7 are bilinear in (i_d, i_q), so the map's interpolant must give them
+    to rounding inside the grid and beyond it (the edge cells extend
+    linearly); and the compiled interpolant must be numpy's bilinear formula
+    evaluated in the same order, bit for bit, whatever the input's shape."""
+    params = PAPER.updated({"Lq": 0.012})
+    fmap = flux_map_from_constants(params)
+    flux, exact = E.map_flux(fmap), E.dq_flux(E.steady_motor(params))
+    rng = np.random.default_rng(7)
+    i_max = 1.5 * params.motor.iq_max
+    i_d, i_q = rng.uniform(-i_max, i_max, (2, 40, 5))
+    for got, want in zip(flux(i_d, i_q), exact(i_d, i_q)):
+        assert got.shape == (40, 5)
+        np.testing.assert_allclose(got, want, rtol=2e-13, atol=2e-13 * np.abs(want).max())
+
+    mean = E.position_mean(fmap)
+    gd, gq = mean.id_A, mean.iq_A
+    hd, hq = gd[1] - gd[0], gq[1] - gq[0]
+    cube = np.stack([mean.psi_d_Wb[..., 0], mean.psi_q_Wb[..., 0], mean.T_Nm[..., 0]])
+    jd = np.clip(np.floor((i_d - gd[0]) / hd).astype(int), 0, gd.size - 2)
+    jq = np.clip(np.floor((i_q - gq[0]) / hq).astype(int), 0, gq.size - 2)
+    x, y = (i_d - gd[jd]) / hd, (i_q - gq[jq]) / hq
+    numpy_formula = (cube[:, jd, jq] * ((1 - x) * (1 - y)) + cube[:, jd + 1, jq] * (x * (1 - y))
+                     + cube[:, jd, jq + 1] * ((1 - x) * y) + cube[:, jd + 1, jq + 1] * (x * y))
+    assert np.array_equal(np.stack(flux(i_d, i_q)), numpy_formula)

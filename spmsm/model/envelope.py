@@ -79,6 +79,7 @@ import numpy as np
 
 from spmsm.model.flux_map import FluxMap, read_flux_map
 from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
+from spmsm.model.jit import compiled
 from spmsm.model.rated import rated_torque
 from spmsm.model.values import ParameterError
 
@@ -449,18 +450,39 @@ def map_flux(fmap: FluxMap) -> FluxFunction:
     linear extrapolation: :func:`spmsm.model.flux_map.forward` of the mean
     map, evaluated here without its position interpolation."""
     mean = position_mean(fmap)
-    gd, gq = mean.id_A, mean.iq_A
-    hd, hq = gd[1] - gd[0], gq[1] - gq[0]
-    cube = np.stack([mean.psi_d_Wb[..., 0], mean.psi_q_Wb[..., 0], mean.T_Nm[..., 0]])
+    gd, gq = np.asarray(mean.id_A, dtype=float), np.asarray(mean.iq_A, dtype=float)
+    hd, hq = float(gd[1] - gd[0]), float(gq[1] - gq[0])
+    cube = np.ascontiguousarray(
+        np.stack([mean.psi_d_Wb[..., 0], mean.psi_q_Wb[..., 0], mean.T_Nm[..., 0]]), dtype=float)
 
     def flux(i_d, i_q):
-        jd = np.clip(np.floor((i_d - gd[0]) / hd).astype(int), 0, gd.size - 2)
-        jq = np.clip(np.floor((i_q - gq[0]) / hq).astype(int), 0, gq.size - 2)
-        x, y = (i_d - gd[jd]) / hd, (i_q - gq[jq]) / hq
-        v = (cube[:, jd, jq] * ((1 - x) * (1 - y)) + cube[:, jd + 1, jq] * (x * (1 - y))
-             + cube[:, jd, jq + 1] * ((1 - x) * y) + cube[:, jd + 1, jq + 1] * (x * y))
-        return v[0], v[1], v[2]
+        i_d, i_q = np.broadcast_arrays(np.asarray(i_d, dtype=float), np.asarray(i_q, dtype=float))
+        v = _bilinear(cube, gd, gq, hd, hq, np.ascontiguousarray(i_d).ravel(),
+                      np.ascontiguousarray(i_q).ravel())
+        return v[0].reshape(i_d.shape), v[1].reshape(i_d.shape), v[2].reshape(i_d.shape)
     return flux
+
+
+@compiled
+def _bilinear(cube, gd, gq, hd, hq, i_d, i_q):
+    """The bilinear interpolant of :func:`map_flux` at each point of the 1-D
+    arrays ``i_d``, ``i_q`` (A): ``cube`` (3, n_d, n_q) holds psi_d (Wb),
+    psi_q (Wb) and T (N m) on the even grid ``gd`` x ``gq`` (A, steps ``hd``,
+    ``hq``); the edge cells extend linearly.  Returns (3, n).  Compiled: the
+    envelope's optimiser calls it tens of thousands of times on five points,
+    where numpy's per-call cost was a third of chapter 08c's time; the arithmetic is
+    numpy's, in the same order, so the values are the same to the last bit."""
+    n = i_d.shape[0]
+    out = np.empty((3, n))
+    for k in range(n):
+        jd = min(max(int(math.floor((i_d[k] - gd[0]) / hd)), 0), gd.size - 2)
+        jq = min(max(int(math.floor((i_q[k] - gq[0]) / hq)), 0), gq.size - 2)
+        x = (i_d[k] - gd[jd]) / hd
+        y = (i_q[k] - gq[jq]) / hq
+        for c in range(3):
+            out[c, k] = (cube[c, jd, jq] * ((1 - x) * (1 - y)) + cube[c, jd + 1, jq] * (x * (1 - y))
+                         + cube[c, jd, jq + 1] * ((1 - x) * y) + cube[c, jd + 1, jq + 1] * (x * y))
+    return out
 
 
 @dataclass(frozen=True)

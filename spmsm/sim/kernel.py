@@ -6,12 +6,13 @@ start to end with nothing shared, so a result does not depend on the batch it
 was in or on the number of threads.
 
 The loop of :func:`_run_one` only sequences small compiled pieces.  Those of
-the plant and the controller (:mod:`spmsm.model`, :mod:`spmsm.control`) are
-inlined by numba; those of this layer (this module's indicators and status,
-:mod:`spmsm.sim.inverter`, :mod:`spmsm.sim.oscillation`) are compiled as
-functions of their own and left to LLVM to inline: numba's inlining of them
-took half of the cold compile (116 s against 56 s on 2 cores) and they run
-as fast either way (the bench's dq, FE and switching batches within 5 %):
+the plant and the PI (:mod:`spmsm.model`, :mod:`spmsm.control`) are inlined
+by numba into their callers; those of this layer (this module's sampled
+loops, indicators and status, :mod:`spmsm.sim.inverter`,
+:mod:`spmsm.sim.oscillation`) are compiled as functions of their own and
+left to LLVM to inline: numba's inlining of them took half of the cold
+compile (111-116 s against 56-64 s, one core) and the run is as fast either
+way (the bench's dq, FE and switching batches within 5 %):
 
 * :func:`spmsm.model.plant.rk4_step` — one RK4 step of Eq. 5-8 under the
   average inverter; with ``inverter=switching``,
