@@ -66,7 +66,9 @@ def _own_results_cache() -> Path | None:
 
 
 TEST_CACHE = _own_results_cache()
-"""The temporary results cache of this test session (None: ``SPMSM_TEST_CACHE_DIR``)."""
+"""The temporary results cache of this test session, to remove at its end
+(None: ``SPMSM_TEST_CACHE_DIR``, or an xdist worker, whose session's first
+process removes it)."""
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:
@@ -137,9 +139,9 @@ instead."""
 FIRST_FILES_ON_WORKERS = ("test_anti_windup.py", "test_fe.py", "test_book.py",
                           "test_user_book.py")
 """The files xdist workers start with, in this order (``--dist loadfile``
-hands the files out in the collected order, two to each worker at the
-start): the first worker compiles the kernel (a minute of one core) while
-the second runs the FE model, which does not need it; then the two longest
+hands the files out in the collected order): the first worker compiles the
+kernel (a minute of one core) while the second runs the FE model, which
+does not simulate; then the two longest
 files (nbval of the golden book, the user's book: minutes each, their
 notebooks two at a time) start early, so that the short files fill in
 around them instead of one long file finishing last."""
