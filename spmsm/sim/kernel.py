@@ -11,8 +11,9 @@ by numba into their callers; those of this layer (this module's sampled
 loops, indicators and status, :mod:`spmsm.sim.inverter`,
 :mod:`spmsm.sim.oscillation`) are compiled as functions of their own and
 left to LLVM to inline: numba's inlining of them took half of the cold
-compile (111-116 s against 56-64 s, one core) and the run is as fast either
-way (the bench's dq, FE and switching batches within 5 %):
+compile (111-116 s against 56-64 s, one core).  The cost, measured with
+``python -m spmsm bench`` in one sitting: the dq batch as fast, the FE
+batch up to 6 % and the switching batch 7-14 % slower:
 
 * :func:`spmsm.model.plant.rk4_step` — one RK4 step of Eq. 5-8 under the
   average inverter; with ``inverter=switching``,
