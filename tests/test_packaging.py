@@ -57,7 +57,8 @@ def test_every_imported_package_is_a_declared_dependency():
             missing[module] = sorted(files)
     assert not missing, f"imported but not declared in pyproject.toml: {missing}"
     # the runtime ones must be runtime dependencies, not only an extra
-    book_only = {"papermill", "nbformat", "jupyter_book", "nbclient", "IPython"}   # IPython: fmt.show in the notebooks
+    book_only = {"papermill", "jupyter_client", "nbformat", "jupyter_book", "nbclient",
+                 "IPython"}   # IPython: fmt.show in the notebooks
     runtime = {m for m in _third_party_imports() if m not in book_only}
     for module in runtime:
         names = {d.lower().replace("_", "-") for d in dists.get(module, [module])}

@@ -12,6 +12,8 @@ execution with papermill.
   versions: a notebook whose key has not changed is not executed again
   (:func:`executed_notebook`).  All or nothing: the executed notebooks and
   what they write are moved into place only when every one succeeded.
+  Each executing process keeps one kernel and prepares it afresh for each
+  chapter (:mod:`spmsm.report.kernels`).
 
 The build around them (the book's pages, the HTML) is :mod:`spmsm.report.book`.
 Every failure is a :class:`BookError` of one line.
@@ -213,9 +215,13 @@ def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any
             compile_kernel()
         print(f"executing {len(order)} notebooks, {jobs} at a time", flush=True)
         if jobs == 1:
+            from spmsm.report import kernels
             with _stderr_to(log):
-                outcomes = (_execute_job(nb, staging, parameters, root) for nb in order)
-                failure = _report(zip(order, outcomes), root)
+                try:
+                    outcomes = (_execute_job(nb, staging, parameters, root) for nb in order)
+                    failure = _report(zip(order, outcomes), root)
+                finally:
+                    kernels.shutdown_all()
         else:
             context = multiprocessing.get_context("spawn")
             with concurrent.futures.ProcessPoolExecutor(
@@ -329,8 +335,12 @@ def run_notebook(source_text: str, name: str, parameters: dict[str, Any],
     ``name``) with papermill, in a fresh temporary folder that is its working
     directory, with ``parameters`` injected; return it and what it wrote.
     ``tools``: the versions of :data:`TOOLS` (part of the cache key only).
-    Raises papermill's exceptions."""
+    The notebook runs in this process's kernel (:mod:`spmsm.report.kernels`:
+    one per process, prepared afresh for each chapter).  Raises papermill's
+    exceptions."""
     import papermill as pm
+
+    from spmsm.report import kernels
 
     # papermill logs every unknown parameter and its own progress at INFO
     logging.getLogger("papermill").setLevel(logging.ERROR)
@@ -344,7 +354,7 @@ def run_notebook(source_text: str, name: str, parameters: dict[str, Any],
         pm.execute_notebook(
             str(source), str(output), parameters=parameters, kernel_name=kernel,
             cwd=str(work), progress_bar=False, log_output=False, report_mode=False,
-            request_save_on_cell_execute=False)
+            request_save_on_cell_execute=False, km=kernels.prepared(kernel, work))
         files = {str(p.relative_to(work)): p.read_bytes() for p in sorted(work.rglob("*"))
                  if p.is_file() and p != output}
         return Executed(output.read_text(encoding="utf-8"), files)
