@@ -7,24 +7,24 @@ import functools
 
 import numpy as np
 
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.model.parameters import PAPER
 from spmsm.report import figures
 
 
 @functools.lru_cache(maxsize=None)
 def table5():
-    return studies.table5(PAPER)
+    return tables.table5(PAPER)
 
 
 @functools.lru_cache(maxsize=None)
 def table6():
-    return studies.table6(PAPER)
+    return tables.table6(PAPER)
 
 
 @functools.lru_cache(maxsize=None)
 def paper_sweep():
-    return studies.sweep(PAPER)
+    return tables.sweep(PAPER)
 
 
 # -- the book's one figure style ----------------------------------------------------

@@ -388,7 +388,7 @@ def test_every_link_of_the_built_book_resolves(built_book: dict[str, Any]) -> No
     every figure of a chapter is a PNG drawn at the book's resolution."""
     import urllib.parse
 
-    from spmsm.report import figures as plots
+    from spmsm.report import figures
 
     html = built_book["html"]
     scans: dict[Path, _LinkScan] = {}
@@ -418,9 +418,9 @@ def test_every_link_of_the_built_book_resolves(built_book: dict[str, Any]) -> No
             if "/_images/" in target.as_posix() and target.suffix == ".png":
                 figures += 1
                 dpi = _png_dpi(target)
-                if dpi is None or abs(dpi - plots.FIGURE_DPI) > 1:
+                if dpi is None or abs(dpi - figures.FIGURE_DPI) > 1:
                     problems.append(f"{entry}: figure {target.name[:16]} at {dpi} dpi, "
-                                    f"not {plots.FIGURE_DPI}")
+                                    f"not {figures.FIGURE_DPI}")
     assert not problems, "\n".join(problems)
     assert downloads, "no 'Download this table' link found on any page"
     assert figures, "no figure found on any page"
@@ -689,7 +689,7 @@ def _figure_text_problems(found: dict[str, Any]) -> list[str]:
     smallest text (:data:`spmsm.report.figures.MIN_FONT_PT` at
     :data:`~spmsm.report.figures.FIGURE_DPI`) is shown smaller than 80 % of
     the page's body text, or that are shown larger than they were drawn."""
-    from spmsm.report import figures as plots
+    from spmsm.report import figures
 
     problems = []
     body = found.get("bodyPx") or 16.0
@@ -697,7 +697,7 @@ def _figure_text_problems(found: dict[str, Any]) -> list[str]:
         if "/_images/" not in fig["src"] or not fig["natural"]:
             continue
         scale = fig["shown"] / fig["natural"]
-        text_px = plots.MIN_FONT_PT * plots.FIGURE_DPI / 72.0 * scale
+        text_px = figures.MIN_FONT_PT * figures.FIGURE_DPI / 72.0 * scale
         name = fig["src"].rsplit("/", 1)[-1][:16]
         if text_px < 0.8 * body:
             problems.append(f"figure {name}: smallest text {text_px:.1f} px on the page, "

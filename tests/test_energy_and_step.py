@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.studies import schemes
 from spmsm.model import plant
 from spmsm.model.parameters import PAPER, from_flat
@@ -65,8 +65,8 @@ def test_halving_the_step_moves_table5_by_less_than_1e_3_except_the_iq_error():
     The i_q error moves by up to 9e-4: it integrates the error against a
     reference that steps every Tsw, a quadrature that converges as h^2 only,
     so it is left out."""
-    a = studies.table5(PAPER)
-    b = studies.table5(PAPER.updated({"h": 10e-6}))
+    a = tables.table5(PAPER)
+    b = tables.table5(PAPER.updated({"h": 10e-6}))
     for col in TABLE5_METRICS:
         if col == "iq_error_A":
             continue

@@ -235,10 +235,10 @@ def test_fe_command_writes_files_tables_accepts(tmp_path):
 def test_fe_figures_have_the_book_style(default):
     """The FE chapter's six figures at the book's width, text size, and with
     no legend over data (reuses the module's default check; about 3 s)."""
-    from spmsm.report import figures as plots
+    from spmsm.report import figures
     from spmsm.report import figures_fe
 
-    with matplotlib.rc_context(plots.BOOK_STYLE):
+    with matplotlib.rc_context(figures.BOOK_STYLE):
         figs = [fn(default) for fn in (figures_fe.mesh_figure, figures_fe.field_figure,
                                        figures_fe.emf_figure, figures_fe.cogging_figure,
                                        figures_fe.inductance_figure,

@@ -158,7 +158,7 @@ def test_load_sampling_subsets_agree_and_counts_are_checked():
 # -- figures -----------------------------------------------------------------------------------
 def test_gap_figures_have_the_book_style():
     """The three new figures on small made-up inputs (no FE; about 1 s)."""
-    from spmsm.report import figures as plots
+    from spmsm.report import figures
     from spmsm.report import figures_fe
 
     rows = [{"parameter": "base", "value": math.nan, "Ld_mH": 6.5, "Ld_ew_mH": 6.8}]
@@ -171,7 +171,7 @@ def test_gap_figures_have_the_book_style():
     samp = {"by_positions": {n: {"angle_mech_deg": ang[::120 // n],
                                  "torque_Nm": 9.5 + np.sin(ang[::120 // n]),
                                  "ripple_pct": 20.0} for n in (30, 120)}}
-    with matplotlib.rc_context(plots.BOOK_STYLE):
+    with matplotlib.rc_context(figures.BOOK_STYLE):
         figs = [figures_fe.sensitivity_trend_figure(
                     pd.DataFrame(rows), {"magnet_thickness": (1e3, "mm"), "Br": (1.0, "T")},
                     {"magnet_thickness": 3.5e-3, "Br": 0.96}),

@@ -18,7 +18,7 @@ from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.run import TABLE5_METRICS, simulate
 from spmsm.studies import schemes
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 
 FE = {"plant": "fe"}
 
@@ -186,7 +186,7 @@ def test_a_map_from_the_constants_gives_the_dq_plants_table5_back(tmp_path):
     at the first steps.  (About 1 s.)"""
     fm.write_flux_map(fm.flux_map_from_constants(PAPER), tmp_path)
     fe = PAPER.updated({**FE, "fe_maps": str(tmp_path)})
-    a, b = studies.table5(PAPER), studies.table5(fe)
+    a, b = tables.table5(PAPER), tables.table5(fe)
     assert list(a["status"]) == list(b["status"])
     for col in TABLE5_METRICS:
         rel = ((b[col] - a[col]) / a[col]).abs().max()
@@ -406,7 +406,7 @@ def test_every_study_command_runs_the_fe_plant_and_names_what_it_skips(tmp_path,
     t6 = (tmp_path / "t" / "table6.csv").read_text().splitlines()
     assert [line.split(",")[0] for line in t6[1:]] == ["nominal", "Rs+20%", "Rs-20%", "J+50%"]
     nominal = float(t6[1].split(",")[2])
-    assert nominal == pytest.approx(studies.table6(PAPER).loc["nominal", "matched_drop_rpm"],
+    assert nominal == pytest.approx(tables.table6(PAPER).loc["nominal", "matched_drop_rpm"],
                                     rel=1e-9)
     r = cli("sweep", *fe, "--speed-scales", "0.8:1.2:2", "--current-scales", "1:1:1",
             "--out", tmp_path / "s.csv")

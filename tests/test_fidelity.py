@@ -4,7 +4,7 @@ import pytest
 
 from spmsm.paper import inputs
 from spmsm.paper import printed as reference
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.control import tuning
 from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
@@ -25,11 +25,11 @@ def test_table5_within_2_percent(scheme, col):
     assert ours == pytest.approx(theirs, rel=TOL)
 
 
-SINGLE = [c for c in studies.PERTURBATION_CASES if c != "combined"]
+SINGLE = [c for c in tables.PERTURBATION_CASES if c != "combined"]
 
 
 @pytest.mark.parametrize("case", SINGLE)
-@pytest.mark.parametrize("col", studies.TABLE6_COLUMNS)
+@pytest.mark.parametrize("col", tables.TABLE6_COLUMNS)
 def test_table6_single_parameter_cases_within_2_percent(case, col):
     assert table6().loc[case, col] == pytest.approx(reference.TABLE6.loc[case, col], rel=TOL)
 
@@ -44,7 +44,7 @@ def test_table6_trends_of_the_paper():
 
 
 def test_the_sweep_picks_the_papers_point():
-    best = studies.sweep_best(paper_sweep())
+    best = tables.sweep_best(paper_sweep())
     assert len(paper_sweep()) == 45 and paper_sweep().stable.all()
     assert best.speed_scale == pytest.approx(reference.SWEEP_BEST["speed_scale"])
     assert best.current_scale == pytest.approx(reference.SWEEP_BEST["current_scale"])
@@ -56,7 +56,7 @@ def test_start_time_evidence_the_book_reports():
     three schemes; subtracting 0.020 s matches to 0.05 %.  No other reading
     comes within 3 % for all three schemes (the 10-90 % rise time does for
     matched and optimized, not for manual)."""
-    r = studies.start_time_readings(PAPER)
+    r = tables.start_time_readings(PAPER)
     dev = (r.drop(columns="paper").div(r["paper"], axis=0) - 1).abs()
     assert (dev["sustained_band_minus_20ms"] < 5e-4).all()
     for col in ("sustained_band", "first_band", "rise_10_90"):
@@ -65,7 +65,7 @@ def test_start_time_evidence_the_book_reports():
 
 def test_iq_error_evidence_the_book_reports():
     """No reading of Eq. 15 we tried gives the paper's i_q errors."""
-    r = studies.iq_error_readings(PAPER)
+    r = tables.iq_error_readings(PAPER)
     for scheme in schemes.SCHEMES:
         for col in ("whole_run", "load_window", "steady_before_load"):
             assert abs(r.loc[scheme, col] / r.loc[scheme, "paper"] - 1) > FAR

@@ -19,7 +19,7 @@ from spmsm.control import loops
 from spmsm.control import margins
 from spmsm.studies import optimize as opt
 from spmsm.studies import stability_map as sm
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER
 
@@ -81,7 +81,7 @@ def test_margin_scaling_of_the_current_loop():
 # -- the map -------------------------------------------------------------------
 def test_map_carries_the_sweep_unchanged():
     df = small_map()
-    sw = studies.sweep(PAPER, SPEED, CURRENT)
+    sw = tables.sweep(PAPER, SPEED, CURRENT)
     pd.testing.assert_frame_equal(df[sw.columns], sw)
     for col in ("pm_current_deg", "pm_speed_deg", "gm_speed_dB", "linear_stable"):
         assert col in df
@@ -342,7 +342,7 @@ def test_cli_map(tmp_path):
     assert len(df) == info["points"] == 24
     for col in ("stable", "pm_current_deg", "pm_speed_deg", "F", "speed_scale", "status"):
         assert col in df.columns
-    assert list(df.columns[:11]) == list(studies.SWEEP_COLUMNS)
+    assert list(df.columns[:11]) == list(tables.SWEEP_COLUMNS)
     assert info["stable_share"] == pytest.approx(df["stable"].mean())
     assert 0 < info["stable_share"] < 1
     assert len(pd.read_csv(front)) == info["pareto_points"] > 0

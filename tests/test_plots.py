@@ -1,4 +1,4 @@
-"""Figures and tables of spmsm.plots: labelled axes with units, the zoom
+"""Figures and tables of spmsm.report.figures: labelled axes with units, the zoom
 window around the load step, the marked best point of the sweep heat map."""
 
 import re
@@ -14,9 +14,9 @@ import pytest  # noqa: E402
 from helpers import assert_all_book_style, assert_book_style  # noqa: E402
 
 from spmsm.paper import inputs
-from spmsm.report import figures as plots
+from spmsm.report import figures
 from spmsm.paper import printed as reference
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.control import tuning  # noqa: E402
 from spmsm.studies import schemes  # noqa: E402
 from spmsm.model.parameters import PAPER  # noqa: E402
@@ -45,21 +45,21 @@ def _assert_axes_labelled(fig):
 
 
 def test_time_figures_have_units_and_legend(runs):
-    figs = [plots.speed_figure(runs, reference.TABLE5["load_drop_rpm"]),
-            plots.torque_figure(runs), plots.currents_figure(runs["matched"])]
+    figs = [figures.speed_figure(runs, reference.TABLE5["load_drop_rpm"]),
+            figures.torque_figure(runs), figures.currents_figure(runs["matched"])]
     for fig in figs:
         _assert_axes_labelled(fig)
         assert fig.legends or any(ax.get_legend() is not None for ax in fig.axes)
 
 
 def test_zoom_window_contains_load_step(runs):
-    t0, t1 = plots.zoom_window(runs)
+    t0, t1 = figures.zoom_window(runs)
     s = PAPER.scenario
     assert t0 < s.t_load_on < t1 <= s.t_load_off
     # the slowest recovery of the three schemes ends inside the window
     slowest = max(r.metrics["recovery_time_s"] for r in runs.values())
     assert s.t_load_on + slowest < t1
-    fig = plots.speed_figure(runs, window=(t0, t1))
+    fig = figures.speed_figure(runs, window=(t0, t1))
     zoom = fig.axes[1]
     assert zoom.get_xlim() == pytest.approx((t0, t1))
     # the zoomed curves contain each scheme's minimum speed (the load drop)
@@ -70,7 +70,7 @@ def test_zoom_window_contains_load_step(runs):
 
 
 def test_paper_drop_lines_on_zoom(runs):
-    fig = plots.speed_figure(runs, reference.TABLE5["load_drop_rpm"])
+    fig = figures.speed_figure(runs, reference.TABLE5["load_drop_rpm"])
     zoom = fig.axes[1]
     levels = sorted(l.get_ydata()[0] for l in zoom.get_lines()
                     if len(l.get_xdata()) == 2 and l.get_xdata()[0] == 0
@@ -80,9 +80,9 @@ def test_paper_drop_lines_on_zoom(runs):
 
 
 def test_heatmap_marks_the_sweep_minimum():
-    sw = studies.sweep(PAPER)
-    best = studies.sweep_best(sw)
-    fig = plots.sweep_heatmap(sw, best=best, paper_best=reference.SWEEP_BEST)
+    sw = tables.sweep(PAPER)
+    best = tables.sweep_best(sw)
+    fig = figures.sweep_heatmap(sw, best=best, paper_best=reference.SWEEP_BEST)
     _assert_axes_labelled(fig)  # scales are relative: "(x matched ...)"
     ax = fig.axes[0]
     marks = [l for l in ax.get_lines() if l.get_label() == "lowest F (reproduced)"]
@@ -96,7 +96,7 @@ def test_heatmap_marks_the_sweep_minimum():
 
 def test_side_by_side_deviation():
     ours = reference.TABLE5 * 1.1
-    df = plots.side_by_side(ours, reference.TABLE5, rounded=False)
+    df = fmt.side_by_side(ours, reference.TABLE5, rounded=False)
     dev = df.xs("deviation (%)", axis=1, level=1)
     assert np.allclose(dev.to_numpy(), 10.0)
     assert df.shape == (3, 3 * len(reference.TABLE5.columns))
@@ -104,14 +104,14 @@ def test_side_by_side_deviation():
 
 def test_save_table_writes_csv_and_link(tmp_path):
     df = pd.DataFrame({"a (s)": [0.1234567891]}, index=["x"])
-    link = plots.save_table(df, "t.csv", folder=tmp_path / "tables")
+    link = figures.save_table(df, "t.csv", folder=tmp_path / "tables")
     assert (tmp_path / "tables" / "t.csv").read_text().splitlines()[1] == "x,0.123457"
     assert "[t.csv](" in link and link.endswith("t.csv)")
 
 
 def test_reading_changes_zero_for_identical_reading():
-    readings = studies.readings(PAPER)
-    changes = plots.reading_changes(readings)
+    readings = tables.readings(PAPER)
+    changes = figures.reading_changes(readings)
     assert "default" not in changes.index.get_level_values("detail")
     # d_priority and vector limiting coincide when the voltage limit is not reached
     vl = changes.xs(("voltage_limit", "d_priority"), level=("detail", "value"))
@@ -123,23 +123,23 @@ def test_every_figure_has_the_book_style(runs):
     from spmsm.report import findings
     from spmsm.studies import loop_tables
 
-    with matplotlib.rc_context(plots.BOOK_STYLE):
-        sw = studies.sweep(PAPER)
-        figs = [plots.speed_figure(runs, reference.TABLE5["load_drop_rpm"]),
-                plots.torque_figure(runs), plots.currents_figure(runs["matched"]),
-                plots.perturbation_bars(studies.table6(PAPER), reference.TABLE6),
-                plots.sweep_heatmap(sw, best=studies.sweep_best(sw),
+    with matplotlib.rc_context(figures.BOOK_STYLE):
+        sw = tables.sweep(PAPER)
+        figs = [figures.speed_figure(runs, reference.TABLE5["load_drop_rpm"]),
+                figures.torque_figure(runs), figures.currents_figure(runs["matched"]),
+                figures.perturbation_bars(tables.table6(PAPER), reference.TABLE6),
+                figures.sweep_heatmap(sw, best=tables.sweep_best(sw),
                                     paper_best=reference.SWEEP_BEST),
-                plots.reading_heatmap(plots.reading_changes(studies.readings(PAPER))),
+                figures.reading_heatmap(figures.reading_changes(tables.readings(PAPER))),
                 findings.deviation_figure(findings.printed_audit(PAPER))]
         _, axes = plt.subplots(2, 1)
-        plots.plot_bode(loop_tables.bode_frames(PAPER, "current", "open"), "current", axes=axes)
+        figures.plot_bode(loop_tables.bode_frames(PAPER, "current", "open"), "current", axes=axes)
         figs.append(axes[0].figure)
         assert_all_book_style(figs)
 
 
 def test_the_style_check_fails_on_small_text():
-    with matplotlib.rc_context(plots.BOOK_STYLE):
+    with matplotlib.rc_context(figures.BOOK_STYLE):
         fig, ax = plt.subplots()
         ax.text(0.5, 0.5, "tiny", fontsize=7)
         with pytest.raises(AssertionError, match="below"):
@@ -147,7 +147,7 @@ def test_the_style_check_fails_on_small_text():
         wide, _ = plt.subplots(figsize=(11, 4))
         with pytest.raises(AssertionError, match="wide"):
             assert_book_style(wide)
-        hidden, ax = plt.subplots(figsize=(plots.FIGURE_WIDTH_IN, 3))
+        hidden, ax = plt.subplots(figsize=(figures.FIGURE_WIDTH_IN, 3))
         x = np.linspace(0, 1, 200)
         ax.plot(x, np.ones_like(x), label="flat line under the legend")
         ax.legend(loc="center")
@@ -194,8 +194,8 @@ def test_value_text_integers_as_integers():
 
 
 def test_table5_shown_in_ms_and_long():
-    t5 = studies.table5(PAPER)
-    long = fmt.comparison_long(plots.side_by_side(t5, reference.TABLE5))
+    t5 = tables.table5(PAPER)
+    long = fmt.comparison_long(fmt.side_by_side(t5, reference.TABLE5))
     assert long.shape == (15, 3)
     assert list(long.columns) == ["reproduced", "paper", fmt.DEVIATION_HEADER]
     rec = long.loc["Recovery time (ms)"]
@@ -207,7 +207,7 @@ def test_table5_shown_in_ms_and_long():
 
 
 def test_split_wide_keeps_groups_and_fits():
-    table6 = fmt.shown(plots.side_by_side(studies.table6(PAPER), reference.TABLE6))
+    table6 = fmt.shown(fmt.side_by_side(tables.table6(PAPER), reference.TABLE6))
     assert fmt.table_width_px(table6) > fmt.TABLE_WIDTH_PX     # the test needs a wide one
     parts = fmt.split_wide(table6)
     assert len(parts) > 1
@@ -243,7 +243,7 @@ def test_the_later_chapters_figures_have_the_book_style(runs):
     from spmsm.report import figures_inverter, figures_loops, figures_metrics
     from spmsm.studies import inverter_check, metric_anatomy, schemes
 
-    with matplotlib.rc_context(plots.BOOK_STYLE):
+    with matplotlib.rc_context(figures.BOOK_STYLE):
         gains = schemes.schemes(PAPER)
         sw = PAPER.updated({"inverter": "switching"})
         ripple = inverter_check.rated_ripple(sw)
@@ -270,8 +270,8 @@ def test_the_shipping_and_perturbation_figures_have_the_book_style():
     from spmsm.studies import anti_windup, fe_inductance, gains_to_ship
     from spmsm.model.parameters import READINGS
 
-    with matplotlib.rc_context(plots.BOOK_STYLE):
-        cases = studies.combined_cases(PAPER)
+    with matplotlib.rc_context(figures.BOOK_STYLE):
+        cases = tables.combined_cases(PAPER)
         cand = gains_to_ship.candidates(PAPER)
         shown = {name: cand[name] for name in (*schemes.SCHEMES, "designed for practice")}
         sweep = gains_to_ship.delay_sweep(PAPER, shown)
@@ -280,7 +280,7 @@ def test_the_shipping_and_perturbation_figures_have_the_book_style():
         step = {s: simulate(PAPER.updated({"t_ramp": PAPER.timing.Tsw, "anti_windup": s}), g)
                 for s in anti_windup.STRATEGIES}
         fe = fe_inductance.fe_inductance_study(PAPER)
-        figs = [plots.combined_scatter(cases, reference.TABLE6.loc["combined"], cases.index[0]),
+        figs = [figures.combined_scatter(cases, reference.TABLE6.loc["combined"], cases.index[0]),
                 figures_beyond.fe_variant_bars(fe.table5, {v: v for v in fe_inductance.FE_VARIANTS}),
                 figures_ship.delay_margin_figure(sweep, delays),
                 figures_ship.anti_windup_figure(step)]

@@ -17,10 +17,10 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from spmsm.paper import inputs
 from spmsm.studies import optimize
-from spmsm.report import figures_beyond as plots_beyond
+from spmsm.report import figures_beyond
 from spmsm.paper import printed as reference
 from spmsm.studies import robustness
-from spmsm.studies import tables as studies  # noqa: E402
+from spmsm.studies import tables  # noqa: E402
 from spmsm.model.parameters import PAPER  # noqa: E402
 from spmsm.studies.stability_map import stability_map  # noqa: E402
 
@@ -62,14 +62,14 @@ def _assert_labelled(fig):
 
 def test_map_heatmaps_labels_boundary_and_paper_grid(small_map):
     assert 0 < small_map["stable"].sum() < len(small_map), "the test map needs both kinds"
-    fig = plots_beyond.map_heatmaps(small_map)
+    fig = figures_beyond.map_heatmaps(small_map)
     axes = _plot_axes(fig)
-    assert len(axes) == len(plots_beyond.MAP_PANELS)
+    assert len(axes) == len(figures_beyond.MAP_PANELS)
     _assert_labelled(fig)
     assert len(_colorbar_labels(fig)) == len(axes)
     for ax in axes:
         rects = [p for p in ax.patches if isinstance(p, Rectangle)
-                 and p.get_label() == plots_beyond.PAPER_GRID_LABEL]
+                 and p.get_label() == figures_beyond.PAPER_GRID_LABEL]
         assert len(rects) == 1
         (x0, y0), (x1, y1) = rects[0].get_bbox().get_points()
         assert (x0, x1) == pytest.approx((0.6, 1.4))
@@ -78,11 +78,11 @@ def test_map_heatmaps_labels_boundary_and_paper_grid(small_map):
     legend = fig.legends[0]
     texts = [t.get_text() for t in legend.get_texts()]
     assert "stability boundary (simulation)" in texts
-    assert plots_beyond.PAPER_GRID_LABEL in texts
+    assert figures_beyond.PAPER_GRID_LABEL in texts
 
 
 def test_paper_grid_rectangle_spans_the_papers_scales():
-    r = plots_beyond.paper_grid_rectangle()
+    r = figures_beyond.paper_grid_rectangle()
     assert r.get_x() == pytest.approx(min(inputs.SWEEP_SPEED_SCALES)) == pytest.approx(0.6)
     assert r.get_x() + r.get_width() == pytest.approx(1.4)
     assert r.get_y() == pytest.approx(0.8)
@@ -91,7 +91,7 @@ def test_paper_grid_rectangle_spans_the_papers_scales():
 
 def test_phase_margin_levels_outside_the_map_are_skipped():
     grid = np.array([[40.0, 50.0], [np.nan, 60.0]])
-    assert plots_beyond._levels_in(grid, (30.0, 45.0, 70.0)) == [45.0]
+    assert figures_beyond._levels_in(grid, (30.0, 45.0, 70.0)) == [45.0]
 
 
 def test_pareto_figure_marks_the_optima_and_the_papers_point(small_map):
@@ -101,8 +101,8 @@ def test_pareto_figure_marks_the_optima_and_the_papers_point(small_map):
     cols = list(optimize.PARETO_COLUMNS)
     # two "optima": any two rows with the needed columns
     optima = {"F optimum": feasible.iloc[0], "ITAE optimum": feasible.iloc[-1]}
-    paper = studies.schemes_metrics(PAPER).loc["optimized"]
-    fig = plots_beyond.pareto_figure(feasible, optima=optima, paper_point=paper)
+    paper = tables.schemes_metrics(PAPER).loc["optimized"]
+    fig = figures_beyond.pareto_figure(feasible, optima=optima, paper_point=paper)
     _assert_labelled(fig)
     ax = _plot_axes(fig)[0]
     labelled = {line.get_label(): line for line in ax.get_lines()}
@@ -124,8 +124,8 @@ def test_pareto_figure_marks_the_optima_and_the_papers_point(small_map):
 
 def test_montecarlo_histograms_mark_nominal_and_paper():
     mc = robustness.montecarlo(PAPER, samples=12, seed=3)
-    nominal = studies.table5(PAPER)
-    fig = plots_beyond.montecarlo_histograms(mc.frame, nominal=nominal)
+    nominal = tables.table5(PAPER)
+    fig = figures_beyond.montecarlo_histograms(mc.frame, nominal=nominal)
     axes = _plot_axes(fig)
     assert len(axes) == 2 * 3
     _assert_labelled(fig)
@@ -141,24 +141,24 @@ def test_montecarlo_histograms_mark_nominal_and_paper():
 
 def test_display_frame_rounds_and_keeps_types():
     df = pd.DataFrame({"a": [123.456789, 0.000123456789, True, 7, "ok"]})
-    out = plots_beyond.display_frame(df, digits=4)
+    out = figures_beyond.display_frame(df, digits=4)
     assert out["a"].dtype == object
     assert out["a"].tolist() == [123.5, 0.0001235, True, 7, "ok"]
-    assert plots_beyond.label("iq_peak_A").endswith("(A)")
-    assert plots_beyond.label("Kpi") == "Kpi (V/A)"   # falls back to spmsm.plots
+    assert figures_beyond.label("iq_peak_A").endswith("(A)")
+    assert figures_beyond.label("Kpi") == "Kpi (V/A)"   # falls back to spmsm.report.figures
 
 
 def test_beyond_figures_have_the_book_style(small_map):
     """At the text-column width of the book, no text below MIN_FONT_PT."""
     from matplotlib.text import Text
 
-    from spmsm.report import figures as plots
+    from spmsm.report import figures
 
-    with matplotlib.rc_context(plots.BOOK_STYLE):
+    with matplotlib.rc_context(figures.BOOK_STYLE):
         feasible = small_map[[optimize.violation(r, PAPER.motor.iq_max) == 0.0
                               for _, r in small_map.iterrows()]]
         mc = robustness.montecarlo(PAPER, samples=12, seed=3)
-        figs = [plots_beyond.map_heatmaps(small_map),
-                plots_beyond.pareto_figure(feasible, optima={"F optimum": feasible.iloc[0]}),
-                plots_beyond.montecarlo_histograms(mc.frame, nominal=studies.table5(PAPER))]
+        figs = [figures_beyond.map_heatmaps(small_map),
+                figures_beyond.pareto_figure(feasible, optima={"F optimum": feasible.iloc[0]}),
+                figures_beyond.montecarlo_histograms(mc.frame, nominal=tables.table5(PAPER))]
         assert_all_book_style(figs)

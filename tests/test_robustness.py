@@ -18,7 +18,7 @@ from conftest import run_cli
 
 from spmsm.cli.common import to_json
 from spmsm.studies import robustness
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.control import tuning
 from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
@@ -78,10 +78,10 @@ def test_worst_case_drop_exceeds_nominal_and_combined(matched_worst):
     nominal = simulate_batch(PAPER, [tuning.matched(PAPER)]).loc[0, "load_drop_rpm"]
     assert wc.nominal["load_drop_rpm"] == pytest.approx(nominal, rel=1e-12)
     assert wc.value > nominal
-    combined = simulate_batch(PAPER, [tuning.matched(PAPER)], [studies.COMBINED])
+    combined = simulate_batch(PAPER, [tuning.matched(PAPER)], [tables.COMBINED])
     assert wc.combined["metrics"]["load_drop_rpm"] == pytest.approx(
         combined.loc[0, "load_drop_rpm"], rel=1e-12)
-    assert wc.combined["factors"] == studies.COMBINED
+    assert wc.combined["factors"] == tables.COMBINED
     assert wc.value >= wc.combined["metrics"]["load_drop_rpm"]
     rec = matched_worst["recovery_time_s"]
     assert rec.value >= wc.combined["metrics"]["recovery_time_s"]
@@ -196,7 +196,7 @@ def test_fe_tables_shape_and_plant_only_variant(fe):
     assert list(fe.table5.index.names) == ["variant", "scheme"]
     assert list(fe.table6.index.names) == ["variant", "case"]
     assert set(fe.table5.index.get_level_values(0)) == set(robustness.FE_VARIANTS)
-    assert len(fe.table6.loc["fe_plant"]) == len(studies.PERTURBATION_CASES)
+    assert len(fe.table6.loc["fe_plant"]) == len(tables.PERTURBATION_CASES)
     direct = simulate_batch(PAPER, [tuning.matched(PAPER)],
                             [{"Ld": 13.0 / 8.2, "Lq": 14.1 / 8.2}]).iloc[0]
     assert fe.table5.loc[("fe_plant", "matched"), "load_drop_rpm"] == pytest.approx(
@@ -238,7 +238,7 @@ def test_cli_worst_case_json(worst_manual):
         assert set(entry["factors"]) == set(PAPER_BOX.names)
         assert entry["status"] == entry["metrics"]["status"]
         assert set(robustness.METRIC_COLUMNS) <= set(entry["metrics"])
-        assert entry["combined"]["factors"] == studies.COMBINED
+        assert entry["combined"]["factors"] == tables.COMBINED
         assert obj in entry["combined"]["metrics"]
         assert entry["value"] >= corner_badness("manual", obj).max()
         assert line[obj]["value"] == entry["value"]
@@ -287,7 +287,7 @@ def test_cli_fe_inductance_writes_tables(tmp_path):
         assert list(t5.index) == list(schemes.ALL_SCHEMES)   # the four, designed re-derived per variant
         assert list(t5.columns) == ["status", *TABLE5_METRICS]
         t6 = pd.read_csv(tmp_path / "fe" / f"table6_{v}.csv", index_col=0)
-        assert list(t6.index) == list(studies.PERTURBATION_CASES)
+        assert list(t6.index) == list(tables.PERTURBATION_CASES)
     assert json.loads(r.stdout.strip().splitlines()[-1])["all_findings_hold"] is True
 
 

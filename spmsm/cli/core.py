@@ -58,9 +58,9 @@ def metrics_json(metrics: dict) -> str:
 
 
 def sweep_csv(sw: pd.DataFrame, extra=()) -> pd.DataFrame:
-    from spmsm.studies import tables as studies
+    from spmsm.studies import tables
     metric_cols = ["overshoot_pct", "load_drop_rpm", "recovery_time_s", "iq_error_A", "F"]
-    out = mark_undefined(sw, metric_cols, sw["status"])[[*studies.SWEEP_COLUMNS, "stable",
+    out = mark_undefined(sw, metric_cols, sw["status"])[[*tables.SWEEP_COLUMNS, "stable",
                                                          "status", *extra]]
     for col in extra:              # a margin is undefined where its crossing does not exist
         if out[col].isna().any():
@@ -72,22 +72,22 @@ def cmd_tables(args) -> int:
     out = output_path(args.out, kind="dir")
     params = params_from_args(args)
     from spmsm.sim.run import TABLE5_METRICS
-    from spmsm.studies import tables as studies
-    t4 = studies.table4(params)
-    t5 = studies.table5(params)
+    from spmsm.studies import tables
+    t4 = tables.table4(params)
+    t5 = tables.table5(params)
     t5_csv = mark_undefined(t5, TABLE5_METRICS, t5["status"])[list(TABLE5_METRICS)]
-    t6 = studies.table6(params)
-    t6_csv = t6[list(studies.TABLE6_COLUMNS)].copy()
+    t6 = tables.table6(params)
+    t6_csv = t6[list(tables.TABLE6_COLUMNS)].copy()
     for who in ("manual", "matched"):
         cols = [f"{who}_drop_rpm", f"{who}_recovery_s"]
         t6_csv[cols] = mark_undefined(t6, cols, t6[f"{who}_status"])[cols]
-    sw = studies.sweep(params)
+    sw = tables.sweep(params)
     write_all({out / "table4.csv": csv_writer(t4), out / "table5.csv": csv_writer(t5_csv),
                out / "table6.csv": csv_writer(t6_csv),
                out / "sweep.csv": csv_writer(sweep_csv(sw), index=False)})
-    skipped = studies.table6_skipped(params)
+    skipped = tables.table6_skipped(params)
     if skipped:                               # plant=fe: the cases the map replaces
-        print(f"table6: skipped {', '.join(skipped)}: {studies.FE_SKIP_REASON}")
+        print(f"table6: skipped {', '.join(skipped)}: {tables.FE_SKIP_REASON}")
     print(f"wrote table4.csv, table5.csv, table6.csv, sweep.csv to {out}")
     return 0
 
@@ -104,8 +104,8 @@ def cmd_sweep(args) -> int:
     import pandas as pd
 
     from spmsm.sim import status
-    from spmsm.studies import tables as studies
-    sw = studies.sweep(params, speed, current, **scale)
+    from spmsm.studies import tables
+    sw = tables.sweep(params, speed, current, **scale)
     from spmsm.studies.stability_map import margin_map
     margins = margin_map(params, speed, current)      # discrete-time loop margins
     sw = pd.concat([sw, margins[list(SWEEP_MARGINS)]], axis=1)
@@ -113,7 +113,7 @@ def cmd_sweep(args) -> int:
     valid = sw[status.is_valid(sw["status"])]
     summary = {"points": len(sw), "stable": int(sw["stable"].sum()), "valid": len(valid)}
     if len(valid):
-        best = studies.sweep_best(sw)
+        best = tables.sweep_best(sw)
         summary.update({"best_speed_scale": float(best["speed_scale"]),
                         "best_current_scale": float(best["current_scale"]),
                         "best_F": float(best["F"])})

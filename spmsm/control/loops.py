@@ -59,7 +59,7 @@ def z_operator(T: float) -> ct.TransferFunction:
 
 
 def pi_controller(Kp: float, Ki: float, T: float, form: str) -> ct.TransferFunction:
-    """Discrete PI of :mod:`spmsm.controller` as a transfer function E -> U.
+    """Discrete PI of :mod:`spmsm.control.pi` as a transfer function E -> U.
 
     ``Kp`` and ``Ki`` in the loop's units (e.g. V/A and V/(A s)), ``T`` the
     sampling period in s.  Integrator forms:

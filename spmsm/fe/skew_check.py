@@ -1,4 +1,4 @@
-"""Rotor skew in the FE check (issue 15, part 2): the FE model's multi-slice
+"""Rotor skew in the FE check: the FE model's multi-slice
 solution beside what the skew factors predict from the unskewed solution.
 
 The unskewed check (:func:`spmsm.fe.study.run_fe`) gives the no-load phase

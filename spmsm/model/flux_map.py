@@ -286,7 +286,7 @@ def write_flux_map(fmap: FluxMap, folder: str | os.PathLike) -> Path:
 
 def default_current_grid(iq_max: float, n_id: int = 7, n_iq: int = 13
                          ) -> tuple[np.ndarray, np.ndarray]:
-    """The issue's current grid: i_d from -iq_max to +0.5 iq_max, i_q from
+    """The maps' default current grid: i_d from -iq_max to +0.5 iq_max, i_q from
     -1.2 iq_max to +1.2 iq_max (A), ``n_id`` x ``n_iq`` points."""
     return (np.linspace(-iq_max, 0.5 * iq_max, n_id),
             np.linspace(-1.2 * iq_max, 1.2 * iq_max, n_iq))
@@ -387,7 +387,7 @@ def periodic_resample(a: np.ndarray, n_out: int, axis: int) -> np.ndarray:
     smooth (cogging, slot harmonics), for which this interpolant converges
     far faster than a straight line between the samples: read linearly, the
     24 positions of the default grid move the closed-loop overshoot and i_q
-    error by up to 0.9 % against a grid of 60 (issue 15's grid check)."""
+    error by up to 0.9 % against a grid of 60 (the grid check of chapter 08b)."""
     n = a.shape[axis]
     if n_out < n:
         raise ValueError(f"periodic_resample: {n_out} positions below the {n} given")

@@ -35,7 +35,7 @@ resistance +20 % (copper at about +50 K), magnet flux -10 % (magnets at about
 +80 K), inductances -20 % (saturation under load) and inertia +50 % (coupled
 load).  Of the 36 corner combinations of the paper's single perturbations
 this one is also the closest to the paper's printed combined row
-(:func:`spmsm.studies.tables.tables.tables.combined_cases` lists them all): the choice is
+(:func:`spmsm.studies.tables.combined_cases` lists them all): the choice is
 calibrated, not given."""
 
 PERTURBATION_CASES: dict[str, dict[str, float]] = {

@@ -27,9 +27,8 @@ from matplotlib.patches import Patch
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 from spmsm.paper.compare import deviation_pct
-from spmsm.report.format import (DECIMALS, DEVIATION_DECIMALS, LABELS, QUANTITY_LABELS,  # noqa: F401
-                                 SCHEME_COLORS, SCHEME_LABELS, flat_columns, label,
-                                 parameter_differences, side_by_side, significant)
+from spmsm.report.format import (SCHEME_COLORS, SCHEME_LABELS, flat_columns, label,
+                                 significant)
 from spmsm.sim import status
 
 ZOOM_BEFORE_S = 0.005

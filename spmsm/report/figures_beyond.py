@@ -1,9 +1,9 @@
 """Figures and display tables of the chapter "Beyond the paper's grid".
 
-Every plotting function takes DataFrames (of :mod:`spmsm.stability_map`,
-:mod:`spmsm.optimize` or :mod:`spmsm.robustness`) and returns a
+Every plotting function takes DataFrames (of :mod:`spmsm.studies.stability_map`,
+:mod:`spmsm.studies.optimize` or :mod:`spmsm.studies.robustness`) and returns a
 :class:`matplotlib.figure.Figure`; none of them shows, saves or simulates
-anything (same conventions as :mod:`spmsm.plots`).
+anything (same conventions as :mod:`spmsm.report.figures`).
 
 * :func:`map_heatmaps` -- F, load drop and overshoot over a (speed scale x
   current scale) map, with the simulated stability boundary, phase-margin
@@ -29,7 +29,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from spmsm.paper import inputs
 from spmsm.sim import status
-from spmsm.report import figures as plots
+from spmsm.report import figures
 from spmsm.report.format import LABELS, display_frame, label, rounded  # noqa: F401
 from spmsm.paper import printed as reference
 from spmsm.studies.optimize import PARETO_COLUMNS, pareto_front
@@ -116,7 +116,7 @@ def map_heatmaps(df: pd.DataFrame, pm_levels: Sequence[float] = (30.0, 45.0),
     pm_i = map_grid(df, "pm_current_deg").to_numpy(dtype=float)
     settled = status.is_valid(df["status"])
     styles = ("--", ":", "-.", (0, (5, 1, 1, 1)))
-    fig = plt.figure(figsize=(plots.FIGURE_WIDTH_IN, 3.6 * len(MAP_PANELS) + 1.2),
+    fig = plt.figure(figsize=(figures.FIGURE_WIDTH_IN, 3.6 * len(MAP_PANELS) + 1.2),
                      layout="constrained")
     axes = fig.subplots(len(MAP_PANELS), 1)
     handles: list = []
@@ -195,7 +195,7 @@ def pareto_figure(points: pd.DataFrame, optima: Mapping[str, Mapping] | None = N
     drop, over, peak = PARETO_COLUMNS
     front = pareto_front(points) if front is None else front
     marked = list((optima or {}).values()) + ([paper_point] if paper_point is not None else [])
-    fig = plt.figure(figsize=(plots.FIGURE_WIDTH_IN, 5.6), layout="constrained")
+    fig = plt.figure(figsize=(figures.FIGURE_WIDTH_IN, 5.6), layout="constrained")
     ax = fig.subplots()
     allpk = pd.concat([points[peak], front[peak],
                        pd.Series([float(m[peak]) for m in marked], dtype=float)])
@@ -211,7 +211,7 @@ def pareto_figure(points: pd.DataFrame, optima: Mapping[str, Mapping] | None = N
                 mfc=plt.get_cmap("plasma")(norm(float(row[peak]))), mec="k", mew=1.3,
                 label=name, zorder=5 + k)
         ax.annotate(name, xy, xytext=(40, -22 + 30 * k), textcoords="offset points",
-                    fontsize=plots.MIN_FONT_PT, va="center",
+                    fontsize=figures.MIN_FONT_PT, va="center",
                     arrowprops=dict(arrowstyle="-", color="k", lw=0.8, shrinkB=8))
     if paper_point is not None:
         ax.plot([float(paper_point[drop])], [float(paper_point[over])], ls="none",
@@ -245,13 +245,13 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
                           paper: pd.DataFrame | None = reference.TABLE5,
                           schemes: Sequence[str] | None = None, bins: int = 40) -> Figure:
     """Histograms of load drop (left column) and recovery time (right column) of a
-    Monte Carlo frame (:attr:`spmsm.studies.robustness.MonteCarlo.frame`), one
+    Monte Carlo frame (:attr:`spmsm.studies.montecarlo.MonteCarlo.frame`), one
     row per scheme; runs where a metric is undefined are left out (the
     panel title says how many remain).  ``nominal`` and ``paper`` (index
     scheme, the metric columns) are drawn as vertical lines: solid black the
     nominal plant's value, dashed the paper's Table 5."""
     schemes = list(dict.fromkeys(frame["scheme"])) if schemes is None else list(schemes)
-    fig = plt.figure(figsize=(plots.FIGURE_WIDTH_IN, 2.6 * len(schemes) + 0.6),
+    fig = plt.figure(figsize=(figures.FIGURE_WIDTH_IN, 2.6 * len(schemes) + 0.6),
                      layout="constrained")
     axes = fig.subplots(len(schemes), len(MC_METRICS), squeeze=False)
     for j, scheme in enumerate(schemes):
@@ -261,7 +261,7 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
             k = MC_SCALE.get(col, 1.0)
             v = g[col].to_numpy(dtype=float) * k
             v = v[np.isfinite(v)]
-            ax.hist(v, bins=bins, color=plots.SCHEME_COLORS.get(scheme, "0.5"), alpha=0.8,
+            ax.hist(v, bins=bins, color=figures.SCHEME_COLORS.get(scheme, "0.5"), alpha=0.8,
                     label="random plants")
             if nominal is not None and scheme in nominal.index:
                 ax.axvline(float(nominal.loc[scheme, col]) * k, color="k", lw=1.8,
@@ -278,7 +278,7 @@ def montecarlo_histograms(frame: pd.DataFrame, nominal: pd.DataFrame | None = No
         handles.append(Line2D([], [], color="k", lw=1.8, label="nominal plant"))
     if paper is not None:
         handles.append(Line2D([], [], color="k", lw=1.5, ls="--", label="paper (Table 5)"))
-    plots.legend_below(fig, handles=handles, ncol=len(handles))
+    figures.legend_below(fig, handles=handles, ncol=len(handles))
     return fig
 
 
@@ -293,7 +293,7 @@ def fe_variant_bars(table5: pd.DataFrame, variants: Mapping[str, str]) -> Figure
     (``table5`` indexed by (variant, scheme); ``variants``: variant -> label),
     grouped by scheme, one bar per variant."""
     schemes_ = list(dict.fromkeys(table5.index.get_level_values(1)))
-    fig, axes = plt.subplots(1, 2, figsize=(plots.FIGURE_WIDTH_IN, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(figures.FIGURE_WIDTH_IN, 3.6), layout="constrained")
     width = 0.8 / len(variants)
     shades = ("0.25", "#4c72b0", "#dd8452", "#55a868")
     for ax, metric, scale, unit in ((axes[0], "load_drop_rpm", 1.0, "load drop (r/min)"),

@@ -191,7 +191,7 @@ def table3(result) -> pd.DataFrame:
                                        "source and use"]).set_index("parameter")
 
 
-# -- the inductance gap and the omitted geometry (issue 15, part 7) -------------------
+# -- the inductance gap and the omitted geometry ---------------------------------------
 def sensitivity_trend_figure(sens: pd.DataFrame, units: dict[str, tuple[float, str]],
                              base_values: dict[str, float] | None = None) -> Figure:
     """The turns-calibrated rated-point L_d against each varied input, one

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.paper import printed as reference
-from spmsm.report import figures as plots
+from spmsm.report import figures
 from spmsm.report.format import SCHEME_LABELS, deviation_text, label
 from spmsm.studies import cache
 from spmsm.studies import key_findings as numbers
@@ -44,12 +44,12 @@ def printed_audit(params: Parameters = PAPER, threshold_pct: float = THRESHOLD_P
     """Every number the paper prints in Tables 4, 5 and 6 beside ours
     (:func:`spmsm.report.figures.audit_table`), with a column ``group``:
     "Table 4", "Table 5: <quantity>" or "Table 6"."""
-    from spmsm.studies import tables as studies
+    from spmsm.studies import tables
 
     ours = numbers.paper_tables(params)
     printed = {"Table 4": reference.TABLE4, "Table 5": reference.TABLE5,
                "Table 6": reference.TABLE6}
-    audit = plots.audit_table(ours, printed, studies.compare, threshold_pct)
+    audit = figures.audit_table(ours, printed, tables.compare, threshold_pct)
     audit["group"] = [f"Table 5: {label(q).split(' (')[0].lower()}" if t == "Table 5" else t
                       for t, q in zip(audit["table"], audit["quantity"])]
     audit.loc[audit["table"] == "Table 4", "group"] = "Table 4: gains"
@@ -375,7 +375,7 @@ def deviation_figure(audit: pd.DataFrame, threshold_pct: float = THRESHOLD_PCT) 
     per group of :func:`printed_audit`, with the threshold as a dashed line;
     deviations below 0.001 % (exact ones included) sit at the left edge."""
     groups = list(dict.fromkeys(audit["group"]))
-    fig = plt.figure(figsize=(plots.FIGURE_WIDTH_IN, 0.55 * len(groups) + 1.4),
+    fig = plt.figure(figsize=(figures.FIGURE_WIDTH_IN, 0.55 * len(groups) + 1.4),
                      layout="constrained")
     ax = fig.subplots()
     floor = 1e-3

@@ -76,8 +76,6 @@ LABELS = {
 """Display header (with unit) of each column name used by the package: the
 one label table of the report."""
 
-QUANTITY_LABELS = LABELS
-
 DECIMALS = {
     "start_time_s": 5, "overshoot_pct": 3, "load_drop_rpm": 2,
     "recovery_time_s": 5, "iq_error_A": 5,
@@ -98,7 +96,7 @@ MARGIN_DIGITS = {"phase_margin_deg": 1, "gain_margin_dB": 2, "resonance_peak_dB"
 
 def label(name: str) -> str:
     """Display header of a column name (the name itself if unknown)."""
-    return QUANTITY_LABELS.get(name, name)
+    return LABELS.get(name, name)
 
 
 def significant(x: float, digits: int = 5) -> float:

@@ -41,8 +41,8 @@ the 60 deg slot-ripple period, the size a finite-element map has."""
 
 def fe_bench_map(params) -> FluxMap:
     """The flux map of the ``plant=fe`` timings: the dq model's constants
-    (:func:`spmsm.model.flux_map.flux_map_from_constants`) on the issue's
-    current grid and 24 positions over 60 deg electrical.  The kernel's
+    (:func:`spmsm.model.flux_map.flux_map_from_constants`) on the maps'
+    default current grid and 24 positions over 60 deg electrical.  The kernel's
     work per step does not depend on the values, only on the grid's size,
     and the sim layer cannot reach the FE's own maps."""
     theta = tuple(np.arange(0.0, 60.0, FE_BENCH_THETA_STEP_DEG))

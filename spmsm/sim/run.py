@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import functools
 import math
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -494,15 +493,6 @@ class Run:
     def valid(self) -> bool:
         """``ok`` or ``limited``: bounded, settled, every metric defined."""
         return status.is_valid(self.metrics["status"])
-
-    @property
-    def stable(self) -> bool:
-        """Former name of :attr:`bounded`, which is true for a ``not_reached``
-        run too; it warns so.  Use :attr:`bounded` or :attr:`valid`."""
-        warnings.warn("Run.stable is true for not_settled and not_reached runs too; "
-                      "use Run.bounded (not unstable) or Run.valid (ok or limited)",
-                      DeprecationWarning, stacklevel=2)
-        return self.bounded
 
 
 def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,

@@ -1,4 +1,4 @@
-"""The finite-element motor in the closed loop (issue 15's chapter): the
+"""The finite-element motor in the closed loop (chapter 08b): the
 paper's test on the flux-map plant (``plant=fe``) instead of Eq. 5-8's
 constants, with and without rotor skew, and what the constant-parameter
 dq model cannot show: the speed ripple the cogging torque forces at low
@@ -364,7 +364,7 @@ def tuning_from_fe(params: Parameters, fmap: FluxMap,
 
 
 HOT_WINDING_C = 120.0
-"""Winding temperature of the hot motor, deg C (issue 15: Table 5 at 120 deg C
+"""Winding temperature of the hot motor, deg C (Table 5's test is repeated at 120 deg C
 winding and 100 deg C magnets; below class F insulation's 155 deg C)."""
 
 HOT_MAGNET_C = 100.0

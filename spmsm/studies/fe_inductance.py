@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from spmsm.paper import inputs
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.studies.schemes import ALL_SCHEMES
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.sim import status
@@ -109,18 +109,18 @@ def fe_inductance_study(params: Parameters, Ld: float | None = None,
     retuned = params.updated({"Ld": Ld, "Lq": Lq})
 
     t5 = {   # the four schemes; designed is re-derived from the FE inductances in fe_retuned
-        "paper": studies.table5(params, ALL_SCHEMES),
-        "fe_plant": studies.schemes_metrics(params, fe, ALL_SCHEMES)[["status", *TABLE5_METRICS]],
-        "fe_retuned": studies.table5(retuned, ALL_SCHEMES),
+        "paper": tables.table5(params, ALL_SCHEMES),
+        "fe_plant": tables.schemes_metrics(params, fe, ALL_SCHEMES)[["status", *TABLE5_METRICS]],
+        "fe_retuned": tables.table5(retuned, ALL_SCHEMES),
     }
     t6 = {
-        "paper": studies.table6(params),
-        "fe_plant": studies.table6(params, {name: _compose(fe, case) for name, case
-                                            in studies.PERTURBATION_CASES.items()}),
-        "fe_retuned": studies.table6(retuned),
+        "paper": tables.table6(params),
+        "fe_plant": tables.table6(params, {name: _compose(fe, case) for name, case
+                                            in tables.PERTURBATION_CASES.items()}),
+        "fe_retuned": tables.table6(retuned),
     }
-    gains = {"paper": studies.table4(params), "fe_plant": studies.table4(params),
-             "fe_retuned": studies.table4(retuned)}
+    gains = {"paper": tables.table4(params), "fe_plant": tables.table4(params),
+             "fe_retuned": tables.table4(retuned)}
     return FEStudy(table5=pd.concat(t5, names=["variant"]),
                    table6=pd.concat(t6, names=["variant"]),
                    gains=pd.concat(gains, names=["variant"]), Ld=Ld, Lq=Lq)

@@ -1,4 +1,4 @@
-"""Field weakening in closed loop against the envelope (issue 17): what each
+"""Field weakening in closed loop against the envelope: what each
 ``field_weakening`` method does above base speed, for the chapter "The
 operating envelope" to call.
 

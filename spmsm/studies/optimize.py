@@ -8,7 +8,7 @@ x = (ln a, ln b, ln rho_i, ln rho_w), with the gains
     Kpi = b Kpi_m,   Kii = b rho_i Kii_m,   Kpw = a Kpw_m,   Kiw = a rho_w Kiw_m
 
 where ``_m`` are the matched gains (Eq. 13 and the speed-loop rule of
-:mod:`spmsm.tuning`).  Why these rather than the four gains:
+:mod:`spmsm.control.tuning`).  Why these rather than the four gains:
 
 * a and b are the paper's sweep scales (Section 3.2): each sets the
   crossover, i.e. the bandwidth, of its loop, which is what the phase-margin
@@ -440,7 +440,7 @@ def optimize(params: Parameters = PAPER, objective: str = "F", *, seed: int = 1,
     ``local_starts``: SLSQP starts at most (``feasibility`` only; each gets
     an equal share of the simulations the previous ones left);
     ``coarse``: the coarse map (speed x current points).  ``scale``:
-    workers/scheduler/progress of :mod:`spmsm.scaleout`.  Deterministic for
+    workers/scheduler/progress of :mod:`spmsm.sim.scaleout`.  Deterministic for
     a given ``seed``.
     """
     check_objective(objective)

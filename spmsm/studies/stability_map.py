@@ -39,7 +39,7 @@ import pandas as pd
 from spmsm.control import loops
 from spmsm.control.margins import (N_GRID, closed_loop_stable, frequency_response,
                                    margins_from_response)
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.control import tuning
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.sim import status
@@ -49,7 +49,7 @@ MARGIN_COLUMNS = ("pm_current_deg", "gm_current_dB", "wc_current_rad_s", "ms_cur
 """The columns :func:`margin_map` adds to the sweep."""
 
 EXTRA_METRICS = ("start_time_s", "iq_peak_A", "u_peak_V", "itae_load")
-"""Simulated metrics the map carries beyond those of :func:`studies.sweep`."""
+"""Simulated metrics the map carries beyond those of :func:`tables.sweep`."""
 
 
 def margin_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1.0,),
@@ -107,7 +107,7 @@ def simulated_grid(params: Parameters, speed_scales: Sequence[float],
                    **scale) -> pd.DataFrame:
     """The rows of :func:`spmsm.studies.tables.sweep` (which carry every metric,
     :data:`EXTRA_METRICS` among them)."""
-    return studies.sweep(params, [float(a) for a in speed_scales],
+    return tables.sweep(params, [float(a) for a in speed_scales],
                          [float(b) for b in current_scales], base, **scale)
 
 
@@ -119,7 +119,7 @@ def stability_map(params: Parameters = PAPER, speed_scales: Sequence[float] = (1
 
     ``stable`` is the simulation's (not ``unstable``); ``linear_stable`` and
     the margins are those of the linear discrete loops.  ``scale``: workers /
-    scheduler / progress of :mod:`spmsm.scaleout` (never change a result).
+    scheduler / progress of :mod:`spmsm.sim.scaleout` (never change a result).
     """
     sim = simulated_grid(params, speed_scales, current_scales, base, **scale)
     mm = margin_map(params, speed_scales, current_scales, base, n_grid)

@@ -32,7 +32,7 @@ def sweep(params: Parameters = PAPER,
     speed-loop pair scaled by each ``speed_scales`` and the current-loop pair
     by each ``current_scales``; F of Eq. 14 for each point, ``stable`` and
     ``status``, then every other metric of the run (peak current, ITAE, ...).  ``scale``: workers/scheduler options (see
-    :mod:`spmsm.scaleout`), which never change a result."""
+    :mod:`spmsm.sim.scaleout`), which never change a result."""
     base = tuning.matched(params) if base is None else base
     grid = [(a, b) for a in speed_scales for b in current_scales]
     gains = [base.scaled(a, b) for a, b in grid]

@@ -13,7 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
-from spmsm.studies import tables as studies
+from spmsm.studies import tables
 from spmsm.studies.schemes import scheme
 from spmsm.model.parameters import Parameters
 from spmsm.sim import status
@@ -105,7 +105,7 @@ def worst_cases(params: Parameters, scheme_name: str,
         raise ValueError("worst_case needs points >= 2, starts >= 1 and rounds >= 0")
 
     box = box.for_plant(params)                    # plant=fe: without the map's axes
-    combined_factors = {n: f for n, f in studies.COMBINED.items()
+    combined_factors = {n: f for n, f in tables.COMBINED.items()
                         if not (params.plant.fe and replaced_by_map({n: f}))}
     grid = box.grid(points)
     extra = [combined_factors, {}]
