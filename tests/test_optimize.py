@@ -17,6 +17,7 @@ from conftest import run_cli
 from spmsm.paper import inputs
 from spmsm.control import loops
 from spmsm.control import margins
+from spmsm.studies import gain_space, pareto, seed_study
 from spmsm.studies import optimize as opt
 from spmsm.studies import stability_map as sm
 from spmsm.studies import tables
@@ -116,7 +117,7 @@ def test_map_margins_consistent_with_simulation():
 @pytest.mark.parametrize("objective", ["F", "itae"])
 def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
     res = small_optimum(objective)
-    col = opt.OBJECTIVES[objective]
+    col = gain_space.OBJECTIVES[objective]
     sw = sm.simulated_grid(PAPER, inputs.SWEEP_SPEED_SCALES,
                            inputs.SWEEP_CURRENT_SCALES)
     grid_value = sw.loc[sw["status"].isin(["ok", "limited"]), col].min()
@@ -155,7 +156,7 @@ def test_violation_rules():
     assert opt.violation({**row, "pm_speed_deg": math.nan}, 20.0) > 1.0
     assert opt.violation({**row, "status": "not_settled"}, 20.0) == math.inf
     with pytest.raises(ValueError, match="--objective"):
-        opt.check_objective("ise")
+        gain_space.check_objective("ise")
 
 
 def test_robust_violation_rules():
@@ -243,18 +244,18 @@ def test_methods_and_their_boxes():
     with pytest.raises(ValueError, match="--method"):
         opt.optimize(PAPER, "F", method="sqp")
     assert opt.METHODS == ("penalty", "feasibility")
-    assert opt.WIDE_BOUNDS["current_ratio"] == (0.25, 16.0)
-    assert {k: v for k, v in opt.WIDE_BOUNDS.items() if k != "current_ratio"} == \
-        {k: v for k, v in opt.BOUNDS.items() if k != "current_ratio"}
+    assert gain_space.WIDE_BOUNDS["current_ratio"] == (0.25, 16.0)
+    assert {k: v for k, v in gain_space.WIDE_BOUNDS.items() if k != "current_ratio"} == \
+        {k: v for k, v in gain_space.BOUNDS.items() if k != "current_ratio"}
     # the widened box keeps the current loop below its delay-free discrete limit
-    b_max = opt.WIDE_BOUNDS["current_scale"][1]
+    b_max = gain_space.WIDE_BOUNDS["current_scale"][1]
     m, t = PAPER.motor, PAPER.timing
     assert b_max * tuning.matched(PAPER).Kpi * t.Tsi / m.Lq < 2.0
     assert opt.bounds_hit({"speed_scale": 1.0, "current_scale": 1.0, "current_ratio": 4.0,
                            "speed_ratio": 1.0}) == ["current_ratio = 4 (upper)"]
     assert opt.bounds_hit({"speed_scale": 1.0, "current_scale": 1.0, "current_ratio": 4.0,
-                           "speed_ratio": 1.0}, bounds=opt.WIDE_BOUNDS) == []
-    assert opt.relative_spread([1.0, 1.02, 0.99]) == pytest.approx(0.03)
+                           "speed_ratio": 1.0}, bounds=gain_space.WIDE_BOUNDS) == []
+    assert seed_study.relative_spread([1.0, 1.02, 0.99]) == pytest.approx(0.03)
 
 
 def test_each_seed_of_optimize_seeds_is_the_result_of_optimize():
@@ -262,13 +263,13 @@ def test_each_seed_of_optimize_seeds_is_the_result_of_optimize():
     seeds; each seed's optimum is still the one optimize gives with it."""
     tiny = dict(method="feasibility", popsize=2, maxiter=1, polish_evals=20, local_starts=1,
                 coarse=(4, 3))
-    study = opt.optimize_seeds(PAPER, "F", seeds=(3, 4), **tiny)
+    study = seed_study.optimize_seeds(PAPER, "F", seeds=(3, 4), **tiny)
     one = opt.optimize(PAPER, "F", seed=4, **tiny)
     gains = ["Kpi", "Kii", "Kpw", "Kiw"]
     assert (one.best[gains] == study.results[1].best[gains]).all()
     assert len(one.evaluations) == len(study.results[1].evaluations)
     assert list(study.table["seed"]) == [3, 4]
-    assert study.spread["F"] == opt.relative_spread(study.table["F"])
+    assert study.spread["F"] == seed_study.relative_spread(study.table["F"])
 
 
 def test_feasibility_method_scores_the_objective_under_the_given_reading():
@@ -303,30 +304,30 @@ def _check_front(df: pd.DataFrame, front: pd.DataFrame, cols) -> None:
     v = df[cols].to_numpy(float)
     f = front[cols].to_numpy(float)
     for i in range(len(f)):                               # non-dominated
-        assert not any(opt.dominates(v[j], f[i]) for j in range(len(v)))
+        assert not any(pareto.dominates(v[j], f[i]) for j in range(len(v)))
     members = set(front.index)
     for idx, row in df.iterrows():                        # the rest dominated by a member
         if idx in members:
             continue
         p = row[cols].to_numpy(float)
-        assert any(opt.dominates(q, p) for q in f), idx
+        assert any(pareto.dominates(q, p) for q in f), idx
 
 
 def test_pareto_front_synthetic():
     rng = np.random.default_rng(3)
     df = pd.DataFrame(rng.integers(0, 6, size=(300, 3)).astype(float), columns=list("xyz"))
-    front = opt.pareto_front(df, list("xyz"))
+    front = pareto.pareto_front(df, list("xyz"))
     assert 0 < len(front) < len(df)
     _check_front(df, front, list("xyz"))
     # an exact duplicate of a member is kept, not dropped
     dup = pd.concat([df, df.loc[[front.index[0]]]], ignore_index=True)
-    assert len(opt.pareto_front(dup, list("xyz"))) == len(front) + 1
+    assert len(pareto.pareto_front(dup, list("xyz"))) == len(front) + 1
 
 
 def test_pareto_front_of_the_map():
     ok = small_map()[small_map()["status"].isin(["ok", "limited"])]
-    cols = list(opt.PARETO_COLUMNS)
-    front = opt.pareto_front(ok, cols)
+    cols = list(pareto.PARETO_COLUMNS)
+    front = pareto.pareto_front(ok, cols)
     assert 0 < len(front) < len(ok)
     _check_front(ok, front, cols)
 
@@ -408,7 +409,7 @@ def test_cli_names_agree_with_the_optimiser():
     """The command checks the objective and the method before it loads the
     optimiser, against its own lists: the same as the optimiser's."""
     from spmsm.cli import optimize as cli_opt
-    assert cli_opt.OBJECTIVE_NAMES == tuple(opt.OBJECTIVES)
+    assert cli_opt.OBJECTIVE_NAMES == tuple(gain_space.OBJECTIVES)
     assert cli_opt.METHOD_NAMES == opt.METHODS
 
 
@@ -441,10 +442,10 @@ def test_cli_bad_input(tmp_path, args, option):
 _PATH_OF_A_SEARCH = """
 import hashlib
 from spmsm.model.parameters import PAPER
-from spmsm.studies import optimize
+from spmsm.studies import gain_space, optimize
 r = optimize.optimize(PAPER, "F", seed=1, popsize=2, maxiter=1, polish_evals=40,
                       coarse=(3, 3), method="feasibility", local_starts=1)
-x = r.evaluations[list(optimize.VARIABLES)].to_numpy()
+x = r.evaluations[list(gain_space.VARIABLES)].to_numpy()
 print(len(x), hashlib.sha256(x.tobytes()).hexdigest())
 """
 

@@ -31,6 +31,7 @@ import pytest
 from spmsm.control import loops, margins, tuning
 from spmsm.model.parameters import PAPER
 from spmsm.sim.run import simulate
+from spmsm.studies import gain_space, seed_study
 from spmsm.studies import optimize as opt
 
 SEEDS = (1, 2, 3)
@@ -47,8 +48,8 @@ least determined gain, for these seeds, 0.45 % for five; the issue's target:
 
 
 @functools.lru_cache(maxsize=None)
-def study() -> opt.SeedStudy:
-    return opt.optimize_seeds(PAPER, "F", seeds=SEEDS, method="feasibility", **BUDGET)
+def study() -> seed_study.SeedStudy:
+    return seed_study.optimize_seeds(PAPER, "F", seeds=SEEDS, method="feasibility", **BUDGET)
 
 
 def test_the_seeds_agree_on_the_optimum():
@@ -56,7 +57,7 @@ def test_the_seeds_agree_on_the_optimum():
     assert s.seeds == SEEDS and len(s.table) == len(SEEDS)
     assert s.table["feasible"].all()
     assert s.spread["F"] <= F_TOLERANCE, s.table
-    for g in opt.GAIN_NAMES:
+    for g in seed_study.GAIN_NAMES:
         assert s.spread[g] <= GAIN_TOLERANCE, (g, s.table)
     assert s.agrees()                                  # the 1 % / 5 % target
     # the same constraints bind at every seed's optimum: the current and the
@@ -73,7 +74,7 @@ def test_converged_optimum_meets_its_constraints():
     s = study()
     r = s.results[0]
     best = r.best
-    g = tuning.Gains(*(float(best[k]) for k in opt.GAIN_NAMES))
+    g = tuning.Gains(*(float(best[k]) for k in seed_study.GAIN_NAMES))
     assert simulate(PAPER, g).metrics["F"] == pytest.approx(best["F"], rel=1e-12)
     for reading in ("paper", "practice"):
         p = PAPER.updated({"reading": reading})
@@ -85,6 +86,6 @@ def test_converged_optimum_meets_its_constraints():
             assert best[f"pm_{loop}_deg@{reading}"] >= 45.0
             assert best[f"ms_{loop}@{reading}"] <= 2.0
     for r in s.results:
-        assert r.method == "feasibility" and r.bounds == opt.WIDE_BOUNDS
+        assert r.method == "feasibility" and r.bounds == gain_space.WIDE_BOUNDS
         assert opt.bounds_hit(r.best, bounds=r.bounds) == []
         assert all(loc["feasible"] for loc in r.local if loc["end"] is not None)

@@ -16,7 +16,7 @@ from helpers import assert_all_book_style  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from spmsm.paper import inputs
-from spmsm.studies import optimize
+from spmsm.studies import optimize, pareto
 from spmsm.report import figures_beyond
 from spmsm.paper import printed as reference
 from spmsm.studies import robustness
@@ -98,7 +98,7 @@ def test_pareto_figure_marks_the_optima_and_the_papers_point(small_map):
     feasible = small_map[[optimize.violation(r, PAPER.motor.iq_max) == 0.0
                           for _, r in small_map.iterrows()]]
     assert len(feasible) >= 2
-    cols = list(optimize.PARETO_COLUMNS)
+    cols = list(pareto.PARETO_COLUMNS)
     # two "optima": any two rows with the needed columns
     optima = {"F optimum": feasible.iloc[0], "ITAE optimum": feasible.iloc[-1]}
     paper = tables.schemes_metrics(PAPER).loc["optimized"]

@@ -19,7 +19,7 @@
     (:data:`~spmsm.studies.optimize.IDEAL`) as a contrast.  ``--method
     feasibility``: feasibility rules and SLSQP instead of the penalty (the
     default, the book's numbers so far).  ``--seeds``: the search from each
-    seed (:func:`spmsm.studies.optimize.optimize_seeds`); the JSON's
+    seed (:func:`spmsm.studies.seed_study.optimize_seeds`); the JSON's
     ``seeds`` gives each seed's optimum and their spread, ``optimum`` is the
     best of them.  The objective is simulated under the parameters' reading
     (``--set reading=practice`` to score the gains under the practice one).
@@ -74,7 +74,7 @@ def cmd_map(args) -> int:
     scale = scale_from_args(args)
     params = params_from_args(args)
     from spmsm.sim import status
-    from spmsm.studies import optimize as opt
+    from spmsm.studies import pareto
     from spmsm.studies.stability_map import stability_map, summary
     columns, undefined = map_columns()
     t0 = time.perf_counter()
@@ -85,7 +85,7 @@ def cmd_map(args) -> int:
     info = summary(df)
     if pareto_out is not None:
         ok = df[status.is_valid(df["status"])]
-        front = opt.pareto_front(ok, opt.PARETO_COLUMNS)
+        front = pareto.pareto_front(ok, pareto.PARETO_COLUMNS)
         front_table = mark_undefined(front, undefined, front["status"])[list(columns)]
         files[pareto_out] = csv_writer(front_table, index=False)
         info["pareto_points"] = int(len(front))
@@ -131,6 +131,7 @@ def cmd_optimize(args) -> int:
     params = params_from_args(args)
     import pandas as pd
 
+    from spmsm.studies import gain_space, pareto, seed_study
     from spmsm.studies import optimize as opt
     constraints = constraints_from_changes(args.ideal, changes)
     budget = dict(popsize=popsize, maxiter=maxiter, polish_evals=polish,
@@ -139,8 +140,8 @@ def cmd_optimize(args) -> int:
     if seeds is None:
         result = opt.optimize(params, objective, seed=seed, **budget, **scale)
     else:
-        study = opt.optimize_seeds(params, objective, seeds=seeds, **budget, **scale)
-        col = opt.OBJECTIVES[objective]
+        study = seed_study.optimize_seeds(params, objective, seeds=seeds, **budget, **scale)
+        col = gain_space.OBJECTIVES[objective]
         feasible = [r for r in study.results if bool(r.best["feasible"])] or study.results
         result = min(feasible, key=lambda r: float(r.best[col]))
     rep = opt.report(result, params)
@@ -154,7 +155,7 @@ def cmd_optimize(args) -> int:
     pool = [result.evaluations[result.evaluations["feasible"]]]
     cm = result.coarse_map
     pool.append(cm[cm["feasible"].to_numpy(dtype=bool)])
-    front = opt.pareto_front(pd.concat(pool, ignore_index=True), opt.PARETO_COLUMNS)
+    front = pareto.pareto_front(pd.concat(pool, ignore_index=True), pareto.PARETO_COLUMNS)
     rep["pareto_front_size"] = int(len(front))
     write_all({out: json_writer(rep)})
     best, grid = rep["optimum"], rep["grid_best"]

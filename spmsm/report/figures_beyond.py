@@ -32,7 +32,7 @@ from spmsm.sim import status
 from spmsm.report import figures
 from spmsm.report.format import LABELS, display_frame, label, rounded  # noqa: F401
 from spmsm.paper import printed as reference
-from spmsm.studies.optimize import PARETO_COLUMNS, pareto_front
+from spmsm.studies.pareto import PARETO_COLUMNS, pareto_front
 
 MAP_PANELS = (
     ("F", "score F (Eq. 14, dimensionless)", "F (Eq. 14)"),
@@ -187,7 +187,7 @@ def pareto_figure(points: pd.DataFrame, optima: Mapping[str, Mapping] | None = N
     the constraints), coloured by the peak q-axis current.
 
     The non-dominated points in (load drop, overshoot, peak current) --
-    ``front``, or :func:`spmsm.studies.optimize.pareto_front` of ``points`` -- are
+    ``front``, or :func:`spmsm.studies.pareto.pareto_front` of ``points`` -- are
     drawn with a black edge; each of ``optima`` (label -> row) is a large
     marker with that label, ``paper_point`` (a row) a red ring.  The axes
     cover the front and the marked points; points outside are clipped.

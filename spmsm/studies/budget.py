@@ -69,7 +69,7 @@ class StudyBudget:
 
     def optimizer(self, seed: bool = True) -> dict:
         """The keyword arguments of :func:`spmsm.studies.optimize.optimize`
-        (without ``seed`` for :func:`~spmsm.studies.optimize.optimize_seeds`)."""
+        (without ``seed`` for :func:`~spmsm.studies.seed_study.optimize_seeds`)."""
         out = dict(popsize=self.opt_popsize, maxiter=self.opt_maxiter,
                    polish_evals=self.opt_polish_evals, method=self.opt_method,
                    local_starts=self.opt_local_starts,

@@ -191,14 +191,14 @@ def call_key(func: Callable, *args: Any, **kwargs: Any) -> tuple:
 
 CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.fe.calibration",
                          "spmsm.fe.cogging_sweep", "spmsm.fe.load_sampling",
-                         "spmsm.studies.optimize",
+                         "spmsm.studies.optimize", "spmsm.studies.seed_study",
                          "spmsm.studies.stability_map", "spmsm.studies.montecarlo",
                          "spmsm.studies.worst_case")
 """Modules whose cached studies are keyed on the source of their own import
 closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
 whole package's: the finite-element model (tens of seconds to minutes; its
 studies of the inductance gap, the cogging sweep and the load sampling too), the
-optimiser (chapter 07b's five seeds, about a minute), the stability map and
+optimiser and its seed study (chapter 07b's five seeds, about a minute), the stability map and
 the Monte Carlo and worst-case searches (most of chapter 07c),
 which depend on no code outside that closure, are then computed once per
 set of inputs and of the code they run, not again after an edit of a
@@ -347,7 +347,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "sweep": ("spmsm.studies.sweep", "sweep"),
     "stability_map": ("spmsm.studies.stability_map", "stability_map"),
     "optimize": ("spmsm.studies.optimize", "optimize"),
-    "optimize_seeds": ("spmsm.studies.optimize", "optimize_seeds"),
+    "optimize_seeds": ("spmsm.studies.seed_study", "optimize_seeds"),
     "worst_cases": ("spmsm.studies.worst_case", "worst_cases"),
     "montecarlo": ("spmsm.studies.montecarlo", "montecarlo"),
     "fe_inductance_study": ("spmsm.studies.fe_inductance", "fe_inductance_study"),
