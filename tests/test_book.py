@@ -129,7 +129,7 @@ def test_code_is_hidden_and_parameters_shown_once_as_a_table(path: Path) -> None
     params = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
     assert "remove-cell" in params[0].metadata["tags"], f"{path.name}: parameters cell shown"
     tables = [i for i, c in enumerate(nb.cells) if c.cell_type == "code"
-              and "fmt.parameters_table(params)" in c.source]
+              and "parameters_table(params)" in c.source]
     assert len(tables) == 1, f"{path.name}: {len(tables)} cells show the parameter table (need 1)"
 
 
@@ -388,7 +388,7 @@ def test_every_link_of_the_built_book_resolves(built_book: dict[str, Any]) -> No
     every figure of a chapter is a PNG drawn at the book's resolution."""
     import urllib.parse
 
-    from spmsm.report import figures
+    from spmsm.report.figures import FIGURE_DPI
 
     html = built_book["html"]
     scans: dict[Path, _LinkScan] = {}
@@ -418,9 +418,9 @@ def test_every_link_of_the_built_book_resolves(built_book: dict[str, Any]) -> No
             if "/_images/" in target.as_posix() and target.suffix == ".png":
                 figures += 1
                 dpi = _png_dpi(target)
-                if dpi is None or abs(dpi - figures.FIGURE_DPI) > 1:
+                if dpi is None or abs(dpi - FIGURE_DPI) > 1:
                     problems.append(f"{entry}: figure {target.name[:16]} at {dpi} dpi, "
-                                    f"not {figures.FIGURE_DPI}")
+                                    f"not {FIGURE_DPI}")
     assert not problems, "\n".join(problems)
     assert downloads, "no 'Download this table' link found on any page"
     assert figures, "no figure found on any page"

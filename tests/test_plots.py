@@ -157,6 +157,7 @@ def test_the_style_check_fails_on_small_text():
 
 # -- what a reader sees in the tables -----------------------------------------------
 from spmsm.report import format as fmt  # noqa: E402
+from spmsm.report.parameter_table import parameters_table  # noqa: E402
 
 
 @pytest.mark.parametrize("pct, text", [
@@ -224,13 +225,13 @@ def test_split_wide_keeps_groups_and_fits():
 def test_parameter_table_lists_every_name_and_marks_changes():
     from spmsm.model.parameters import NAMES
 
-    paper_table = fmt.parameters_table(PAPER)
+    paper_table = parameters_table(PAPER)
     assert list(paper_table.rows["name"]) == list(NAMES)
     assert not paper_table.rows["changed"].any()
     html = paper_table._repr_html_()
     assert all(f"<code>{n}</code>" in html for n in NAMES)
     assert "<details>" in html and f"all {len(NAMES)} are the paper's" in html
-    changed = fmt.parameters_table(PAPER.updated({"Rs": 3.0, "J": 0.002}))
+    changed = parameters_table(PAPER.updated({"Rs": 3.0, "J": 0.002}))
     marked = changed.rows.loc[changed.rows["changed"], "name"].tolist()
     assert {"Rs", "J"} <= set(marked)
     assert "Rs = 3 ohm (paper: 2.85)" in repr(changed)

@@ -24,11 +24,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 from spmsm.paper.compare import deviation_pct
-from spmsm.report.format import (SCHEME_COLORS, SCHEME_LABELS, flat_columns, label,
-                                 significant)
+from spmsm.report.format import flat_columns
+from spmsm.report.labels import SCHEME_COLORS, SCHEME_LABELS, label
 from spmsm.sim import status
 
 ZOOM_BEFORE_S = 0.005

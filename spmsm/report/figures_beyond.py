@@ -30,7 +30,8 @@ from matplotlib.patches import Patch, Rectangle
 from spmsm.paper import inputs
 from spmsm.sim import status
 from spmsm.report import figures
-from spmsm.report.format import LABELS, display_frame, label, rounded  # noqa: F401
+from spmsm.report.format import display_frame, rounded  # noqa: F401
+from spmsm.report.labels import LABELS, label  # noqa: F401
 from spmsm.paper import printed as reference
 from spmsm.studies.pareto import PARETO_COLUMNS, pareto_front
 

@@ -19,7 +19,7 @@ from spmsm.control.margins import response
 from spmsm.control.tuning import Gains
 from spmsm.model.parameters import Parameters
 from spmsm.report.figures import FIGURE_WIDTH_IN
-from spmsm.report.format import SCHEME_COLORS, SCHEME_LABELS
+from spmsm.report.labels import SCHEME_COLORS, SCHEME_LABELS
 
 
 

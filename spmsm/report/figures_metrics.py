@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from spmsm.model.frames import u_max
 from spmsm.model.parameters import Parameters
 from spmsm.report.figures import FIGURE_WIDTH_IN, legend_below
-from spmsm.report.format import SCHEME_COLORS, SCHEME_LABELS
+from spmsm.report.labels import SCHEME_COLORS, SCHEME_LABELS
 from spmsm.sim.run import Run
 
 

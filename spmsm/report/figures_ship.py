@@ -11,7 +11,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from spmsm.report.figures import FIGURE_WIDTH_IN
-from spmsm.report.format import SCHEME_COLORS
+from spmsm.report.labels import SCHEME_COLORS
 from spmsm.sim.run import Run
 from spmsm.studies.gains_to_ship import SHIP_GM_DB, SHIP_PM_DEG
 

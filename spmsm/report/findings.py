@@ -27,7 +27,8 @@ from matplotlib.figure import Figure
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.paper import printed as reference
 from spmsm.report import figures
-from spmsm.report.format import SCHEME_LABELS, deviation_text, label
+from spmsm.report.format import deviation_text
+from spmsm.report.labels import SCHEME_LABELS, label
 from spmsm.studies import cache
 from spmsm.studies import key_findings as numbers
 from spmsm.studies.budget import FULL, StudyBudget

@@ -1,5 +1,8 @@
-"""How the report shows numbers: the one table of display names with units,
-the decimals per quantity, rounding, and reproduced-beside-paper tables.
+"""How the report shows numbers: the decimals per quantity, rounding to the
+digits a method supports, reproduced-beside-paper tables, and a table
+fitted to the book's text column.  The display names and units are
+:mod:`spmsm.report.labels`, a chapter's parameter table
+:mod:`spmsm.report.parameter_table`.
 
 Nothing here computes a result; everything takes frames of
 :mod:`spmsm.studies` or :mod:`spmsm.sim` and returns frames to display.
@@ -15,66 +18,7 @@ import pandas as pd
 
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.paper.compare import deviation_pct
-
-# -- names, colours, units ------------------------------------------------------
-SCHEME_LABELS = {
-    "manual": "Manual PI",
-    "matched": "Parameter-matched PI",
-    "optimized": "Matched + local optimisation",
-    "designed": "Designed (modulus + symmetric optimum)",
-}
-SCHEME_COLORS = {"manual": "#d62728", "matched": "#1f77b4", "optimized": "#2ca02c",
-                 "designed": "#9467bd"}
-
-LABELS = {
-    "start_time_s": "Start time (s)",
-    "overshoot_pct": "Overshoot (%)",
-    "load_drop_rpm": "Load drop (r/min)",
-    "recovery_time_s": "Recovery time (s)",
-    "iq_error_A": "i_q error (A)",
-    "manual_drop_rpm": "Manual PI drop (r/min)",
-    "matched_drop_rpm": "Matched PI drop (r/min)",
-    "manual_recovery_s": "Manual PI recovery (s)",
-    "matched_recovery_s": "Matched PI recovery (s)",
-    "Kpi": "Kpi (V/A)",
-    "Kii": "Kii (V/(A s))",
-    "Kpw": "Kpw (A s/rad)",
-    "Kiw": "Kiw (A/rad)",
-    "F": "F (Eq. 14)",
-    "speed_scale": "Speed-loop scale (x matched)",
-    "current_scale": "Current-loop scale (x matched)",
-    # beyond the paper's metrics
-    "iq_peak_A": "Peak |i_q| (A)",
-    "u_peak_V": "Peak voltage |u| (V)",
-    "itae_load": "ITAE, load window (r/min s^2)",
-    "current_ratio": "Current-loop Ki/Kp ratio (x matched)",
-    "speed_ratio": "Speed-loop Ki/Kp ratio (x matched)",
-    "pm_current_deg": "Phase margin, current loop (deg)",
-    "pm_speed_deg": "Phase margin, speed loop (deg)",
-    "gm_current_dB": "Gain margin, current loop (dB)",
-    "gm_speed_dB": "Gain margin, speed loop (dB)",
-    "ms_current": "Sensitivity peak Ms, current loop",
-    "ms_speed": "Sensitivity peak Ms, speed loop",
-    "wc_current_rad_s": "Crossover, current loop (rad/s)",
-    "wc_speed_rad_s": "Crossover, speed loop (rad/s)",
-    "linear_stable": "Linearly stable",
-    "feasible": "Meets the constraints",
-    "status": "Status",
-    "Rs": "Rs factor", "Ldq": "Ldq factor", "psi_f": "psi_f factor", "J": "J factor",
-    # loop figures (fields of spmsm.control.loops.LoopMargins)
-    "design_crossover_rad_s": "design crossover (rad/s)",
-    "crossover_rad_s": "crossover (rad/s)",
-    "phase_margin_deg": "phase margin (deg)",
-    "gain_margin_dB": "gain margin (dB)",
-    "phase_crossover_rad_s": "phase crossover (rad/s)",
-    "bandwidth_rad_s": "-3 dB bandwidth (rad/s)",
-    "bandwidth_Hz": "-3 dB bandwidth (Hz)",
-    "resonance_peak_dB": "closed-loop peak (dB)",
-    "nyquist_rad_s": "Nyquist (rad/s)",
-    "stable": "stable",
-}
-"""Display header (with unit) of each column name used by the package: the
-one label table of the report."""
+from spmsm.report.labels import LABELS, label
 
 DECIMALS = {
     "start_time_s": 5, "overshoot_pct": 3, "load_drop_rpm": 2,
@@ -92,11 +36,6 @@ DEVIATION_DECIMALS = 2
 MARGIN_DIGITS = {"phase_margin_deg": 1, "gain_margin_dB": 2, "resonance_peak_dB": 2,
                  "bandwidth_Hz": 1}
 """Decimals of the loop figures (frequencies in rad/s to whole numbers)."""
-
-
-def label(name: str) -> str:
-    """Display header of a column name (the name itself if unknown)."""
-    return LABELS.get(name, name)
 
 
 def significant(x: float, digits: int = 5) -> float:
@@ -188,9 +127,9 @@ def display_rows(df: pd.DataFrame, digits: int, by_row: dict | None = None) -> p
     """:func:`display_frame` with ``digits`` significant digits, and those of
     ``by_row`` (index label -> digits) for the rows it names."""
     out = display_frame(df, digits)
-    for label, d in (by_row or {}).items():
-        if label in out.index:
-            out.loc[label] = [rounded(v, d) for v in df.loc[label]]
+    for row, d in (by_row or {}).items():
+        if row in out.index:
+            out.loc[row] = [rounded(v, d) for v in df.loc[row]]
     return out
 
 
@@ -498,118 +437,3 @@ class _NoIndex:
 
     def __repr__(self) -> str:
         return self.df.to_string(index=False)
-
-
-# -- the parameters of a chapter ---------------------------------------------------
-PARAMETER_GROUP_TITLES = {
-    "motor": "Motor and inverter (Table 1)",
-    "timing": "Timing (Section 4)",
-    "scenario": "Test scenario (Section 4)",
-    "reading": "Reading of the discrete controller (not stated in the paper)",
-    "manual": "Manual scheme gains (Table 4 for the paper's motor)",
-    "plant": "Motor model (dq, or a finite-element flux map)",
-}
-
-
-def _parameter_value(value) -> str:
-    if value is None:
-        return "derived"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
-
-
-def parameter_rows(params: Parameters, reference: Parameters = PAPER) -> pd.DataFrame:
-    """Every parameter of ``params`` (in the order of
-    :data:`spmsm.model.parameters.NAMES`): group, value, unit, meaning, the
-    reference's (paper's) value and whether it differs from it."""
-    from dataclasses import fields
-
-    from spmsm.model import parameters as spar
-
-    ours, theirs = params.flat(), reference.flat()
-    rows = []
-    for group_field, group in zip(spar._GROUP_FIELDS, spar._GROUPS):
-        for f in fields(group):
-            name = f.name
-            unit, meaning = spar.DESCRIPTIONS[name]
-            value = ours[name]
-            shown_value = _parameter_value(value)
-            if name in params.derived:
-                shown_value += " (follows the motor)"
-            rows.append({"group": PARAMETER_GROUP_TITLES.get(group_field, group_field),
-                         "name": name, "value": shown_value, "unit": unit,
-                         "meaning": meaning, "paper": _parameter_value(theirs[name]),
-                         "changed": value != theirs[name]})
-    return pd.DataFrame(rows)
-
-
-class ParameterTable:
-    """The parameters of a chapter as the book shows them (HTML): the ones
-    that differ from the paper's in a short table, and every parameter in a
-    table that opens on a click."""
-
-    def __init__(self, params: Parameters, reference: Parameters = PAPER) -> None:
-        self.rows = parameter_rows(params, reference)
-
-    def summary(self) -> str:
-        n, changed = len(self.rows), int(self.rows["changed"].sum())
-        if not changed:
-            return f"Parameters: all {n} are the paper's values."
-        return f"Parameters: {changed} of {n} differ from the paper's values."
-
-    def __repr__(self) -> str:
-        lines = [self.summary()]
-        for _, r in self.rows[self.rows["changed"]].iterrows():
-            lines.append(f"  {r['name']} = {r['value']} {r['unit']} (paper: {r['paper']})")
-        return "\n".join(lines)
-
-    @staticmethod
-    def _table(rows: pd.DataFrame, with_paper: bool) -> str:
-        from html import escape as _escape
-
-        def escape(text):
-            return _escape(str(text), quote=False)
-
-        head = ["name", "value", "unit", "meaning"] + (["paper's value"] if with_paper else [])
-        out = ['<table class="dataframe spmsm-parameters">', "<thead><tr>"
-               + "".join(f"<th>{escape(h)}</th>" for h in head) + "</tr></thead>", "<tbody>"]
-        group = None
-        for _, r in rows.iterrows():
-            if r["group"] != group:
-                group = r["group"]
-                out.append(f'<tr><th colspan="{len(head)}" class="spmsm-group">'
-                           f"{escape(group)}</th></tr>")
-            cells = [f"<code>{escape(r['name'])}</code>", escape(r["value"]), escape(r["unit"]),
-                     escape(r["meaning"])]
-            if with_paper:
-                cells.append(escape(r["paper"]) if r["changed"] else "same")
-            style = ' class="spmsm-changed"' if r["changed"] else ""
-            out.append(f"<tr{style}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-        out.append("</tbody></table>")
-        return "\n".join(out)
-
-    def _repr_html_(self) -> str:
-        from html import escape as _escape
-
-        def escape(text):
-            return _escape(str(text), quote=False)
-
-        changed = self.rows[self.rows["changed"]]
-        parts = ['<div class="spmsm-parameter-table">', f"<p><strong>{escape(self.summary())}"
-                 "</strong> The names are those of <code>spmsm.Parameters</code> and of a "
-                 "parameter file (<code>make book PARAMS=my_motor.yaml</code>).</p>"]
-        if len(changed):
-            parts.append(self._table(changed, with_paper=True))
-        parts.append(f"<details><summary>All {len(self.rows)} parameters of this chapter "
-                     "(click to open)</summary>")
-        parts.append(self._table(self.rows, with_paper=bool(len(changed))))
-        parts.append("</details></div>")
-        return "\n".join(parts)
-
-
-def parameters_table(params: Parameters, reference: Parameters = PAPER) -> ParameterTable:
-    """The compact parameter table of a chapter (:class:`ParameterTable`),
-    built from :data:`spmsm.model.parameters.NAMES` and
-    :data:`~spmsm.model.parameters.DESCRIPTIONS`."""
-    return ParameterTable(params, reference)
