@@ -137,18 +137,14 @@ background compile has finished, and the compile overlaps the lighter tests
 instead."""
 
 FIRST_FILES_ON_WORKERS = ("test_anti_windup.py", "test_fe.py", "test_book.py",
-                          "test_user_book.py", "test_kernel_cache.py", "test_optimize.py",
-                          "test_cli.py", "test_layout.py", "test_fe_data_samples.py",
-                          "test_robustness.py", "test_packaging.py", "test_fe_maps.py",
-                          "test_plots.py", "test_optimize_convergence.py")
+                          "test_user_book.py")
 """The files xdist workers start with, in this order (``--dist loadfile``
 hands the files out in the collected order): the first worker compiles the
 kernel (a minute of one core) while the second runs the FE model, which
-does not simulate; then the two longest files (nbval of the golden book,
-the user's book: minutes each, their notebooks two at a time), then the
-others of more than about 15 s, longest first (``make test``'s
-``--durations``), so that the short files fill in at the end instead of
-one long file finishing last."""
+does not simulate; then the two longest
+files (nbval of the golden book, the user's book: minutes each, their
+notebooks two at a time) start early, so that the short files fill in
+around them instead of one long file finishing last."""
 
 
 def _on_xdist_worker() -> bool:
