@@ -134,10 +134,10 @@ def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
 
 
 def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: Path) -> None:
-    """A new parameter (a field of model/parameters.py outside the motor) or
-    another value of the controller's reading leaves the FE studies' key;
-    another motor value or magnet temperature, or an edit of the FE code,
-    changes it."""
+    """A new parameter (a field of a group outside the motor, defined in
+    model/reading.py or model/parameter_groups.py) or another value of the
+    controller's reading leaves the FE studies' key; another motor value or
+    magnet temperature, or an edit of the FE code, changes it."""
     from spmsm.fe import maps
     from spmsm.fe.parameters import FEParams
 
@@ -149,14 +149,17 @@ def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: P
     before = hash_of("spmsm.fe.maps", copy, opaque)
     names = {p.relative_to(copy).as_posix()
              for p in caching.import_closure("spmsm.fe.maps", copy, opaque)}
-    assert "model/parameters.py" not in names and "fe/maps.py" in names
-    assert "model/options.py" not in names         # reached only through parameters.py
-    pars = copy / "model" / "parameters.py"
-    text = pars.read_text(encoding="utf-8")
+    assert "fe/maps.py" in names
+    for reached_through_parameters in ("model/parameters.py", "model/parameter_groups.py",
+                                       "model/reading.py", "model/parameter_rules.py",
+                                       "model/options.py"):
+        assert reached_through_parameters not in names, reached_through_parameters
+    reading = copy / "model" / "reading.py"
+    text = reading.read_text(encoding="utf-8")
     assert '    fw_margin: float = 0.95\n' in text
-    pars.write_text(text.replace('    fw_margin: float = 0.95\n',
-                                 '    fw_margin: float = 0.95\n    a_new_name: float = 1.0\n'),
-                    encoding="utf-8")
+    reading.write_text(text.replace('    fw_margin: float = 0.95\n',
+                                    '    fw_margin: float = 0.95\n    a_new_name: float = 1.0\n'),
+                       encoding="utf-8")
     assert hash_of("spmsm.fe.maps", copy, opaque) == before
     assert hash_of("spmsm.fe.maps", copy) != hash_of("spmsm.fe.maps", caching.PACKAGE_DIR)
     mesh = copy / "fe" / "mesh.py"

@@ -29,9 +29,9 @@ def test_every_option_word_round_trips_through_its_code(name):
 
 
 def test_the_parameter_rules_allow_exactly_the_words_of_each_table():
-    from spmsm.model.parameters import _CHOICES
+    from spmsm.model.parameter_rules import CHOICES
     for name, table in options.OPTIONS.items():
-        assert _CHOICES[name] == options.words(table)
+        assert CHOICES[name] == options.words(table)
 
 
 @pytest.mark.parametrize("name", sorted(options.OPTIONS))

@@ -309,3 +309,23 @@ def test_updated_and_from_namespace():
     assert p.motor.Rs == 3.1
     assert P.from_namespace({"Rs": 3.1, "unrelated": object()}) == p
     assert P.from_namespace({"n_N": 3000.0, "n_ref": None}).scenario.n_ref == 3000.0
+
+
+def test_the_rules_name_only_parameters_and_each_reading_sets_its_seven_options():
+    """The rule sets of :mod:`spmsm.model.parameter_rules` are written by
+    name: each name must be a parameter, every reading preset must set
+    exactly the seven reading options, and every name that may be ``None``
+    defaults to ``None`` or to a value (never missing from the groups)."""
+    from dataclasses import fields
+
+    from spmsm.model import parameter_rules as R
+    names = set(P.NAMES)
+    for rule in (R.CHOICES, R.POSITIVE, R.NON_NEGATIVE, R.INTEGERS, R.OPTIONAL):
+        assert set(rule) <= names, set(rule) - names
+    assert tuple(P.READING_PRESETS) == R.READINGS
+    for preset in P.READING_PRESETS.values():
+        assert tuple(preset) == R.READING_OPTIONS
+    assert R.MANUAL_GAINS == tuple(f.name for f in fields(P.ManualGains))
+    assert all(P.DEFAULTS[name] is None for name in R.FOLLOWS_MOTOR)
+    with pytest.raises(P.ParameterError, match="'reading' must be one of"):
+        P.from_flat({"reading": "bench"})

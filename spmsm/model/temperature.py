@@ -6,7 +6,7 @@ drift" among what its model omits (Section 6).  Here Table 1's ``Rs`` and
 ``psi_f`` are taken at :data:`T_REF_C` = 20 deg C, the reference temperature
 of both laws below, and the plant (never the controller, which keeps the
 data-sheet values it was tuned with) is moved to the temperatures
-``T_winding_C`` and ``T_magnet_C`` (:class:`spmsm.model.parameters.Plant`).
+``T_winding_C`` and ``T_magnet_C`` (:class:`spmsm.model.parameter_groups.Plant`).
 
 * **Copper**: R(T) = R_20 (1 + alpha_Cu (T - 20 deg C)), alpha_Cu =
   :data:`ALPHA_CU` = 0.00393 /K, the temperature coefficient of annealed

@@ -31,7 +31,7 @@ import shutil
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
@@ -107,9 +107,9 @@ def parameters_cell_source(notebook: str | None = None) -> str:
               "inverter": "Inverter model: the paper's average model, or switching SVPWM",
               "plant": "Motor model: the paper's dq model, or a finite-element flux map"}
     lines = ["# The paper's values; None follows the motor. Units and rules: spmsm.Parameters."]
-    for group_field, group in zip(spar._GROUP_FIELDS, spar._GROUPS):
+    for group_field, group in spar.GROUPS.items():
         lines.append(f"# {groups[group_field]}")
-        for f in spar.fields(group):
+        for f in fields(group):
             lines.append(_parameter_line(f.name, spar.DEFAULTS[f.name],
                                          *spar.DESCRIPTIONS[f.name]))
     if notebook in FE_NOTEBOOKS:

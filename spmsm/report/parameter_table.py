@@ -36,7 +36,7 @@ def parameter_rows(params: Parameters, reference: Parameters = PAPER) -> pd.Data
 
     ours, theirs = params.flat(), reference.flat()
     rows = []
-    for group_field, group in zip(spar._GROUP_FIELDS, spar._GROUPS):
+    for group_field, group in spar.GROUPS.items():
         for f in fields(group):
             name = f.name
             unit, meaning = spar.DESCRIPTIONS[name]

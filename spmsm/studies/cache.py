@@ -214,8 +214,9 @@ a :class:`~spmsm.model.parameters.Parameters` only through the values of
 :func:`spmsm.fe.parameters.fe_motor_inputs` (the motor group, the magnets'
 temperature and coefficient), and their key holds those values instead of
 the whole Parameters (:func:`_fe_view`).  So a new parameter of the
-controller, the scenario or the reading (a field of that file) leaves the
-FE maps where they are, while a changed motor value, FE input or FE code
+controller, the scenario or the reading (a field of a group defined there
+or in the modules reached only through it: reading, parameter_groups,
+parameter_rules) leaves the FE maps where they are, while a changed motor value, FE input or FE code
 misses them.  ``tests/test_cache.py`` checks that the FE code reads no
 other part of a Parameters."""
 

@@ -39,7 +39,7 @@ def reading_table(params: Parameters, gains: Gains,
                   readings: Sequence[dict]) -> pd.DataFrame:
     """Margins of one gain set under several readings of the discrete PI.
 
-    ``readings``: dicts of :class:`spmsm.model.parameters.Reading` fields to change,
+    ``readings``: dicts of :class:`spmsm.model.reading.Reading` fields to change,
     e.g. ``{"current_delay": 1}``.  One row per (reading, loop).
     """
     rows = []
