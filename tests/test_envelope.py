@@ -287,7 +287,7 @@ def test_load_limit_is_where_the_envelope_meets_the_load_line(T_load):
 def test_command_plant_fe_reads_the_fe_maps_folder(tmp_path, cli):
     """``--plant fe`` with ``fe_maps`` a folder of the constants' map gives
     the dq envelope's speeds as a flux-map envelope (0.5 s)."""
-    from spmsm.model.flux_map import write_flux_map
+    from spmsm.model.flux_map_files import write_flux_map
     write_flux_map(flux_map_from_constants(PAPER), tmp_path / "maps")
     r = cli("envelope", "--out", tmp_path / "env", "--plant", "fe",
             "--set", f"fe_maps={tmp_path / 'maps'}")

@@ -192,7 +192,7 @@ def _skewed_small():
 
 
 def test_the_skew_of_a_map_is_the_fe_multi_slice_skew():
-    """:func:`spmsm.model.flux_map.skewed` (slices as the unskewed map turned
+    """:func:`spmsm.model.skewed_map.skewed` (slices as the unskewed map turned
     and shifted) against the FE model's own multi-slice solution under load:
     on the same 4 x 3 current grid, at the FE map's five positions (exact
     nodes of the unskewed map's 20, so no interpolation in theta), psi_d,
@@ -200,7 +200,8 @@ def test_the_skew_of_a_map_is_the_fe_multi_slice_skew():
     0.27 %, 0.23 %; what remains is the bilinear interpolation in current of
     the turned currents on this coarse grid).  The unskewed map: 240 solves,
     about 6 s."""
-    from spmsm.model.flux_map import flux_map_from_table, skewed
+    from spmsm.model.flux_map import flux_map_from_table
+    from spmsm.model.skewed_map import skewed
     from spmsm.studies import cache
     fe_sk = _skewed_small()
     un = cache.flux_maps(PAPER, FEParams(**SMALL, map_n_theta=20), workers=1)

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from spmsm.model import flux_map as fm
+from spmsm.model import flux_map_files as fm_files
+from spmsm.model.flux_map_inverse import inverse_of
 from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
@@ -76,12 +78,12 @@ def test_a_map_round_trips_through_its_csv_and_its_inverse_inverts(tmp_path):
     its flux nodes to 1e-11 Wb (measured 3e-13).  A period written with both ends is read as one
     period.  (About 0.5 s.)"""
     a = synthetic_map(PAPER)
-    fm.write_flux_map(a, tmp_path)
-    b = fm.read_flux_map(tmp_path, iq_max=PAPER.motor.iq_max)
+    fm_files.write_flux_map(a, tmp_path)
+    b = fm_files.read_flux_map(tmp_path, iq_max=PAPER.motor.iq_max)
     for name in ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert b.period_deg == pytest.approx(60.0)
-    inv = b.inverse
+    inv = inverse_of(b)
     every = inv.table.shape[0] // b.theta_e_deg.size        # the band-limited slices between
     assert every * b.theta_e_deg.size == inv.table.shape[0] >= fm.THETA_FINE_MIN
     own = inv.table[::every]
@@ -146,7 +148,7 @@ def test_the_cell_cached_rk4_steps_are_the_textbook_step_with_lookup():
     and forwards, under voltages that carry a step across cells; one cache
     for all, as a run keeps one.  (About 2 s.)"""
     from spmsm.model import fe_plant as fp
-    inv = synthetic_map(PAPER).inverse
+    inv = inverse_of(synthetic_map(PAPER))
     tab = inv.table
     g = fp.grid_args(inv.psi_d0_Wb, inv.dpsi_d_Wb, inv.psi_q0_Wb, inv.dpsi_q_Wb,
                      inv.theta0_rad, inv.dtheta_rad)
@@ -184,7 +186,7 @@ def test_a_map_from_the_constants_gives_the_dq_plants_table5_back(tmp_path):
     i_d ~ 0, and which diode a dead interval takes is decided by its sign, a
     tie that rounding-level differences of i_d (1e-16 A) break either way
     at the first steps.  (About 1 s.)"""
-    fm.write_flux_map(fm.flux_map_from_constants(PAPER), tmp_path)
+    fm_files.write_flux_map(fm.flux_map_from_constants(PAPER), tmp_path)
     fe = PAPER.updated({**FE, "fe_maps": str(tmp_path)})
     a, b = tables.table5(PAPER), tables.table5(fe)
     assert list(a["status"]) == list(b["status"])
@@ -340,7 +342,7 @@ def _bad_maps(tmp_path):
     def folder(name, text):
         d = tmp_path / name
         d.mkdir()
-        (d / fm.FLUX_MAP_FILE).write_text(text, encoding="utf-8")
+        (d / fm_files.FLUX_MAP_FILE).write_text(text, encoding="utf-8")
         return d
 
     def rows(table):
@@ -398,7 +400,7 @@ def test_every_study_command_runs_the_fe_plant_and_names_what_it_skips(tmp_path,
     On the constants map Table 6's nominal row is the dq plant's (1e-9).
     (About 4 s: ~150 short runs.)"""
     maps = tmp_path / "maps"
-    fm.write_flux_map(fm.flux_map_from_constants(PAPER), maps)
+    fm_files.write_flux_map(fm.flux_map_from_constants(PAPER), maps)
     fe = ("--set", "plant=fe", "--set", f"fe_maps={maps}")
     r = cli("tables", *fe, "--out", tmp_path / "t")
     assert r.returncode == 0, r.stderr

@@ -15,7 +15,7 @@ import pytest
 
 import spmsm
 from spmsm.fe.parameters import FEParams
-from spmsm.model.flux_map import read_flux_map
+from spmsm.model.flux_map_files import read_flux_map
 from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.studies import plant_maps
 

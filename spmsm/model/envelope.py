@@ -77,7 +77,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from spmsm.model.flux_map import FluxMap, read_flux_map
+from spmsm.model.flux_map import FluxMap
+from spmsm.model.flux_map_files import read_flux_map
 from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.jit import compiled
 from spmsm.model.rated import rated_torque

@@ -2,7 +2,7 @@
 
 The state is ``(psi_d, psi_q, omega_m, theta_m)`` in Wb, Wb, mechanical
 rad/s and mechanical rad.  The currents and the torque are read from the
-inverse map of :class:`spmsm.model.flux_map.InverseMap` at the present
+inverse map of :class:`spmsm.model.flux_map_inverse.InverseMap` at the present
 electrical position theta_e = p theta_m (:func:`lookup`: bilinear in
 (psi_d, psi_q), linear and periodic in theta_e; linear extrapolation
 outside the flux grid), and

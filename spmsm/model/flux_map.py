@@ -1,4 +1,4 @@
-"""The finite-element motor as a flux map, and its inverse for the kernel.
+"""The finite-element motor as a flux map: its grid, checks and interpolant.
 
 A flux map gives, on a regular grid of dq currents and rotor positions, the
 flux linkages and the torque the finite-element model computed:
@@ -18,8 +18,8 @@ and the currents come from the inverse of the map at the present theta_e.
 With psi_d = Ld i_d + psi_f, psi_q = Lq i_q and T of Eq. 7 these are Eq. 5-8
 exactly (:func:`flux_map_from_constants`).
 
-Interpolation and inversion
----------------------------
+Interpolation
+-------------
 Forward map: on each theta slice, bilinear in (i_d, i_q), extended beyond
 the grid by the edge cells' own bilinear functions (linear extrapolation).
 Over one cell the Jacobian d psi / d i of a bilinear interpolant is the
@@ -30,56 +30,36 @@ the symmetric part positive definite over the whole interpolant: the map is
 then strictly monotone, hence one-to-one and invertible (a magnetically
 stable material gives such a map; a map that fails is refused).
 
-Inverse map (:class:`InverseMap`), precomputed once per map: on a regular
-grid of (psi_d, psi_q) spanning the map's flux range, for each theta slice
-of the map, the currents are found by damped Newton on the forward
-interpolant (converged to 1e-12 Wb), and the torque is the forward
-interpolant at those currents.  The kernel (:mod:`spmsm.model.fe_plant`)
-then reads i_d, i_q and T by trilinear interpolation: bilinear in
-(psi_d, psi_q), linear and periodic in theta_e.  No iteration runs at run
-time, which keeps a run within 2x of the dq plant's cost.  A linear map is
-reproduced exactly by both steps (bilinear interpolation is exact for
-bilinear functions), which is what makes the dq plant's numbers come back
-to rounding through the whole ``plant=fe`` path.  For a nonlinear map the
-error is the interpolation's, O(delta psi^2) and O(delta theta^2).
+The inverse map the kernel reads is :mod:`spmsm.model.flux_map_inverse`
+(:func:`~spmsm.model.flux_map_inverse.inverse_of`), a skewed rotor's map :mod:`spmsm.model.skewed_map`,
+and the map's files :mod:`spmsm.model.flux_map_files`.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from spmsm.model.values import ParameterError
 
-FLUX_MAP_FILE = "flux_map.csv"
-"""The map's file in a maps folder (written by ``python -m spmsm fe-maps``)."""
-MAP_INFO_FILE = "fe_maps.json"
-"""The map's description beside it (grid, turns, skew, every input, times)."""
 COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
-"""The columns of :data:`FLUX_MAP_FILE`, exactly and in this order; rows
+"""The columns of a map's file
+(:data:`spmsm.model.flux_map_files.FLUX_MAP_FILE`), exactly and in this order; rows
 sorted id-major, then iq, then theta."""
 GRID_RTOL = 1e-6
 """Relative tolerance (of the axis span) within which a grid axis must be
 evenly spaced."""
 PERIOD_RTOL = 1e-6
 """Relative tolerance within which 360 deg / period must be a whole number."""
-PSI_NODES = 81
-"""Nodes of the inverse map's flux grid along psi_d and along psi_q."""
-NEWTON_TOL_WB = 1e-12
-"""Flux residual (Wb) the inverse map's Newton iteration must reach at every
-node."""
 THETA_FINE_MIN = 120
 """Rotor positions per theta period that the plant reads, at least: the
 map's positions are resampled band-limited (:func:`periodic_resample`) to the
 smallest whole multiple of their number that reaches this, 120 for the
 default 24 (0.5 deg electrical, one FE rotor step), before the kernel
-interpolates linearly between them (:func:`invert`, :func:`skewed`)."""
+interpolates linearly between them
+(:func:`spmsm.model.flux_map_inverse.invert`, :func:`spmsm.model.skewed_map.skewed`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,14 +107,9 @@ class FluxMap:
             raise ParameterError(f"flux map: the i_d grid [{self.id_A[0]:g}, "
                                  f"{self.id_A[-1]:g}] A does not contain 0 inside")
 
-    @functools.cached_property
-    def inverse(self) -> "InverseMap":
-        """The inverse map the kernel reads (:func:`invert`), computed once."""
-        return invert(self)
-
 
 # ---------------------------------------------------------------------------
-# building, reading, writing
+# building from a table, and back
 # ---------------------------------------------------------------------------
 
 
@@ -205,57 +180,6 @@ def flux_map_from_table(table: np.ndarray) -> FluxMap:
     return fmap
 
 
-def read_flux_map(folder: str | os.PathLike, iq_max: float | None = None) -> FluxMap:
-    """The map of ``folder``/:data:`FLUX_MAP_FILE`, checked
-    (:func:`flux_map_from_table`; with ``iq_max``, A, also
-    :meth:`FluxMap.check_covers`).  A missing folder or file, other columns,
-    text that is not a number: a one-line :class:`ParameterError`."""
-    path = Path(folder).expanduser()
-    if not path.is_dir():
-        raise ParameterError(f"parameter 'fe_maps': no folder '{folder}'")
-    csv = path / FLUX_MAP_FILE
-    if not csv.is_file():
-        raise ParameterError(f"parameter 'fe_maps': no {FLUX_MAP_FILE} in '{folder}'")
-    with open(csv, encoding="utf-8") as fh:
-        header = fh.readline().strip()
-        if tuple(h.strip() for h in header.split(",")) != COLUMNS:
-            raise ParameterError(f"{csv}: the columns must be exactly {','.join(COLUMNS)} "
-                                 f"(got {header[:120]})")
-        try:
-            table = np.loadtxt(fh, delimiter=",", ndmin=2)
-        except ValueError as exc:
-            raise ParameterError(f"{csv}: not a table of numbers "
-                                 f"({str(exc).splitlines()[0][:120]})") from None
-    fmap = flux_map_from_table(table)
-    if iq_max is not None:
-        fmap.check_covers(iq_max)
-    return fmap
-
-
-def recorded_magnet_temperature(folder: str | os.PathLike) -> float | None:
-    """The magnet temperature (deg C) that ``folder``/:data:`MAP_INFO_FILE`
-    records the map was solved at (``inputs.T_magnet_C``, written by
-    ``fe-maps``; 20 deg C for maps written before magnet temperatures
-    existed); ``None`` without that file (a map from elsewhere).  A file that
-    is not JSON: a one-line :class:`ParameterError`."""
-    import json
-
-    path = Path(folder).expanduser() / MAP_INFO_FILE
-    if not path.is_file():
-        return None
-    try:
-        info = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ParameterError(f"{path}: not readable as JSON ({str(exc)[:100]})") from None
-    inputs = info.get("inputs", {}) if isinstance(info, dict) else {}
-    value = inputs.get("T_magnet_C", 20.0) if isinstance(inputs, dict) else 20.0
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{path}: inputs.T_magnet_C must be a number "
-                             f"(got {value!r})") from None
-
-
 def flux_map_table(fmap: FluxMap) -> np.ndarray:
     """The rows of :data:`COLUMNS` of ``fmap`` (shape (n_id n_iq n_theta, 6)),
     sorted id-major, then iq, then theta."""
@@ -263,25 +187,6 @@ def flux_map_table(fmap: FluxMap) -> np.ndarray:
                     axis=-1).reshape(-1, 3)
     return np.column_stack([grid, fmap.psi_d_Wb.ravel(), fmap.psi_q_Wb.ravel(),
                             fmap.T_Nm.ravel()])
-
-
-def write_flux_map(fmap: FluxMap, folder: str | os.PathLike) -> Path:
-    """Write ``fmap`` as ``folder``/:data:`FLUX_MAP_FILE` (the folder made if
-    needed), atomically: a temporary file in the same folder, then renamed,
-    so a reader never sees half a file.  Values to 17 digits (exact
-    round trip).  Returns the file's path."""
-    path = Path(folder)
-    path.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".flux_map-", suffix=".csv", dir=path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            np.savetxt(fh, flux_map_table(fmap), delimiter=",", fmt="%.17g",
-                       header=",".join(COLUMNS), comments="")
-        os.replace(tmp, path / FLUX_MAP_FILE)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path / FLUX_MAP_FILE
 
 
 def default_current_grid(iq_max: float, n_id: int = 7, n_iq: int = 13
@@ -313,7 +218,7 @@ def flux_map_from_constants(params, n_id: int = 7, n_iq: int = 13,
 
 
 # ---------------------------------------------------------------------------
-# invertibility, forward interpolant, inverse map
+# invertibility, forward interpolant, resampling in theta
 # ---------------------------------------------------------------------------
 
 
@@ -352,7 +257,7 @@ def check_invertible(fmap: FluxMap) -> None:
             f"{fmap.iq_A[j + 1]:g} A, theta_e = {fmap.theta_e_deg[k]:g} deg")
 
 
-def _bilinear(fmap: FluxMap, i_d: np.ndarray, i_q: np.ndarray, k: np.ndarray):
+def bilinear(fmap: FluxMap, i_d: np.ndarray, i_q: np.ndarray, k: np.ndarray):
     """The forward interpolant on theta slice ``k`` (integer array) at the
     currents ``i_d, i_q`` (A, same shape), with linear extrapolation by the
     edge cells.  Returns psi_d, psi_q (Wb), T (N m) and the Jacobian
@@ -443,40 +348,9 @@ def forward(fmap: FluxMap, i_d, i_q, theta_e_deg):
     k0 = np.minimum(np.floor(u).astype(int), n - 1)
     w = u - k0
     k1 = (k0 + 1) % n
-    a = _bilinear(fmap, i_d, i_q, k0)[:3]
-    b = _bilinear(fmap, i_d, i_q, k1)[:3]
+    a = bilinear(fmap, i_d, i_q, k0)[:3]
+    b = bilinear(fmap, i_d, i_q, k1)[:3]
     return tuple((1 - w) * x0 + w * x1 for x0, x1 in zip(a, b))
-
-
-@dataclass(frozen=True, eq=False)
-class InverseMap:
-    """The map inverted on a regular flux grid, as the kernel reads it.
-
-    Attributes
-    ----------
-    table
-        Shape (n_theta, n_psi_d, n_psi_q, 3): i_d (A), i_q (A), T (N m) at
-        each theta slice and flux node; C-contiguous, the three values of a
-        node side by side.
-    psi_d0_Wb, dpsi_d_Wb, psi_q0_Wb, dpsi_q_Wb
-        First node and step of the flux grid, Wb.
-    theta0_rad, dtheta_rad
-        First slice and step of theta, electrical rad (period n_theta
-        dtheta_rad).
-    psi_d_init_Wb, psi_q_init_Wb
-        The flux linkages of zero current at theta_e = 0 (the run's
-        initial state), Wb.
-    """
-
-    table: np.ndarray
-    psi_d0_Wb: float
-    dpsi_d_Wb: float
-    psi_q0_Wb: float
-    dpsi_q_Wb: float
-    theta0_rad: float
-    dtheta_rad: float
-    psi_d_init_Wb: float
-    psi_q_init_Wb: float
 
 
 RIPPLE_SUBSTEPS = 16
@@ -507,150 +381,6 @@ def ripple_work(fmap: FluxMap, p: int) -> float:
     return float(np.ptp(W))
 
 
-def invert(fmap: FluxMap, n_psi: int = PSI_NODES) -> InverseMap:
-    """Invert ``fmap`` onto an ``n_psi`` x ``n_psi`` flux grid spanning the
-    map's range of psi_d and psi_q, at :func:`fine_positions` theta slices:
-    the map is read band-limited in theta (:func:`band_limited`; its own
-    positions keep their values), which the kernel then interpolates
-    linearly.  Damped Newton on the forward interpolant (module text), first
-    at the map's own positions from a linear first guess, then at every fine
-    slice from the band-limited resample of that solution (two or three
-    steps).  A node that does not reach :data:`NEWTON_TOL_WB` raises a
-    one-line :class:`ParameterError`."""
-    pd_axis = np.linspace(fmap.psi_d_Wb.min(), fmap.psi_d_Wb.max(), n_psi)
-    pq_axis = np.linspace(fmap.psi_q_Wb.min(), fmap.psi_q_Wb.max(), n_psi)
-    n_th = fmap.theta_e_deg.size
-    K, PD, PQ = np.meshgrid(np.arange(n_th), pd_axis, pq_axis, indexing="ij")
-    # first guess: the map's mean inductances about its no-load point
-    _, j0 = np.argmin(np.abs(fmap.id_A)), np.argmin(np.abs(fmap.iq_A))
-    Ld = np.mean(np.diff(fmap.psi_d_Wb, axis=0)) / (fmap.id_A[1] - fmap.id_A[0])
-    Lq = np.mean(np.diff(fmap.psi_q_Wb, axis=1)) / (fmap.iq_A[1] - fmap.iq_A[0])
-    psi0 = np.mean(fmap.psi_d_Wb[:, j0, :]) - Ld * np.mean(fmap.id_A)
-    i_d, i_q = _newton(fmap, PD, PQ, K, (PD - psi0) / Ld, PQ / Lq)
-    n = fine_positions(n_th)
-    if n > n_th:                                  # the band-limited slices between
-        fine = band_limited(fmap, n)
-        K, PD, PQ = np.meshgrid(np.arange(n), pd_axis, pq_axis, indexing="ij")
-        i_d, i_q = _newton(fine, PD, PQ, K, periodic_resample(i_d, n, axis=0),
-                           periodic_resample(i_q, n, axis=0))
-        fmap = fine
-    T = _bilinear(fmap, i_d, i_q, K)[2]
-    table = np.ascontiguousarray(np.stack([i_d, i_q, T], axis=-1))
-    psi_init = forward(fmap, 0.0, 0.0, 0.0)
-    return InverseMap(table, float(pd_axis[0]), float(pd_axis[1] - pd_axis[0]),
-                      float(pq_axis[0]), float(pq_axis[1] - pq_axis[0]),
-                      math.radians(fmap.theta_e_deg[0]), math.radians(fmap.period_deg / n),
-                      float(psi_init[0]), float(psi_init[1]))
-
-
-def _newton(fmap: FluxMap, PD: np.ndarray, PQ: np.ndarray, K: np.ndarray,
-            i_d: np.ndarray, i_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The currents (A) at which ``fmap``'s slices ``K`` give the flux
-    linkages ``PD``, ``PQ`` (Wb), by damped Newton from ``i_d``, ``i_q``
-    (the step halved where the residual grew), to :data:`NEWTON_TOL_WB`;
-    each step only on the nodes not yet there."""
-    shape = np.shape(PD)
-    PD, PQ, K = (np.ravel(x) for x in (PD, PQ, K))
-    i_d, i_q = np.ravel(i_d).astype(float), np.ravel(i_q).astype(float)
-
-    def residual(idx, i_d, i_q):
-        pd_, pq_, _, a, b, c, d = _bilinear(fmap, i_d, i_q, K[idx])
-        return pd_ - PD[idx], pq_ - PQ[idx], a, b, c, d
-
-    idx = np.arange(PD.size)
-    rd, rq, a, b, c, d = residual(idx, i_d, i_q)
-    for _ in range(60):
-        norm = np.hypot(rd, rq)
-        todo = norm >= NEWTON_TOL_WB
-        if not todo.any():
-            break
-        idx, norm = idx[todo], norm[todo]
-        rd, rq, a, b, c, d = (x[todo] for x in (rd, rq, a, b, c, d))
-        det = a * d - b * c
-        sd = -(d * rd - b * rq) / det
-        sq = -(-c * rd + a * rq) / det
-        step = np.ones_like(norm)
-        x_d, x_q = i_d[idx], i_q[idx]
-        new = residual(idx, x_d + sd, x_q + sq)
-        for _ in range(8):                       # halve where the residual grew
-            worse = np.hypot(new[0], new[1]) > norm
-            if not worse.any():
-                break
-            step = np.where(worse, 0.5 * step, step)
-            new = residual(idx, x_d + step * sd, x_q + step * sq)
-        i_d[idx], i_q[idx] = x_d + step * sd, x_q + step * sq
-        rd, rq, a, b, c, d = new
-    worst = float(np.hypot(rd, rq).max()) if np.size(rd) else 0.0
-    if not worst < NEWTON_TOL_WB:
-        raise ParameterError(f"flux map: not invertible, Newton left a flux residual of "
-                             f"{worst:.3g} Wb")
-    return i_d.reshape(shape), i_q.reshape(shape)
-
-
-# ---------------------------------------------------------------------------
-# rotor skew from an unskewed map
-# ---------------------------------------------------------------------------
-
-
-def slice_offsets_deg(skew_deg: float, slices: int) -> np.ndarray:
-    """Axial slice offsets of a rotor skewed by ``skew_deg`` (deg mechanical)
-    in ``slices`` slices: ((k + 1/2)/n - 1/2) x skew, deg mechanical, the
-    same as the FE model's multi-slice skew (:mod:`spmsm.fe.skew`)."""
-    n = int(slices)
-    if n < 1:
-        raise ParameterError(f"parameter 'skew_slices' must be a whole number >= 1 (got {slices!r})")
-    if not (math.isfinite(skew_deg) and skew_deg >= 0):
-        raise ParameterError(f"parameter 'skew_deg' must be >= 0 deg (got {skew_deg!r})")
-    return ((np.arange(n) + 0.5) / n - 0.5) * float(skew_deg)
-
-
-def skewed(fmap: FluxMap, skew_deg: float, slices: int, p: int) -> FluxMap:
-    """The flux map of the same motor with its rotor skewed by ``skew_deg``
-    (deg mechanical) in ``slices`` axial slices, from the unskewed map
-    ``fmap`` of a machine of ``p`` pole pairs, on ``fmap``'s own grid.
-
-    Multi-slice 2-D: slice k is the unskewed 2-D machine with its rotor
-    turned by delta_k (:func:`slice_offsets_deg`), alpha_k = p delta_k
-    electrical.  All slices carry the same stator currents; in slice k's
-    own rotor frame they are the dq currents turned by -alpha_k, its flux
-    linkages are the unskewed map's there, at the position theta_e + alpha_k,
-    turned back by +alpha_k, and the machine's flux linkage and torque are
-    the means over the slices:
-
-        i^k   = R(-alpha_k) i,      psi = (1/n) sum_k R(alpha_k) psi0(i^k, theta_e + alpha_k)
-        T     = (1/n) sum_k T0(i^k, theta_e + alpha_k)
-
-    with R(a) the rotation by a.  This is what the FE model's multi-slice
-    skew solves (each slice is an independent 2-D problem), evaluated on the
-    unskewed map instead of by new FE solutions, so its only error is the
-    map's interpolation (bilinear in current, linear extrapolation where a
-    turned current leaves the grid; in theta the map read band-limited,
-    :func:`band_limited`, so that the turned positions, whole FE rotor steps,
-    fall on its nodes).
-    At i = 0 it gives psi_d = psi_f times the n-slice skew factor of the
-    fundamental."""
-    offsets = slice_offsets_deg(skew_deg, slices)
-    coarse = fmap
-    fmap = band_limited(fmap)            # the turned positions read band-limited in theta
-    I_d, I_q, TH = np.meshgrid(fmap.id_A, fmap.iq_A, fmap.theta_e_deg, indexing="ij")
-    psi_d = np.zeros_like(I_d)
-    psi_q = np.zeros_like(I_d)
-    T = np.zeros_like(I_d)
-    for delta in offsets:
-        a = math.radians(p * delta)
-        c, s = math.cos(a), math.sin(a)
-        i_dk, i_qk = c * I_d + s * I_q, -s * I_d + c * I_q
-        pd_k, pq_k, T_k = forward(fmap, i_dk, i_qk, TH + p * delta)
-        psi_d += c * pd_k - s * pq_k
-        psi_q += s * pd_k + c * pq_k
-        T += T_k
-    n = len(offsets)
-    every = fmap.shape[2] // coarse.shape[2]         # back to the map's own positions
-    return FluxMap(coarse.id_A, coarse.iq_A, coarse.theta_e_deg,
-                   *(np.ascontiguousarray(a[:, :, ::every] / n) for a in (psi_d, psi_q, T)),
-                   coarse.period_deg)
-
-
 # ---------------------------------------------------------------------------
 # inductances of a map at an operating point
 # ---------------------------------------------------------------------------
@@ -673,8 +403,8 @@ def inductances(fmap: FluxMap, i_d: float, i_q: float) -> dict[str, float]:
     k = np.arange(fmap.theta_e_deg.size)
     d = np.full(k.shape, float(i_d))
     q = np.full(k.shape, float(i_q))
-    pd_, pq_, _, pd_x, _, _, pq_y = _bilinear(fmap, d, q, k)
-    pd0 = _bilinear(fmap, np.zeros_like(d), np.zeros_like(q), k)[0]
+    pd_, pq_, _, pd_x, _, _, pq_y = bilinear(fmap, d, q, k)
+    pd0 = bilinear(fmap, np.zeros_like(d), np.zeros_like(q), k)[0]
     out = {"Ld_inc": float(np.mean(pd_x)), "Lq_inc": float(np.mean(pq_y)),
            "Ld_app": float(np.mean((pd_ - pd0) / i_d)) if i_d != 0 else math.nan,
            "Lq_app": float(np.mean(pq_ / i_q)) if i_q != 0 else math.nan}

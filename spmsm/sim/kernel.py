@@ -312,7 +312,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
     """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
     ``record``, ``trace`` (n_steps+1, len(TRACE)).  ``inv``: the inverse
     flux map (n_theta, n_psi_d, n_psi_q, 3) of ``plant=fe``
-    (:class:`spmsm.model.flux_map.InverseMap`; not read with ``plant=dq``);
+    (:class:`spmsm.model.flux_map_inverse.InverseMap`; not read with ``plant=dq``);
     ``fwt``: the field-weakening feedforward's table of the flux map
     (:func:`spmsm.control.field_weakening.feedforward_table`; read only when
     the configuration's ``fw_table`` is 1)."""

@@ -62,7 +62,7 @@ a speed sample to the first current sample that uses its i_q*
 (:class:`spmsm.control.observer.ObserverDesign`: a, b, K_t, m1, m2); with
 ``plant=fe`` the inverse flux map's grid (first node and step of psi_d and
 psi_q in Wb, of theta_e in electrical rad) and the initial flux linkages
-(Wb) (:class:`spmsm.model.flux_map.InverseMap`; zeros, and steps of 1, with
+(Wb) (:class:`spmsm.model.flux_map_inverse.InverseMap`; zeros, and steps of 1, with
 ``plant=dq``); field weakening (:mod:`spmsm.control.field_weakening`): the
 fraction ``fw_margin`` of u_max it aims at, the voltage loop's gains (A/V,
 and Ki Tsi in A/V), and whether the envelope puts n_ref beyond the drive

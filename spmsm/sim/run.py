@@ -35,7 +35,9 @@ import pandas as pd
 
 from spmsm.control.tuning import Gains, check_tuning_resolved
 from spmsm.model import options
-from spmsm.model.flux_map import FluxMap, InverseMap, read_flux_map, recorded_magnet_temperature
+from spmsm.model.flux_map import FluxMap
+from spmsm.model.flux_map_files import read_flux_map, recorded_magnet_temperature
+from spmsm.model.flux_map_inverse import InverseMap, inverse_of
 from spmsm.model.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.model.temperature import T_REF_C
@@ -506,7 +508,7 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     the traces, shape (max(n_record, 1), n_steps+1 or 1, len(layout.TRACE)).
     """
     fmap = resolve_flux_map(params, flux_map)
-    inverse = None if fmap is None else fmap.inverse
+    inverse = None if fmap is None else inverse_of(fmap)
     table = _NO_MAP if inverse is None else inverse.table
     fw_limits = None if params.reading.field_weakening == "none" else \
         field_weakening_limits(params, fmap)

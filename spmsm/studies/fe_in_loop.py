@@ -38,8 +38,8 @@ import pandas as pd
 
 from spmsm.fe.parameters import FEParams
 from spmsm.fe.skew import skew_factor_slices
-from spmsm.model.flux_map import (FluxMap, flux_map_from_table, forward, inductances, skewed,
-                                  slice_offsets_deg)
+from spmsm.model.flux_map import FluxMap, flux_map_from_table, forward, inductances
+from spmsm.model.skewed_map import skewed, slice_offsets_deg
 from spmsm.model.parameters import Parameters
 from spmsm.model import temperature
 from spmsm.model.rated import rated_iq
@@ -83,7 +83,7 @@ def ripple_positions(fe: FEParams, p: int, skew_deg: float = SKEW_ONE_SLOT_PITCH
     FE's band has, one per rotor step, if none does).
 
     1. *The skew's slices fall on the map's positions*: the spacing divides
-       each slice offset (:func:`spmsm.model.flux_map.slice_offsets_deg`, in
+       each slice offset (:func:`spmsm.model.skewed_map.slice_offsets_deg`, in
        rotor steps), so the skewed map at its positions is the multi-slice
        sum of FE samples, with nothing interpolated in theta.
     2. *The skew's remainder is resolved*: with ``slices`` slices over one
@@ -138,7 +138,7 @@ def ripple_flux_map(params: Parameters, fe: FEParams | None = None,
 def skewed_map(params: Parameters, fmap: FluxMap, skew_deg: float = SKEW_ONE_SLOT_PITCH_DEG,
                slices: int = SKEW_SLICES) -> FluxMap:
     """``fmap`` with the rotor skewed by ``skew_deg`` (deg mechanical) in
-    ``slices`` slices (:func:`spmsm.model.flux_map.skewed`: the FE model's
+    ``slices`` slices (:func:`spmsm.model.skewed_map.skewed`: the FE model's
     multi-slice skew evaluated on the unskewed map)."""
     return skewed(fmap, skew_deg, slices, params.motor.p)
 
