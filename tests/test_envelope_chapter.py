@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from spmsm.model.envelope import steady_motor
+from spmsm.model.steady_state import steady_motor
 from spmsm.model.frames import rad_s_to_rpm
 from spmsm.model.parameters import PAPER
 from spmsm.studies import field_weakening as fw

@@ -8,7 +8,7 @@ the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
   speed, with a 5 N m load the envelope allows there), each method settles
   in the band to the steady state of Eq. 5-6 the envelope module predicts:
   i_q from the torque balance (Eq. 7-8), i_d from the voltage ellipse at
-  fw_margin u_max (:func:`~spmsm.model.envelope.id_at_voltage_limit`), and
+  fw_margin u_max (:func:`~spmsm.model.steady_state.id_at_voltage_limit`), and
   |u| <= u_max.
 * Beyond the envelope: with ``none`` a speed above base speed is still
   ``not_reached`` with a shortfall; with field weakening a speed beyond the
@@ -34,7 +34,8 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from spmsm.model.envelope import id_at_voltage_limit, load_limit, steady_motor
+from spmsm.model.envelope import load_limit
+from spmsm.model.steady_state import id_at_voltage_limit, steady_motor
 from spmsm.model.frames import rpm_to_rad_s
 from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.sim import status

@@ -19,7 +19,7 @@ move the current without reaching the limit):
 
 ``feedforward``
     i_d* solves the steady state at the measured speed for the demanded
-    i_q* (:func:`spmsm.model.envelope.id_at_voltage_limit`, inlined: the
+    i_q* (:func:`spmsm.model.steady_state.id_at_voltage_limit`, inlined: the
     quadratic in i_d of |u|^2 = (k u_max)^2, with Rs), 0 exactly while
     i_d = 0 fits; where that i_d and the demand together leave the current
     circle, the demand is lowered to the point where the voltage ellipse
@@ -76,7 +76,8 @@ import math
 
 import numpy as np
 
-from spmsm.model.envelope import MTPV_SPEED_SPAN, id_at_voltage_limit
+from spmsm.model.envelope_points import MTPV_SPEED_SPAN
+from spmsm.model.steady_state import id_at_voltage_limit
 from spmsm.model.frames import u_max
 from spmsm.model.jit import compiled
 from spmsm.model.options import AntiWindup, Integrator
@@ -160,7 +161,7 @@ def voltage_limit_id(flux, Rs: float, u_target: float, I_max: float, w_e: np.nda
     """The i_d (A) in [-I_max, 0] whose steady state has |u| = ``u_target``
     (V) at each (``w_e`` rad/s, ``i_q`` A) (broadcast arrays), for the
     flux linkages ``flux`` ((i_d, i_q) -> (psi_d, psi_q, T),
-    :data:`spmsm.model.envelope.FluxFunction`) and ``Rs`` ohm: 0 where i_d = 0
+    :data:`spmsm.model.steady_state.FluxFunction`) and ``Rs`` ohm: 0 where i_d = 0
     fits, -I_max where even that is above the target; else bisection (|u|
     falls as i_d goes negative while psi_d > 0), the feasible end."""
     def u(i_d):
@@ -184,11 +185,11 @@ def feedforward_table(fmap, Rs_ohm: float, u_target_V: float, I_max_A: float,
     row k is the electrical speed w_top k/(n_w - 1) rad/s; columns 0 to
     n_q - 1 the i_d* (A) of i_q* = -I_max + 2 I_max j/(n_q - 1)
     (:func:`voltage_limit_id` on the map's position-mean psi_d, psi_q,
-    :func:`spmsm.model.envelope.map_flux`, with the controller's ``Rs_ohm``
+    :func:`spmsm.model.steady_state.map_flux`, with the controller's ``Rs_ohm``
     and |u| = ``u_target_V``); column n_q (n_q + 1) the largest positive
     (negative, as a magnitude) i_q on the current circle with its i_d, by
     bisection in |i_q| (0 where even i_q = 0 needs |i_d| > I_max)."""
-    from spmsm.model.envelope import map_flux
+    from spmsm.model.steady_state import map_flux
     flux = map_flux(fmap)
     I = float(I_max_A)
     w = np.linspace(0.0, float(w_top), n_w)[:, None]
@@ -256,7 +257,7 @@ def map_unloaded_id(params, fmap, n_ref_rpm: float) -> float:
     0 fits.  The operating point of the forced-ripple bound
     (:func:`spmsm.control.forced_ripple.forced_speed_ripple`) of a
     field-weakening run."""
-    from spmsm.model.envelope import map_flux, steady_motor
+    from spmsm.model.steady_state import map_flux, steady_motor
     mot = steady_motor(params)
     w_m = float(n_ref_rpm) * math.pi / 30.0
     i_q = params.motor.B * w_m / (1.5 * mot.p * mot.psi_f_Wb)

@@ -27,7 +27,8 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from spmsm.model.envelope import envelope, id_at_voltage_limit, load_limit, steady_motor
+from spmsm.model.envelope import envelope, load_limit
+from spmsm.model.steady_state import id_at_voltage_limit, steady_motor
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.frames import rpm_to_rad_s
 from spmsm.model.options import FieldWeakening, words
@@ -71,7 +72,7 @@ def predicted_steady_state(params: Parameters, n_rpm: float, T_load_Nm: float
     aims at, from the envelope's equations with the plant's constants:
     i_q from T_e = 1.5 p psi_f i_q = T_L + B omega_m (Eq. 7-8, Ld = Lq),
     i_d from the voltage ellipse at fw_margin u_max
-    (:func:`~spmsm.model.envelope.id_at_voltage_limit`; 0 where i_d = 0 fits),
+    (:func:`~spmsm.model.steady_state.id_at_voltage_limit`; 0 where i_d = 0 fits),
     and |u| of Eq. 5-6 there.  Returns ``(i_d A, i_q A, |u| V)``."""
     mot = steady_motor(params)
     w_m = rpm_to_rad_s(n_rpm)
@@ -385,13 +386,13 @@ def map_steady_state(params: Parameters, fmap: FluxMap, n_rpm: float, T_load_Nm:
                      ) -> tuple[float, float, float]:
     """The steady state field weakening aims at on the flux-map plant
     ``fmap`` at ``n_rpm`` (r/min) under ``T_load_Nm`` (N m): the map's
-    position-mean flux linkages (:func:`spmsm.model.envelope.map_flux`), i_d
+    position-mean flux linkages (:func:`spmsm.model.steady_state.map_flux`), i_d
     on the voltage ellipse at fw_margin u_max for each i_q
     (:func:`spmsm.control.field_weakening.voltage_limit_id`, the plant's Rs),
     and i_q where the map's mean torque meets T_load + B omega_m (Eq. 8;
     bisection in [0, iq_max]).  Returns ``(i_d A, i_q A, |u| V)``."""
     from spmsm.control.field_weakening import FW_BISECTIONS, voltage_limit_id
-    from spmsm.model.envelope import map_flux
+    from spmsm.model.steady_state import map_flux
     mot = steady_motor(params)
     flux = map_flux(fmap)
     w_m = rpm_to_rad_s(n_rpm)
