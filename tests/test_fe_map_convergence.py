@@ -1,5 +1,5 @@
 """The machinery of the flux-map grid check (spmsm.studies.fe_map_convergence,
-issue 15 section 1): the doubled grid's rule, sub-sampling, the
+map_grids and ripple_grid_check): the doubled grid's rule, sub-sampling, the
 interpolation error's order, and the comparison of closed-loop results
 between grids -- on the dq model's own map, on a synthetic smooth map and
 on the reduced FE maps (``fe_maps_reduced``), never on the 13 x 17 x 60
@@ -20,6 +20,8 @@ from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.sim.run import TABLE5_METRICS
 from spmsm.studies import fe_in_loop as fl
 from spmsm.studies import fe_map_convergence as fmc
+from spmsm.studies import map_grids as grids
+from spmsm.studies import ripple_grid_check as rgc
 
 from test_fe_plant import synthetic_map
 
@@ -35,16 +37,16 @@ def test_the_doubled_grid_inserts_the_midpoints_on_whole_rotor_steps():
     input rules.  The reduced test grid (40 steps) doubles to 7 x 9 x 20.
     A grid with more positions than half the steps cannot be doubled."""
     fe = FEParams()
-    d = fmc.doubled_grid(fe)
+    d = grids.doubled_grid(fe)
     assert (d.map_n_id, d.map_n_iq, d.map_n_theta) == (13, 17, 60)
     d.check_maps(PAPER.motor.p)
     for lo, hi, n, m in ((fe.map_id_min, fe.map_id_max, fe.map_n_id, d.map_n_id),
                          (-fe.map_iq_max, fe.map_iq_max, fe.map_n_iq, d.map_n_iq)):
         assert np.allclose(np.linspace(lo, hi, m)[::2], np.linspace(lo, hi, n), atol=1e-15)
-    r = fmc.doubled_grid(FEParams(**REDUCED_MAP))
+    r = grids.doubled_grid(FEParams(**REDUCED_MAP))
     assert (r.map_n_id, r.map_n_iq, r.map_n_theta) == (7, 9, 20)
     with pytest.raises(ParameterError, match="cannot double"):
-        fmc.doubled_grid(fe.updated(map_n_theta=120))
+        grids.doubled_grid(fe.updated(map_n_theta=120))
 
 
 def test_subsampling_keeps_the_nodes_and_the_interpolation_error_falls_as_h_squared(
@@ -57,20 +59,20 @@ def test_subsampling_keeps_the_nodes_and_the_interpolation_error_falls_as_h_squa
     (every 4th node against every 2nd, psi_d, psi_q and T alike): the
     order 2 of bilinear-and-linear interpolation (asserted 1.8 .. 2.1)."""
     full = flux_map_from_table(fe_maps_reduced.table())           # 4 x 5 x 8
-    assert fmc.half_steps(full) == (1, 2, 2)
-    half = fmc.subsampled(full)
+    assert grids.half_steps(full) == (1, 2, 2)
+    half = grids.subsampled(full)
     assert half.shape == (4, 3, 4)
     assert np.array_equal(half.psi_d_Wb, full.psi_d_Wb[:, ::2, ::2])
     assert np.array_equal(half.T_Nm, full.T_Nm[:, ::2, ::2])
     assert (half.iq_A[0], half.iq_A[-1], half.period_deg) == (full.iq_A[0], full.iq_A[-1],
                                                               full.period_deg)
     with pytest.raises(ParameterError, match="i_d axis"):
-        fmc.subsampled(full, (2, 1, 1))
-    assert fmc.map_difference(full, full)["T_Nm_rel"] < 1e-14       # its own nodes: rounding
-    assert fmc.map_difference(half, full)["T_Nm_rel"] > 1e-3
+        grids.subsampled(full, (2, 1, 1))
+    assert grids.map_difference(full, full)["T_Nm_rel"] < 1e-14       # its own nodes: rounding
+    assert grids.map_difference(half, full)["T_Nm_rel"] > 1e-3
     smooth = synthetic_map(PAPER, 13, 25, 24)
-    e2 = fmc.map_difference(fmc.subsampled(smooth, (2, 2, 2)), smooth)
-    e4 = fmc.map_difference(fmc.subsampled(smooth, (4, 4, 4)), smooth)
+    e2 = grids.map_difference(grids.subsampled(smooth, (2, 2, 2)), smooth)
+    e4 = grids.map_difference(grids.subsampled(smooth, (4, 4, 4)), smooth)
     for q in ("psi_d_Wb", "psi_q_Wb", "T_Nm"):
         order = math.log2(e4[q] / e2[q])
         assert 1.8 < order < 2.1, (q, order)
@@ -84,7 +86,7 @@ def test_on_the_dq_models_map_the_grid_moves_no_closed_loop_result():
     speed ripple (p-p and rms) is rounding on both (below 1e-9 r/min): what the grid check
     compares is the grid and nothing else."""
     lin = flux_map_from_constants(PAPER, 7, 13, tuple(np.arange(8) * 7.5))
-    frame = fmc.compare({"half": fmc.closed_loop_results(PAPER, fmc.subsampled(lin), **QUICK),
+    frame = fmc.compare({"half": fmc.closed_loop_results(PAPER, grids.subsampled(lin), **QUICK),
                          "default": fmc.closed_loop_results(PAPER, lin, **QUICK)})
     loop = frame[frame["result"].isin(("table5", "tuning"))]
     assert len(loop) == (2 * 3 + 3 * 2) * len(TABLE5_METRICS)
@@ -149,13 +151,13 @@ def test_band_limited_resampling_in_theta_is_exact_for_a_band_limited_map():
     coarse = with_ripple(base, base.theta_e_deg)
     fine_th = base.theta_e_deg[0] + np.arange(120) * 0.5
     exact = with_ripple(base, fine_th)
-    up = fmc.theta_resampled(coarse, 120)
+    up = grids.theta_resampled(coarse, 120)
     assert np.allclose(up.theta_e_deg, fine_th, rtol=0, atol=1e-12)
     span = np.ptp(ripple(fine_th))                                # the ripple's p-p, N m
     assert np.max(np.abs(up.T_Nm - exact.T_Nm)) < 1e-13 * span
     assert np.max(np.abs(up.psi_d_Wb - exact.psi_d_Wb)) < 1e-12 * 1e-3 * span
     assert np.max(np.abs(up.T_Nm[..., ::5] - coarse.T_Nm)) < 1e-13 * span
-    assert fmc.map_difference(coarse, exact)["T_Nm"] > 0.02 * span
+    assert grids.map_difference(coarse, exact)["T_Nm"] > 0.02 * span
 
 
 # -- the low-speed ripple's own map and check ---------------------------------------
@@ -229,7 +231,7 @@ def test_ripple_conditioning_and_its_judgement():
                             "dq_rms_rpm": [1e-13, 1.3]})
     moved = [nominal.assign(pp_rpm=[10.01, 4.4], rms_rpm=[3.0003, 1.2], dq_rms_rpm=[2e-13, 1.2]),
              nominal.assign(pp_rpm=[9.98, 4.0], rms_rpm=[2.9994, 1.0])]
-    c = fmc.ripple_conditioning(nominal, moved)
+    c = rgc.ripple_conditioning(nominal, moved)
     assert c.loc[("fe", "50 r/min, average", "pp_rpm"), "conditioning_pct"] == pytest.approx(0.2)
     assert c.loc[("fe", "50 r/min, average", "rms_rpm"), "conditioning_pct"] == pytest.approx(0.02)
     assert c.loc[("fe_skewed", "50 r/min, switching", "rms_rpm"),
@@ -239,11 +241,11 @@ def test_ripple_conditioning_and_its_judgement():
                  "dq_conditioning_pct"] == pytest.approx(100 * 0.1 / 1.3)
     frame = c.reset_index().assign(change_pct_default_to_doubled=[0.3, 0.1, 0.6, 3.0])
     assert frame["metric"].tolist() == ["pp_rpm", "pp_rpm", "rms_rpm", "rms_rpm"]
-    j = fmc.judge_ripple(frame)
+    j = rgc.judge_ripple(frame)
     assert j["regular"].tolist() == [True, False, True, False]
     assert j["below_limit"].iloc[2] == False  # noqa: E712  (regular rms: 0.6 % is judged)
     assert j["below_limit"].iloc[[0, 1, 3]].isna().all()          # p-p and irregular: not
-    assert fmc.judge_ripple(frame.assign(change_pct_default_to_doubled=0.4))[
+    assert rgc.judge_ripple(frame.assign(change_pct_default_to_doubled=0.4))[
         "below_limit"].iloc[2] == True  # noqa: E712
 
 

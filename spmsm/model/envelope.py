@@ -122,8 +122,8 @@ def closed_form_envelope(params=None, speeds_rpm: Sequence[float] | None = None,
         i_d, i_q, region = at(w_e)
         if n >= n_max and psi > L * I:     # the last point, exactly: (-I_max, 0)
             i_d, i_q, region = -I, 0.0, "field_weakening"
-        points.append(envelope_point(n, Kt * i_q, i_d, i_q, float(steady_u(mot, i_d, i_q, w_e, Rs)),
-                             region))
+        u_V = float(steady_u(mot, i_d, i_q, w_e, Rs))
+        points.append(envelope_point(n, Kt * i_q, i_d, i_q, u_V, region))
     return Envelope(tuple(points), n_b, rpm(w_bN), rpm(w_rN), n_max, T_N, u, I,
                     "dq", "textbook" if neglect_Rs else "closed_form")
 

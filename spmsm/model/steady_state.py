@@ -228,7 +228,8 @@ def bilinear(cube, gd, gq, hd, hq, i_d, i_q):
         x = (i_d[k] - gd[jd]) / hd
         y = (i_q[k] - gq[jq]) / hq
         for c in range(3):
-            out[c, k] = (cube[c, jd, jq] * ((1 - x) * (1 - y)) + cube[c, jd + 1, jq] * (x * (1 - y))
+            out[c, k] = (cube[c, jd, jq] * ((1 - x) * (1 - y))
+                         + cube[c, jd + 1, jq] * (x * (1 - y))
                          + cube[c, jd, jq + 1] * ((1 - x) * y) + cube[c, jd + 1, jq + 1] * (x * y))
     return out
 

@@ -366,7 +366,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "fe_in_loop_study": ("spmsm.studies.fe_in_loop", "fe_in_loop_study"),
     "hot_motor": ("spmsm.studies.fe_in_loop", "hot_motor"),
     "fe_map_convergence": ("spmsm.studies.fe_map_convergence", "grid_convergence"),
-    "fe_map_ripple_check": ("spmsm.studies.fe_map_convergence", "ripple_grid_check"),
+    "fe_map_ripple_check": ("spmsm.studies.ripple_grid_check", "ripple_grid_check"),
     "fe_map_axes": ("spmsm.studies.fe_map_convergence", "axis_attribution"),
     "fe_map_theta_check": ("spmsm.studies.fe_map_convergence", "theta_interpolation_check"),
     "fe_closed_loop": ("spmsm.studies.field_weakening", "fe_closed_loop"),
