@@ -15,7 +15,8 @@ from spmsm.control.tuning import Gains
 from spmsm.model import options
 from spmsm.model.parameters import PAPER, READING_OPTIONS, from_flat
 from spmsm.sim import layout
-from spmsm.sim.run import kernel_config, scenario_row
+from spmsm.sim.configuration import kernel_config
+from spmsm.sim.run import scenario_row
 
 PACKAGE = Path(__file__).resolve().parents[1] / "spmsm"
 

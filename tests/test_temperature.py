@@ -113,7 +113,7 @@ def test_hot_maps_scale_the_magnet_flux_on_linear_iron(cold_and_hot_linear_maps)
 
 def test_a_maps_folder_must_record_the_magnet_temperature(cold_and_hot_linear_maps, tmp_path):
     from spmsm.fe.maps import write_maps
-    from spmsm.sim.run import resolve_flux_map
+    from spmsm.sim.plant_map import resolve_flux_map
     cold, hot, params = cold_and_hot_linear_maps
     write_maps(cold, tmp_path / "cold")
     write_maps(hot, tmp_path / "hot")

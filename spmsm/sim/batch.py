@@ -20,7 +20,7 @@ def simulate_batch(params: Parameters, gains: Sequence[Gains],
                    flux_map: FluxMap | None = None, **scale) -> pd.DataFrame:
     """Simulate ``len(gains)`` scenarios; ``perturbs`` (same length) or none;
     ``flux_map`` the plant of ``plant=fe`` when not read from ``fe_maps``
-    (:func:`spmsm.sim.run.resolve_flux_map`).
+    (:func:`spmsm.sim.plant_map.resolve_flux_map`).
 
     Returns one row of metrics per scenario, in order.  ``scale``: the
     options of :func:`spmsm.sim.scaleout.run_rows_chunked` (``workers``,

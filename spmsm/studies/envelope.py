@@ -11,7 +11,7 @@ from spmsm.model import envelope as model_envelope
 from spmsm.model.envelope import Envelope
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.parameters import PAPER, Parameters
-from spmsm.sim.run import resolve_flux_map
+from spmsm.sim.plant_map import resolve_flux_map
 from spmsm.studies.plant_maps import fe_flux_map
 
 

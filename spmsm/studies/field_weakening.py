@@ -433,10 +433,11 @@ def fe_closed_loop(params: Parameters, fmap: FluxMap, speed_over_base: float = 1
     ``id_err_A``, ``iq_err_A``; what the oscillation test met at the end
     (``osc_speed_pp_rpm``, ``osc_iq_pp_A``) and the bounds of the forced
     ripple it allowed for (``fe_forced_pp_rpm``, ``fe_forced_iq_pp_A``:
-    :func:`spmsm.sim.run.forced_floors`)."""
+    :func:`spmsm.sim.configuration.forced_floors`)."""
     from spmsm.control.tuning import matched
     from spmsm.model.envelope import envelope as model_envelope
-    from spmsm.sim.run import forced_floors, scenario_row
+    from spmsm.sim.configuration import forced_floors
+    from spmsm.sim.run import scenario_row
     from spmsm.model.envelope import load_limit as model_load_limit
     p_fe = params.updated({"plant": "fe"})
     n = speed_over_base * base_speed_rpm(params)

@@ -2,7 +2,7 @@
 the finite-element model's own, solved once per set of FE inputs and kept
 in the results cache.
 
-The simulation layer (:func:`spmsm.sim.run.resolve_flux_map`) needs a map or
+The simulation layer (:func:`spmsm.sim.plant_map.resolve_flux_map`) needs a map or
 a folder; the finite-element model sits beside it, not below it.  So the
 entry points resolve an unset ``fe_maps`` here, above both: the command
 line (:mod:`spmsm.cli`), the public :func:`simulate` and
