@@ -135,7 +135,7 @@ def test_optimum_beats_the_paper_grid_and_meets_constraints(objective):
     assert best["pm_speed_deg"] == pytest.approx(pmw, abs=0.5)
     # and its metrics are those of a fresh simulation of its gains
     from spmsm.sim.run import simulate
-    assert simulate(PAPER, g).metrics[col] == pytest.approx(best[col], rel=1e-12)
+    assert gain_space.search_value(simulate(PAPER, g).metrics[col]) == best[col]   # as the search saw it
     # never worse than the coarse start
     assert best[col] <= res.start[col]
 
@@ -283,7 +283,7 @@ def test_feasibility_method_scores_the_objective_under_the_given_reading():
     assert res.method == "feasibility" and best["feasible"]
     g = tuning.Gains(*(float(best[k]) for k in ("Kpi", "Kii", "Kpw", "Kiw")))
     from spmsm.sim.run import simulate
-    assert simulate(practice, g).metrics["F"] == pytest.approx(best["F"], rel=1e-12)
+    assert gain_space.search_value(simulate(practice, g).metrics["F"]) == best["F"]
     assert best["F"] != pytest.approx(simulate(PAPER, g).metrics["F"], rel=1e-3)
     gg = res.grid_best
     g0 = tuning.Gains(*(float(gg[k]) for k in ("Kpi", "Kii", "Kpw", "Kiw")))
@@ -467,3 +467,47 @@ def test_the_search_does_not_depend_on_the_blas_thread_count():
         assert r.returncode == 0, r.stderr
         paths.append(r.stdout.split())
     assert paths[0] == paths[1]
+
+
+def _noisy(monkeypatch, rel: float = 1e-13) -> None:
+    """Simulated metrics and margins with noise of ``rel`` (relative) in
+    their last bits, as another CPU, libm or BLAS gives them."""
+    rng = np.random.default_rng(3)
+    simulate, margins_of = gain_space.simulate_batch, gain_space.gain_margins
+
+    def noisy_simulate(*args, **kw):
+        df = simulate(*args, **kw)
+        for c in df.columns:
+            if df[c].dtype.kind == "f":
+                df[c] = df[c] * (1 + rel * rng.standard_normal(len(df)))
+        return df
+
+    def noisy_margins(*args, **kw):
+        return {k: v * (1 + rel * rng.standard_normal()) if isinstance(v, float) else v
+                for k, v in margins_of(*args, **kw).items()}
+
+    monkeypatch.setattr(gain_space, "simulate_batch", noisy_simulate)
+    monkeypatch.setattr(gain_space, "gain_margins", noisy_margins)
+
+
+SMALL_SEARCH = dict(method="feasibility", popsize=3, maxiter=1, polish_evals=60, local_starts=1,
+                    coarse=(4, 3))
+
+
+def test_the_search_does_not_follow_the_last_bits_of_the_simulations(monkeypatch):
+    """Noise of 1e-13 in every simulated metric and margin leaves the search's
+    path bit for bit (the same optimum from the same number of simulations),
+    because the search sees them at SEARCH_DIGITS; with all 17 digits the
+    same noise moves it."""
+    gains = ["Kpi", "Kii", "Kpw", "Kiw", "F"]
+    clean = opt.optimize(PAPER, "F", seed=2, **SMALL_SEARCH)
+    with monkeypatch.context() as m:
+        _noisy(m)
+        noisy = opt.optimize(PAPER, "F", seed=2, **SMALL_SEARCH)
+    assert (noisy.best[gains] == clean.best[gains]).all()
+    assert len(noisy.evaluations) == len(clean.evaluations)
+    monkeypatch.setattr(gain_space, "SEARCH_DIGITS", 17)
+    full = opt.optimize(PAPER, "F", seed=2, **SMALL_SEARCH)
+    _noisy(monkeypatch)
+    full_noisy = opt.optimize(PAPER, "F", seed=2, **SMALL_SEARCH)
+    assert not (full_noisy.best[gains] == full.best[gains]).all()

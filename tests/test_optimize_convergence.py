@@ -75,7 +75,7 @@ def test_converged_optimum_meets_its_constraints():
     r = s.results[0]
     best = r.best
     g = tuning.Gains(*(float(best[k]) for k in seed_study.GAIN_NAMES))
-    assert simulate(PAPER, g).metrics["F"] == pytest.approx(best["F"], rel=1e-12)
+    assert gain_space.search_value(simulate(PAPER, g).metrics["F"]) == best["F"]   # as the search saw it
     for reading in ("paper", "practice"):
         p = PAPER.updated({"reading": reading})
         assert simulate(p, g).status in ("ok", "limited")

@@ -194,6 +194,26 @@ def test_value_text_integers_as_integers():
     assert fmt.value_text(True) == "yes"
 
 
+def test_supported_digits_keep_the_last_place_at_or_above_the_spread():
+    """A result printed to the digits its spread supports moves its last
+    digit by at most one when it moves by the spread, for every leading
+    digit; one digit more would not (the place would be below the spread
+    for some values)."""
+    import math
+    rng = np.random.default_rng(7)
+    for spread in (0.004, 0.0006, 2.5e-5, 0.03):
+        d = fmt.supported_digits(spread)
+        finer_fails = False
+        for v in 10 ** rng.uniform(-3, 5, 400):
+            place = 10 ** (math.floor(math.log10(v)) - d + 1)     # the last digit's place
+            assert place >= spread * v * (1 - 1e-12), (spread, v)
+            a, b = fmt.rounded(v, d), fmt.rounded(v * (1 + spread), d)
+            assert abs(b - a) <= place * (1 + 1e-9), (spread, v, a, b)
+            finer_fails |= 10 ** (math.floor(math.log10(v)) - d) < spread * v
+        assert finer_fails, spread
+    assert [fmt.supported_digits(s) for s in (0.004, 2.5e-5, 0.3, 0.0, math.nan)] == [2, 4, 1, 5, 5]
+
+
 def test_table5_shown_in_ms_and_long():
     t5 = tables.table5(PAPER)
     long = fmt.comparison_long(fmt.side_by_side(t5, reference.TABLE5))

@@ -107,12 +107,14 @@ def rounded(value, digits: int = 5):
 
 def supported_digits(rel_spread: float, most: int = 5) -> int:
     """The significant digits a result known to ``rel_spread`` (relative,
-    e.g. the spread of an optimiser's seeds) supports: down to the spread's
-    first significant figure (0.4 % -> 3, 2.5e-5 -> 5), at least 1 and at
-    most ``most`` (also for a spread of 0 or NaN)."""
+    e.g. the spread of an optimiser's seeds) supports: as many as keep the
+    last digit's place at or above the spread, so that a change of the
+    result by the spread moves the last digit by at most one (0.4 % -> 2,
+    2.5e-5 -> 4); at least 1 and at most ``most`` (also for a spread of 0
+    or NaN)."""
     if not (math.isfinite(rel_spread) and rel_spread > 0):
         return most
-    return max(1, min(most, math.floor(-math.log10(rel_spread)) + 1))
+    return max(1, min(most, math.floor(-math.log10(rel_spread))))
 
 
 def display_frame(df: pd.DataFrame, digits: int = 5) -> pd.DataFrame:

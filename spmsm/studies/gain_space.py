@@ -80,6 +80,26 @@ FAILED = 1.0e6
 
 METRIC_COLUMNS = REPORTED_METRICS
 
+SEARCH_DIGITS = 8
+"""Significant digits of every simulated metric and margin the search sees
+(:meth:`Evaluator.records`).  The search amplifies differences in the last
+bits of a simulation: with the book's budget, noise of 1e-14 relative on
+the metrics moves the F optimum's Kpi by 0.4 % and the number of
+simulations from 264 to 274, which is how another CPU, libm or BLAS gives
+other gains.  Rounded to 8 digits (the kernel's integration error is far
+larger), the same noise leaves the search's path bit for bit; the forward
+differences (:data:`spmsm.studies.optimize.FD_STEP` = 1e-4) keep 4 digits."""
+
+def search_value(v):
+    """A float as the search sees it: :data:`SEARCH_DIGITS` significant
+    digits (decimal rounding, the same on every machine); other values
+    (statuses, flags, NaN, inf) unchanged."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (float, np.floating)):
+        return v
+    v = float(v)
+    return float(f"{v:.{SEARCH_DIGITS}g}") if math.isfinite(v) else v
+
+
 def check_objective(objective: str) -> str:
     """The metric column of ``objective``; ValueError naming the option."""
     if objective not in OBJECTIVES:
@@ -95,6 +115,10 @@ def gains_of(x: Sequence[float], base: tuning.Gains) -> tuning.Gains:
                         Kpw=base.Kpw * a, Kiw=base.Kiw * a * rw)
 
 
+_INPUT_COLUMNS = frozenset((*VARIABLES, "Kpi", "Kii", "Kpw", "Kiw"))
+"""The columns of a record that are the point itself, not what was simulated."""
+
+
 @dataclass
 class Evaluator:
     """Simulates and scores decision vectors, in batches, and keeps every
@@ -105,7 +129,8 @@ class Evaluator:
     ``"feasibility"`` scores it by its objective alone and gives its
     constraints as slacks (:meth:`slacks`), and computes the margins of a run
     that does not settle too (they are what leads back to the feasible set).
-    ``score``: the objective divided by ``reference_value``.
+    ``score``: the objective divided by ``reference_value``.  Every simulated
+    metric and margin is kept as the search sees it (:func:`search_value`).
     """
 
     params: Parameters
@@ -164,10 +189,11 @@ class Evaluator:
                 rec.update({f"status{sfx}": m_r["status"],
                             f"iq_peak_A{sfx}": float(m_r["iq_peak_A"]),
                             **{f"{c}{sfx}": v for c, v in marg.items()}})
+            rec = {c: (x if c in _INPUT_COLUMNS else search_value(x)) for c, x in rec.items()}
             v = violation(rec, self.params.motor.iq_max, self.constraints)
             rec["violation"] = v
             rec["feasible"] = v == 0.0
-            objective = rec[column] / self.reference_value
+            objective = rec[column] / search_value(self.reference_value)
             if self.method == "penalty":
                 if not math.isfinite(v):
                     score = FAILED
