@@ -469,7 +469,7 @@ def test_the_search_does_not_depend_on_the_blas_thread_count():
     assert paths[0] == paths[1]
 
 
-def _noisy(monkeypatch, rel: float = 1e-13) -> None:
+def _noisy(monkeypatch, rel: float = 1e-14) -> None:
     """Simulated metrics and margins with noise of ``rel`` (relative) in
     their last bits, as another CPU, libm or BLAS gives them."""
     rng = np.random.default_rng(3)
@@ -495,7 +495,7 @@ SMALL_SEARCH = dict(method="feasibility", popsize=3, maxiter=1, polish_evals=60,
 
 
 def test_the_search_does_not_follow_the_last_bits_of_the_simulations(monkeypatch):
-    """Noise of 1e-13 in every simulated metric and margin leaves the search's
+    """Noise of 1e-14 in every simulated metric and margin leaves the search's
     path bit for bit (the same optimum from the same number of simulations),
     because the search sees them at SEARCH_DIGITS; with all 17 digits the
     same noise moves it."""

@@ -80,15 +80,17 @@ FAILED = 1.0e6
 
 METRIC_COLUMNS = REPORTED_METRICS
 
-SEARCH_DIGITS = 8
+SEARCH_DIGITS = 10
 """Significant digits of every simulated metric and margin the search sees
 (:meth:`Evaluator.records`).  The search amplifies differences in the last
 bits of a simulation: with the book's budget, noise of 1e-14 relative on
 the metrics moves the F optimum's Kpi by 0.4 % and the number of
 simulations from 264 to 274, which is how another CPU, libm or BLAS gives
-other gains.  Rounded to 8 digits (the kernel's integration error is far
-larger), the same noise leaves the search's path bit for bit; the forward
-differences (:data:`spmsm.studies.optimize.FD_STEP` = 1e-4) keep 4 digits."""
+other gains.  At 10 digits the five seeds of the book's convergence check
+keep their paths bit for bit under noise of 1e-14 and 1e-15.  Fewer digits
+starve the local search: near the optimum a forward difference of F
+(:data:`spmsm.studies.optimize.FD_STEP` = 1e-4) is about 1e-8 of F, and at
+8 digits one seed of five stalled 0.25 % above the others."""
 
 def search_value(v):
     """A float as the search sees it: :data:`SEARCH_DIGITS` significant
