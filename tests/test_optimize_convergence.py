@@ -1,4 +1,4 @@
-"""The optimiser converges (issue 16, part 3): the feasibility-rule method
+"""The optimiser converges: the feasibility-rule method
 (differential evolution with the constraints as ``NonlinearConstraint``,
 then SLSQP on the margins) gives the same optimum from every seed.
 
@@ -38,13 +38,13 @@ SEEDS = (1, 2, 3)
 BUDGET = dict(popsize=3, maxiter=2, polish_evals=240, local_starts=2, coarse=(8, 6))
 """The reduced budget of this test (see the module text)."""
 
-F_TOLERANCE = 1e-4
+F_TOLERANCE = 3e-5
 """Spread of F over the seeds, (max - min) / median, allowed at :data:`BUDGET`
-(measured: 1.0e-5 for these seeds, 2.5e-5 for five; the issue's target: 1e-2)."""
-GAIN_TOLERANCE = 0.01
-"""Spread of each gain allowed at :data:`BUDGET` (measured: 0.30 % in Kpi, the
-least determined gain, for these seeds, 0.45 % for five; the issue's target:
-5 %)."""
+(measured: 1.7e-5 for these seeds, 2.8e-5 for the book's five; the target: 1e-2)."""
+GAIN_TOLERANCE = 0.007
+"""Spread of each gain allowed at :data:`BUDGET` (measured: 0.50 % in Kpi, the
+least determined gain, for these seeds, 0.89 % for the book's five; the
+target: 5 %)."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -59,7 +59,7 @@ def test_the_seeds_agree_on_the_optimum():
     assert s.spread["F"] <= F_TOLERANCE, s.table
     for g in seed_study.GAIN_NAMES:
         assert s.spread[g] <= GAIN_TOLERANCE, (g, s.table)
-    assert s.agrees()                                  # the issue's 1 % / 5 % target
+    assert s.agrees()                                  # the 1 % / 5 % target
     # the same constraints bind at every seed's optimum: the current and the
     # speed loop's phase margins under the practice reading
     binding = {tuple(opt.report(r, PAPER)["optimum"]["binding_constraints"]) for r in s.results}

@@ -36,8 +36,8 @@ class StudyBudget:
     """Starts of the local search."""
     opt_method: str = "feasibility"
     """Constraint handling of :func:`spmsm.studies.optimize.optimize`: feasibility rules
-    (it converges: five seeds agree to 2.5e-5 in F and 0.5 % in every gain at this
-    budget, ``tests/test_optimize_convergence.py``)."""
+    (it converges: chapter 07b's five seeds agree to 3e-5 in F and 0.9 % in every
+    gain at this budget; ``tests/test_optimize_convergence.py`` checks it on fewer seeds)."""
     opt_seeds: tuple[int, ...] = (1, 2, 3, 4, 5)
     """The seeds of the convergence check the chapter shows."""
     opt_coarse_speed: int = 8
