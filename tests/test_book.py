@@ -428,7 +428,7 @@ def test_every_link_of_the_built_book_resolves(built_book: dict[str, Any]) -> No
 
 def test_api_page_documents_the_public_api(built_book: dict[str, Any]) -> None:
     """The "Python API" page is generated from the docstrings: every name the
-    README's quick start and the issue's API use has its entry, with text."""
+    README's quick start and the documented API use has its entry, with text."""
     text = (built_book["html"] / "book" / "api.html").read_text(encoding="utf-8")
     for name in ("Motor", "Timing", "Scenario", "Reading", "ManualGains", "Parameters", "PAPER",
                  "load_parameters", "ParameterError", "Gains", "matched", "manual", "schemes",

@@ -1,4 +1,4 @@
-"""The ``designed`` scheme (issue 16, part 2): closed-form, delay-aware tuning.
+"""The ``designed`` scheme closed-form, delay-aware tuning.
 
 The formulas are checked against the textbook rules written out here, not by
 calling the code under test: the modulus optimum (Betragsoptimum) for the
@@ -28,7 +28,7 @@ SERVO = spmsm.load_parameters(ROOT / "examples" / "servo_1kw.yaml")
 MOTORS = {"paper": PAPER, "servo_1kw": SERVO}
 
 PM_MIN_DEG, GM_MIN_DB, MS_MAX = 45.0, 6.0, 2.0
-"""The shipping bounds of issue 16, for both loops."""
+"""The shipping bounds, for both loops."""
 
 
 def textbook(params) -> dict[str, float]:
@@ -62,7 +62,7 @@ def test_designed_is_the_textbook_rule(motor, reading):
     assert schemes.scheme("designed", params) == got.gains
 
 
-def test_the_numbers_of_the_issue():
+def test_the_designed_numbers_meet_the_shipping_bounds():
     """Paper's motor: Kpi = L/(3 Tsi) with one sample of computation delay,
     L/Tsi without; T_sigma,w = 0.3 + 1 + 0.5 + 0.5 = 2.3 ms for the practice
     reading, Kpw = J/(2 K_t 2.3 ms), Kiw = Kpw/(4 x 2.3 ms)."""

@@ -1,4 +1,4 @@
-"""The steady-state operating envelope (issue 17, part 2): the SPMSM closed
+"""The steady-state operating envelope the SPMSM closed
 form against the numerical maximisation, the limits binding where the
 region says, continuity at the base speed, P = T omega, the flux-map
 envelope against the dq one, and the ``envelope`` command.
@@ -27,7 +27,7 @@ envelope then has an MTPV region and no maximum speed."""
 SPEEDS = ("n_base_rpm", "n_base_rated_rpm", "n_rated_max_rpm", "n_max_rpm")
 TORQUE_TOL = 1e-12
 """Numerical against closed form, of the peak torque (achieved 5e-14 for the
-paper's motor, 3e-13 with MTPV); the issue asks for 0.5 %."""
+paper's motor, 3e-13 with MTPV); the target is 0.5 %."""
 SPEED_TOL = 1e-12
 """Base, rated and maximum speeds, relative (achieved 1.3e-13)."""
 LIMIT_TOL = 1e-12
@@ -219,7 +219,7 @@ def test_bad_input_is_one_line():
 
 
 def test_command_writes_the_csv_and_json(tmp_path, cli):
-    """``envelope --out DIR`` writes envelope.csv with exactly the issue's
+    """``envelope --out DIR`` writes envelope.csv with exactly the stated
     columns and envelope.json with the speeds and limits (0.5 s)."""
     r = cli("envelope", "--out", tmp_path / "env", "--set", "Vdc=600")
     assert r.returncode == 0, r.stderr

@@ -1,6 +1,6 @@
 """Physics checks of the open finite-element model (spmsm.fe).
 
-Each tolerance is the issue's, or just above what is achieved; the achieved
+Each tolerance is the stated target, or just above what is achieved; the achieved
 values are in the comments.  Coarse meshes where the check allows: the
 default model is solved once (``default``), a check that needs only part of
 the study runs only that part.
@@ -93,7 +93,7 @@ def test_slotless_gap_field_matches_closed_form():
     fe_b1 = abs(post.harmonic(th, br, 2))
     ref = zhu_radial_br(fe, 2, Radii.of(fe).r_a)
     err = abs(fe_b1 / ref - 1)
-    assert err < 3e-4                      # issue: 1 %; achieved 1.7e-4
+    assert err < 3e-4                      # target: 1 %; achieved 1.7e-4
 
 
 # -- cogging: symmetry, period, mean -------------------------------------------------
@@ -103,7 +103,7 @@ def test_cogging_symmetry_period_and_mean(default):
     n = len(T)
     assert n >= 60 and math.isclose(cog["period_deg"], 15.0)
     # magnet centre on a tooth centre (0) and on a slot centre (half period): T = 0
-    # issue: 1 % of p-p; achieved 1e-13 and 2e-11 of p-p (solver tolerance level)
+    # target: 1 % of p-p; achieved 1e-13 and 2e-11 of p-p (solver tolerance level)
     assert abs(T[0]) < 1e-6 * pp and abs(T[n // 2]) < 1e-6 * pp
     sweep = cog["sweep_torque_Nm"]
     assert np.max(np.abs(sweep[:n] - sweep[n:2 * n])) < 1e-6 * pp  # achieved 7e-13 pp
@@ -122,7 +122,7 @@ def test_calibration_and_torque_constant(default):
 
 
 def test_arkkio_matches_virtual_work_at_rated_current(default):
-    assert default.vw["difference_pct"] < 0.02      # issue: 2 %; achieved 0.006 %
+    assert default.vw["difference_pct"] < 0.02      # target: 2 %; achieved 0.006 %
 
 
 # -- symmetry: the 90-degree sector against the 180-degree model ---------------------
@@ -130,7 +130,7 @@ def test_sector_matches_half_machine():
     pb1, pb2 = (build_problem(FEParams(sector_poles=n, **ROUGH), 2) for n in (1, 2))
     nl1, nl2 = no_load_sweep(pb1), no_load_sweep(pb2)
     c1, c2 = calibrate(pb1, nl1, 0.32, 1.0), calibrate(pb2, nl2, 0.32, 1.0)
-    # issue: 0.5 % and 3 %; achieved 1e-14 and 5e-14 (1e-14 and 4e-13 on COARSE): the
+    # target: 0.5 % and 3 %; achieved 1e-14 and 5e-14 (1e-14 and 4e-13 on COARSE): the
     # 180-degree mesh is the same mirrored pieces, so this checks the anti-periodic
     # constraints and the band's wrap, on any mesh
     assert abs(c1.psi1_per_turn / c2.psi1_per_turn - 1) < 1e-9
@@ -144,7 +144,7 @@ def test_mesh_refinement_moves_results_little(default):
     # model's turns; only the no-load sweep, which is all that psi_f and cogging need
     psi_f, cogging_pp = no_load_results(FEParams(mesh_scale=0.7),
                                         default.scalars["turns_per_phase"])
-    # issue: 0.5 % and 5 %; achieved 0.02 % and 0.5 %
+    # target: 0.5 % and 5 %; achieved 0.02 % and 0.5 %
     assert abs(psi_f / default.scalars["psi_f_Wb"] - 1) < 5e-4
     assert abs(cogging_pp / default.scalars["cogging_pp_Nm"] - 1) < 0.01
 
@@ -166,7 +166,7 @@ def test_linear_inductance_from_flux_linkage_equals_energy():
     s = solve(pb, 7, (i, 0.0, 0.0), N, magnets=0.0)
     L_psi = post.flux_linkage(pb, s, N)[0] / i
     L_W = 2 * post.stored_energy_linear(pb, s) / i ** 2
-    assert abs(L_psi / L_W - 1) < 1e-9             # issue: 1 %; achieved 2e-14
+    assert abs(L_psi / L_W - 1) < 1e-9             # target: 1 %; achieved 2e-14
 
 
 def test_own_assembly_matches_scikit_fem(coarse_problem):

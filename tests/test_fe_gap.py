@@ -1,4 +1,4 @@
-"""The inductance gap and the omitted geometry (issue 15, part 7): the
+"""The inductance gap and the omitted geometry the
 end-winding estimate against a hand calculation, L ~ N^2 and L ~ 1/B_r^2
 where they are exact, the inverse calibration against its closed form, the
 cogging period's symmetry, the load sampling's consistency, bad input and

@@ -1,4 +1,4 @@
-"""The FE motor in the loop (issue 15's chapter, spmsm.studies.fe_in_loop):
+"""The FE motor in the loop (chapter 08b, spmsm.studies.fe_in_loop):
 the speed ripple a position-locked torque forces, checked against physics
 on the synthetic cogging map of tests/test_fe_plant.py (2.5 N m p-p at 24x
 the rotation frequency, from one co-energy; no FE solve); about 2 s."""

@@ -1,4 +1,4 @@
-"""Physics checks of the FE flux maps and the skew (issue 15, parts 1-2).
+"""Physics checks of the FE flux maps and the skew.
 
 The maps are checked on the reduced grid of the session fixture
 ``fe_maps_reduced`` (tests/conftest.py, :data:`conftest.REDUCED_MAP`: 0.75 deg

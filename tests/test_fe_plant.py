@@ -58,7 +58,7 @@ def coenergy_parts(i_d, i_q, th, m, a=0.004, sat=0.15, cross=0.05, T_cog=0.4):
 
 
 def synthetic_map(params, n_id=13, n_iq=25, n_theta=24) -> fm.FluxMap:
-    """:func:`coenergy_parts` sampled on the issue's current grid and
+    """:func:`coenergy_parts` sampled on the stated current grid and
     ``n_theta`` positions over 60 deg electrical."""
     m = params.motor
     i_d, i_q = fm.default_current_grid(m.iq_max, n_id, n_iq)

@@ -1,4 +1,4 @@
-"""Field weakening in the kernel (issue 17, parts 1 and 4), checked against
+"""Field weakening in the kernel, checked against
 the envelope's physics (:mod:`spmsm.model.envelope`), not against the kernel.
 
 * Below base speed (Table 5's 1500 r/min, Table 6's plants) neither method

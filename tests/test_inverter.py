@@ -34,8 +34,8 @@ def _period_mean_alpha_beta(edges, t0, Tp, Vdc, t_dead, currents):
 def test_volt_second_balance_of_svpwm_without_dead_time():
     """Over each carrier period the switched voltage averages to the command,
     for commands all over the linear range and two start times: achieved
-    2e-13 of the linear-range limit Vdc/sqrt(3), bound 1e-12 (the issue asks
-    for 1e-9)."""
+    2e-13 of the linear-range limit Vdc/sqrt(3), bound 1e-12 (the target is
+    1e-9)."""
     rng = np.random.default_rng(3)
     Vdc, Tp = 540.0, 1e-4
     u_lin = Vdc / math.sqrt(3.0)
@@ -73,7 +73,7 @@ def test_dead_time_shifts_the_mean_phase_voltage_by_t_dead_f_pwm_vdc(t_dead):
     against the isolated neutral, phase a sees that minus the mean of the
     three.  Checked for every such period: achieved 1.6e-10 of
     t_dead f_pwm Vdc (the error is exact, not approximate, when no current
-    crosses zero); bound 1e-9 (the issue asks for 5 %)."""
+    crosses zero); bound 1e-9 (the target is 5 %)."""
     params = from_flat({**SWITCHING, "t_dead": t_dead})
     run = simulate(params, schemes.scheme("matched", params))
     tr, steps, h = run.trace, params.steps_per_carrier, params.timing.h
@@ -123,8 +123,8 @@ def test_energy_balance_of_the_switching_model(options):
     + load work + friction + change of stored energy (3/4 (L_d i_d^2 + L_q
     i_q^2) + J w^2/2), over the whole run.  Each integral is taken by RK4's own
     weights over each piece between switching instants, so the residual is
-    RK4's error: 4.5e-10 to 5.6e-10 relative; bound 1e-9 (the issue asks
-    for 0.1 %)."""
+    RK4's error: 4.5e-10 to 5.6e-10 relative; bound 1e-9 (the target is
+    0.1 %)."""
     params = from_flat({**SWITCHING, **options})
     run = simulate(params, schemes.scheme("matched", params))
     m, tr, motor = run.metrics, run.trace, params.motor
@@ -151,7 +151,7 @@ def test_switching_model_converges_to_the_average_model():
     switching model approach the average model's as f_pwm rises (10, 20, 40
     kHz: 1, 2, 4 carrier periods per current update, the controller
     unchanged, h = 1/(5 f_pwm) in both models).  Achieved: 2.1e-4, 9.6e-5,
-    1.3e-5 relative; bound 3e-5 at 40 kHz (the issue asks for 1 %)."""
+    1.3e-5 relative; bound 3e-5 at 40 kHz (the target is 1 %)."""
     worst = []
     for f_pwm in (10e3, 20e3, 40e3):
         common = {"h": 1.0 / (5.0 * f_pwm)}

@@ -1,4 +1,4 @@
-"""Stability map, constrained optimum and Pareto front (issue 4, items 1-2)."""
+"""Stability map, constrained optimum and Pareto front."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The hot motor (issue 15, part 5): T_winding_C moves the plant's Rs by
+"""The hot motor: T_winding_C moves the plant's Rs by
 copper's law, T_magnet_C the magnets' remanence (psi_f on the dq plant, the
 re-solved maps on the FE plant), the controller keeps Table 1's values.
 
@@ -23,7 +23,7 @@ from conftest import REDUCED_MAP
 
 
 def test_copper_and_magnet_laws():
-    """The two linear laws at the issue's temperatures, and Table 6's cases
+    """The two linear laws at the stated temperatures, and Table 6's cases
     as temperatures: Rs +20 % is a 50.9 K rise of copper; psi_f -10 % is
     250 K of SmCo5 (beyond its 250 deg C service limit), 100 K of NdFeB."""
     assert temp.resistance_factor(120.0) == pytest.approx(1.393, abs=1e-12)
