@@ -18,7 +18,8 @@ from spmsm.model.parameters import PAPER
 from spmsm.sim import status
 from spmsm.sim.batch import simulate_batch
 from spmsm.sim.oscillation import OSC_FORCED_MARGIN
-from spmsm.sim.run import simulate
+from spmsm.sim.configuration import forced_floors
+from spmsm.sim.run import scenario_rows, simulate
 from spmsm.studies.schemes import scheme
 
 from test_fe_plant import cogging_map
@@ -155,4 +156,12 @@ def test_forced_ripples_are_ok_and_limit_cycles_still_unstable_on_the_maps():
         assert list(batch["status"][3:]) == ["unstable", "unstable"]
         assert batch.loc[3, "osc_speed_pp_rpm"] > 50.0
         assert batch.loc[4, "osc_iq_pp_A"] > 0.0
-    assert OSC_FORCED_MARGIN == 1.5
+        # the paper's schemes ripple by 0.89-0.98 of the forced bound over the
+        # last 50 ms, below the floor (the margin times the bound); the
+        # speed-loop limit cycle swings by far more than the floor
+        bound = forced_floors(FE, scenario_rows(FE, base + wild), fmap)[:, 0]
+        for g, b in zip(base, bound):
+            tr = simulate(FE, g, flux_map=fmap).trace
+            ripple = float(np.ptp(tr.loc[tr["t_s"] > tr["t_s"].iloc[-1] - 0.05, "n_rpm"]))
+            assert 0.85 * b < ripple <= b < OSC_FORCED_MARGIN * b, (ripple, b)
+        assert batch.loc[3, "osc_speed_pp_rpm"] > 10.0 * OSC_FORCED_MARGIN * bound[3]
