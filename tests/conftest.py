@@ -50,7 +50,7 @@ def _own_results_cache() -> Path | None:
     """Point ``SPMSM_CACHE_DIR`` at the tests' own folder (see the module
     text); return the folder to remove at the end, if it is a temporary one
     and this is the session's first process (not an xdist worker)."""
-    from spmsm.model.caching import cache_root
+    from spmsm.base.caching import cache_root
     os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_root() / "numba"))
     shared = os.environ.get(SESSION_CACHE_VAR)
     if shared and os.environ.get("PYTEST_XDIST_WORKER"):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from spmsm.model import caching
+from spmsm.base import caching
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.studies import cache
 
@@ -112,15 +112,15 @@ def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
     hash_of = caching.closure_source_hash.__wrapped__
     names = {p.relative_to(copy).as_posix() for p in caching.import_closure("spmsm.fe.study", copy)}
-    assert {"fe/study.py", "fe/mesh.py", "model/frames.py"} <= names
+    assert {"fe/study.py", "fe/mesh.py", "base/frames.py"} <= names
     assert not any(n.startswith(("report/", "studies/", "sim/", "cli/")) for n in names)
     before = hash_of("spmsm.fe.study", copy)
     assert before == hash_of("spmsm.fe.study", caching.PACKAGE_DIR)
     report = copy / "report" / "format.py"
-    report.write_text(report.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    report.write_text(report.read_text(encoding="utf-8") + "\nAN_EDIT = 1\n", encoding="utf-8")
     assert hash_of("spmsm.fe.study", copy) == before
     mesh = copy / "fe" / "mesh.py"
-    mesh.write_text(mesh.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    mesh.write_text(mesh.read_text(encoding="utf-8") + "\nAN_EDIT = 1\n", encoding="utf-8")
     edited = hash_of("spmsm.fe.study", copy)
     assert edited != before
     data = next((copy / "fe" / "data").glob("*.csv"))
@@ -131,6 +131,38 @@ def test_the_fe_studies_are_keyed_on_their_own_code(tmp_path: Path) -> None:
     assert cache._source_key(fe_study.run_fe).endswith(
         caching.closure_source_hash("spmsm.fe.study", opaque=cache.FE_OPAQUE_MODULES))
     assert cache._source_key(tables.table5) == caching.package_source_hash()
+
+
+def test_the_fe_studies_key_is_their_code_not_their_prose(tmp_path: Path) -> None:
+    """Comments, docstrings (module, function and attribute ones) and blank
+    lines of the FE code leave its key; a changed number, a changed error
+    message or a new statement change it, and so does a changed string
+    that is a value (an f-string statement is kept as code)."""
+    copy = tmp_path / "spmsm"
+    shutil.copytree(caching.PACKAGE_DIR, copy,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    hash_of = caching.closure_source_hash.__wrapped__
+    before = hash_of("spmsm.fe.study", copy)
+    path = copy / "fe" / "parameters.py"
+    text = path.read_text(encoding="utf-8")
+
+    def hash_with(new_text: str) -> str:
+        path.write_text(new_text, encoding="utf-8")
+        return hash_of("spmsm.fe.study", copy)
+
+    assert 'MU0 = 4e-7 * math.pi\n"""Vacuum permeability, H/m."""' in text
+    prose = ('"""A new module text."""\n' + text.split('"""', 2)[2]
+             .replace('"""Vacuum permeability, H/m."""', '"""mu_0, H/m:\n\n  the vacuum\'s."""')
+             .replace("MU0 = 4e-7 * math.pi\n", "MU0 = 4e-7 * math.pi   # mu_0\n\n\n"))
+    assert prose != text
+    assert hash_with(prose) == before
+    for code in (text.replace("MU0 = 4e-7 * math.pi", "MU0 = 4.0e-7 * math.pi"),
+                 text.replace("unknown FE parameter", "unknown FE name"),
+                 text + "\nAN_EDIT = 1\n",
+                 text + '\nf"{MU0}"\n'):
+        assert code != text
+        assert hash_with(code) != before
+    assert hash_with(text) == before
 
 
 def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: Path) -> None:
@@ -152,7 +184,7 @@ def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: P
     assert "fe/maps.py" in names
     for reached_through_parameters in ("model/parameters.py", "model/parameter_groups.py",
                                        "model/reading.py", "model/parameter_rules.py",
-                                       "model/options.py"):
+                                       "base/options.py"):
         assert reached_through_parameters not in names, reached_through_parameters
     reading = copy / "model" / "reading.py"
     text = reading.read_text(encoding="utf-8")
@@ -163,7 +195,7 @@ def test_the_fe_studies_see_the_parameters_only_through_their_values(tmp_path: P
     assert hash_of("spmsm.fe.maps", copy, opaque) == before
     assert hash_of("spmsm.fe.maps", copy) != hash_of("spmsm.fe.maps", caching.PACKAGE_DIR)
     mesh = copy / "fe" / "mesh.py"
-    mesh.write_text(mesh.read_text(encoding="utf-8") + "\n# an edit\n", encoding="utf-8")
+    mesh.write_text(mesh.read_text(encoding="utf-8") + "\nAN_EDIT = 1\n", encoding="utf-8")
     assert hash_of("spmsm.fe.maps", copy, opaque) != before
 
     fe = FEParams()

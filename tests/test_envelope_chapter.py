@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from spmsm.model.steady_state import steady_motor
-from spmsm.model.frames import rad_s_to_rpm
+from spmsm.base.frames import rad_s_to_rpm
 from spmsm.model.parameters import PAPER
 from spmsm.studies import field_weakening as fw
 

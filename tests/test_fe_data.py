@@ -197,8 +197,9 @@ def test_a_changed_fe_input_misses_the_shipped_file() -> None:
 
 def test_an_edit_of_the_fe_code_makes_every_file_stale(tmp_path: Path) -> None:
     """Anti-test: in a copy of the package whose FE solver has one more
-    comment line, ``fe-data`` reports every file stale (FE code changed)
-    and exits 1; an edit outside the FE code leaves them current."""
+    statement, ``fe-data`` reports every file stale (FE code changed) and
+    exits 1; an edit outside the FE code, or of a comment of the FE code,
+    leaves them current."""
     if not SHIPPED:
         pytest.skip("no shipped FE results")
     copy = tmp_path / "pkg"
@@ -211,11 +212,14 @@ def test_an_edit_of_the_fe_code_makes_every_file_stale(tmp_path: Path) -> None:
                               capture_output=True, text=True, timeout=300)
 
     report = copy / "spmsm" / "report" / "figures.py"
-    report.write_text(report.read_text() + "\n# an edit outside the FE code\n")
+    report.write_text(report.read_text() + "\nAN_EDIT_OUTSIDE_THE_FE_CODE = 1\n")
     same = fe_data_cli()
     assert same.returncode == 0, same.stdout + same.stderr
     solver = copy / "spmsm" / "fe" / "solver.py"
-    solver.write_text(solver.read_text() + "\n# an edit of the FE code\n")
+    solver.write_text(solver.read_text() + "\n# a comment of the FE code\n")
+    same = fe_data_cli()
+    assert same.returncode == 0, same.stdout + same.stderr
+    solver.write_text(solver.read_text() + "\nAN_EDIT_OF_THE_FE_CODE = 1\n")
     got = fe_data_cli()
     assert got.returncode == 1, got.stdout + got.stderr
     lines = [ln for ln in got.stdout.splitlines() if ln.startswith("stale")]

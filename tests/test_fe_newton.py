@@ -22,7 +22,7 @@ from spmsm.fe.materials import B_LOW, Iron
 from spmsm.fe.parameters import MU0, FEParams
 from spmsm.fe.solver import build_problem, solve
 from spmsm.fe.study import calibrate, no_load_sweep, phase_currents, theta_e
-from spmsm.model import processes
+from spmsm.base import processes
 from spmsm.model.parameters import PAPER
 from spmsm.model.rated import rated_iq
 

@@ -117,7 +117,7 @@ def _reference_rk4(state, u, T_L, Rs, J, B, p, h, tab, g, stationary=False):
     the cell-cached steps.  ``u`` the dq voltage, or with ``stationary`` the
     alpha-beta one, turned into dq at each stage's angle."""
     from spmsm.model import fe_plant as fp
-    from spmsm.model.frames import park_cs
+    from spmsm.base.frames import park_cs
     pd, pq, w, th = state
 
     def f(pd, pq, w, th):

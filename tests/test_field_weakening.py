@@ -36,7 +36,7 @@ import pytest
 from conftest import run_cli
 from spmsm.model.envelope import load_limit
 from spmsm.model.steady_state import id_at_voltage_limit, steady_motor
-from spmsm.model.frames import rpm_to_rad_s
+from spmsm.base.frames import rpm_to_rad_s
 from spmsm.model.parameters import PAPER, ParameterError
 from spmsm.sim import status
 from spmsm.sim.run import simulate
@@ -182,7 +182,7 @@ def test_the_feedforward_table_of_the_dq_map_is_the_closed_form():
     between the nodes it is bilinear, :data:`TABLE_TOL_A`).  About 1 s."""
     from spmsm.control import field_weakening as cfw
     from spmsm.model.flux_map import flux_map_from_constants
-    from spmsm.model.frames import u_max
+    from spmsm.base.frames import u_max
     m = PAPER.motor
     u_t = PAPER.reading.fw_margin * float(u_max(m.Vdc))
     w_top = cfw.table_top_speed(PAPER)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from spmsm.model.frames import dq_to_abc
+from spmsm.base.frames import dq_to_abc
 from spmsm.model.parameters import PAPER, ParameterError, from_flat
 from spmsm.sim import inverter
 from spmsm.sim.run import simulate

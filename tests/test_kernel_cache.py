@@ -1,4 +1,4 @@
-"""The compiled kernel's cache cannot go stale (spmsm.model.jit).
+"""The compiled kernel's cache cannot go stale (spmsm.base.jit).
 
 numba keys a cached function on its own source file only; the kernel inlines
 the plant, the PI, the inverter and more.  Here a temporary copy of the
@@ -24,13 +24,13 @@ from pathlib import Path
 
 import pytest
 
-from spmsm.model import caching
+from spmsm.base import caching
 
 ROOT = Path(__file__).resolve().parents[1]
 
 PROBE = """
 import json
-from spmsm.model.jit import kernel_cache_dir
+from spmsm.base.jit import kernel_cache_dir
 from spmsm.model.parameters import PAPER
 from spmsm.sim import kernel
 from spmsm.sim.run import simulate
@@ -135,8 +135,8 @@ def test_the_key_covers_every_module_compiled_code_reaches() -> None:
     above (a change there must not cost a recompile)."""
     names = {str(p.relative_to(caching.PACKAGE_DIR)) for p in caching.compiled_modules()}
     for module in ("sim/kernel.py", "model/plant.py", "control/pi.py", "sim/inverter.py",
-                   "sim/metrics.py", "sim/oscillation.py", "sim/status.py", "model/frames.py",
-                   "model/options.py", "sim/layout.py", "model/jit.py"):
+                   "sim/metrics.py", "sim/oscillation.py", "sim/status.py", "base/frames.py",
+                   "base/options.py", "sim/layout.py", "base/jit.py"):
         assert module in names, module
     assert not {n for n in names if n.startswith(("studies/", "report/", "cli/", "fe/"))}
     assert "sim/run.py" not in names and "__init__.py" not in names

@@ -1,5 +1,5 @@
 """The kernel's inputs by name (spmsm.sim.layout) and the option code tables
-(spmsm.model.options): both sides of the compiled boundary use one
+(spmsm.base.options): both sides of the compiled boundary use one
 definition, so a reordering or a new option cannot silently shift a value.
 (About 1 s: no run is simulated.)"""
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from spmsm.control.tuning import Gains
-from spmsm.model import options
+from spmsm.base import options
 from spmsm.model.parameters import PAPER, READING_OPTIONS, from_flat
 from spmsm.sim import layout
 from spmsm.sim.configuration import kernel_config
@@ -100,7 +100,7 @@ def test_no_literal_index_into_the_kernel_arrays_anywhere():
 
 
 def test_every_compiled_function_goes_through_the_one_decorator():
-    """``numba.njit``/``numba.jit`` appear only in spmsm/model/jit.py, so the
+    """``numba.njit``/``numba.jit`` appear only in spmsm/base/jit.py, so the
     content-keyed cache locator is in place for every compiled function."""
     direct = re.compile(r"\bfrom numba import .*\b(njit|jit)\b|\bnumba\.n?jit\(|^@n?jit\b", re.M)
     found = [str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")

@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "spmsm"
 
-LAYERS = ("paper", "model", "control", "sim", "fe", "studies", "report", "cli")
+LAYERS = ("base", "paper", "model", "control", "sim", "fe", "studies", "report", "cli")
 """Bottom to top: a module may import its own layer and those below it."""
 
 
@@ -75,7 +75,7 @@ def test_layers_import_downwards_only(module):
                     if i not in ("spmsm",) and (_layer(i) is None or _layer(i) > mine))
     assert not upward, f"{module} (layer {LAYERS[mine]}) imports upwards: {upward}"
     if LAYERS[mine] == "paper":
-        assert all(_layer(i) == 0 for i in GRAPH[module]), "the paper's data imports nothing"
+        assert all(LAYERS[_layer(i)] == "paper" for i in GRAPH[module]), "the paper's data imports nothing"
 
 
 def test_no_import_cycle():

@@ -14,7 +14,7 @@ from spmsm.control import margins
 from spmsm.studies import loop_tables
 from spmsm.studies import dq_checks
 from spmsm.control.pi import pi_step
-from spmsm.model.options import Integrator
+from spmsm.base.options import Integrator
 from spmsm.model.parameters import PAPER
 from spmsm.model.rated import torque_constant
 from spmsm.control.tuning import manual, matched

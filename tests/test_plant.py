@@ -13,6 +13,7 @@ import pytest
 from scipy.linalg import expm
 
 from spmsm.model import plant
+from spmsm.model.torque import torque
 from spmsm.control import tuning
 from spmsm.studies.dq_checks import open_loop_run
 from spmsm.model.parameters import PAPER, from_flat
@@ -38,9 +39,9 @@ def test_steady_state_is_an_equilibrium(motor):
 
 def test_reluctance_torque_of_a_salient_machine():
     m = from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3}).motor
-    T = plant.torque(-3.0, 8.0, m.psi_f, m.Ld, m.Lq, m.p)
+    T = torque(-3.0, 8.0, m.psi_f, m.Ld, m.Lq, m.p)
     assert T == pytest.approx(1.5 * 2 * (0.32 * 8 + (13.0e-3 - 14.1e-3) * -3 * 8))
-    assert T > plant.torque(0.0, 8.0, m.psi_f, m.Ld, m.Lq, m.p)
+    assert T > torque(0.0, 8.0, m.psi_f, m.Ld, m.Lq, m.p)
 
 
 def test_locked_rotor_current_rises_with_L_over_R():

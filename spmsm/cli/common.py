@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 from urllib.parse import urlsplit
 
 from spmsm.model.parameter_files import load_parameters, load_yaml, parse_assignment
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 if TYPE_CHECKING:
     import numpy as np

@@ -97,7 +97,7 @@ def _dask_client(address: str):
     anything is meshed; a one-line UsageError when nobody answers."""
     from distributed import Client
 
-    from spmsm.model.processes import CONNECT_TIMEOUT_S
+    from spmsm.base.processes import CONNECT_TIMEOUT_S
     try:
         return Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:

@@ -13,7 +13,7 @@ paper's motor, 39 A, is above iq_max = 19.9 A: the weakening is bounded,
 and the drive has a maximum speed, :mod:`spmsm.model.envelope`.)
 
 Two ways to choose i_d*, the option ``field_weakening``
-(:class:`spmsm.model.options.FieldWeakening`), both aiming |u| at
+(:class:`spmsm.base.options.FieldWeakening`), both aiming |u| at
 k u_max, k = ``fw_margin`` (0.95: the rest is what the current PIs need to
 move the current without reaching the limit):
 
@@ -78,9 +78,9 @@ import numpy as np
 
 from spmsm.model.envelope_points import MTPV_SPEED_SPAN
 from spmsm.model.steady_state import id_at_voltage_limit
-from spmsm.model.frames import u_max
-from spmsm.model.jit import compiled
-from spmsm.model.options import AntiWindup, Integrator
+from spmsm.base.frames import u_max
+from spmsm.base.jit import compiled
+from spmsm.base.options import AntiWindup, Integrator
 from spmsm.control.pi import anti_windup, pi_step
 
 FW_BISECTIONS = 52

@@ -91,7 +91,7 @@ from spmsm.control import loops
 from spmsm.control.margins import response
 from spmsm.control.tuning import Gains
 from spmsm.model.flux_map import FluxMap, forward, inductances
-from spmsm.model.frames import rpm_to_rad_s
+from spmsm.base.frames import rpm_to_rad_s
 from spmsm.model.parameters import Parameters
 
 SAMPLES_PER_STEP = 16

@@ -7,19 +7,19 @@ does not say; the variants here are the ones a Simulink "Discrete PID
 Controller" block offers.  The functions are compiled (numba) because the
 kernel calls them every sample; they are ordinary functions from Python too.
 
-Integrator forms (``form``, a code of :class:`~spmsm.model.options.Integrator`),
+Integrator forms (``form``, a code of :class:`~spmsm.base.options.Integrator`),
 with T the sampling period and e the error:
 
 * ``forward`` Euler   u[k] = Kp e[k] + I[k],  I[k+1] = I[k] + Ki T e[k]
 * ``backward`` Euler  I[k] = I[k-1] + Ki T e[k],  u[k] = Kp e[k] + I[k]
 * ``trapezoidal``     I[k] = I[k-1] + Ki T (e[k] + e[k-1])/2,  u[k] = Kp e[k] + I[k]
 
-Anti-windup (``aw``, a code of :class:`~spmsm.model.options.AntiWindup`):
+Anti-windup (``aw``, a code of :class:`~spmsm.base.options.AntiWindup`):
 ``clamp`` (conditional integration), ``backcalc`` (the integrator tracks the
 realised, limited output), ``none``.
 
 Voltage limit (:func:`limit_voltage`, a code of
-:class:`~spmsm.model.options.VoltageLimit`): the linear-region SVPWM bound
+:class:`~spmsm.base.options.VoltageLimit`): the linear-region SVPWM bound
 |u| <= Vdc/sqrt(3), by shrinking the vector or d-axis first.
 """
 
@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import math
 
-from spmsm.model.jit import compiled
-from spmsm.model.options import AntiWindup, Integrator, VoltageLimit
+from spmsm.base.jit import compiled
+from spmsm.base.options import AntiWindup, Integrator, VoltageLimit
 
 
 @compiled(inline=True)

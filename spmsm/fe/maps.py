@@ -1,5 +1,5 @@
 """Flux maps of the finite-element motor: psi_d, psi_q and torque on a grid
-of i_d x i_q x rotor position (issue 15, part 1), for a plant that carries
+of i_d x i_q x rotor position, for a plant that carries
 saturation, cross-saturation, cogging and the EMF harmonics.
 
 The grid (:class:`MapGrid`, FE names ``map_*`` of
@@ -26,7 +26,7 @@ same mesh, band, Newton method and turns calibration as ``python -m spmsm
 fe``; with skew one per slice, :mod:`spmsm.fe.skew`): the phase currents
 ``dq_to_abc(i_d, i_q, theta_e)`` at the rotor position of theta_e, the phase
 flux linkages to (psi_d, psi_q) by the amplitude-invariant Park transform
-(:mod:`spmsm.model.frames`) and the torque by Arkkio's method.  The torque
+(:mod:`spmsm.base.frames`) and the torque by Arkkio's method.  The torque
 of the dq model is Eq. 7, T = 1.5 p (psi_d i_q - psi_q i_d); the map's
 torque differs from it at each position by dW'/dtheta (cogging and
 ripple), and equals it in the mean over a period.
@@ -69,7 +69,7 @@ from spmsm.fe.parameters import FEParams
 from spmsm.fe.solver import Problem, build_problem
 from spmsm.fe.study import Calibration, calibrate, dq_flux, no_load_sweep, phase_currents, theta_e
 from spmsm.model.parameters import ParameterError, Parameters
-from spmsm.model.processes import CONNECT_TIMEOUT_S, die_with_parent
+from spmsm.base.processes import CONNECT_TIMEOUT_S, die_with_parent
 
 COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
 """The columns of ``flux_map.csv``, in this order (the contract with the

@@ -8,7 +8,7 @@ model of the unskewed machine with the rotor turned by
 
 from the rotor's mean position (evenly spaced, centred: for 15 deg and 5
 slices -6, -3, 0, 3, 6 deg), each a whole number of rotor steps
-(:func:`spmsm.fe.parameters.skew_offsets_deg`, checked by
+(:func:`spmsm.fe.parameter_rules.skew_offsets_deg`, checked by
 :meth:`~spmsm.fe.parameters.FEParams.check`).  The phase currents are the
 same in every slice (the same conductors run the whole length); the phase
 flux linkages and the torque of the machine are the sums of the slices',
@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from spmsm.fe import post
-from spmsm.fe.parameters import skew_offsets_deg
+from spmsm.fe.parameter_rules import skew_offsets_deg
 from spmsm.fe.solver import Problem, Solution, solve
 
 

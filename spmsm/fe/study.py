@@ -9,7 +9,7 @@ electrical angle of the rotor's d-axis is theta_e = p * k * step - phi,
 with phi from the no-load flux linkage of phase a, so that
 psi_a = psi_f cos(theta_e) + harmonics.  Phase and dq values are related
 by the project's one amplitude-invariant Park transform
-(:mod:`spmsm.model.frames`: T = 1.5 p psi_f i_q, Eq. 7).
+(:mod:`spmsm.base.frames`: T = 1.5 p psi_f i_q, Eq. 7).
 
 Skew (``skew_deg`` > 0, :mod:`spmsm.fe.skew`): every no-load and load
 quantity (flux linkages, back-EMF, cogging, rated-load torque, the Ld/Lq
@@ -35,23 +35,23 @@ from spmsm.fe.mesh import REGIONS
 from spmsm.fe.parameters import FEParams
 from spmsm.fe.solver import Problem, Solution, build_problem, element_b, solve
 from spmsm.fe.winding import resistance_estimate
-from spmsm.model.frames import abc_to_dq, dq_to_abc, rpm_to_rad_s
+from spmsm.base.frames import abc_to_dq, dq_to_abc, rpm_to_rad_s
 from spmsm.model.parameters import ParameterError, Parameters
-from spmsm.model.plant import torque
+from spmsm.model.torque import torque
 from spmsm.model.rated import rated_iq, rated_torque
 
 
 def phase_currents(i_d: float, i_q: float, theta_e: float) -> np.ndarray:
     """The phase currents (3,) A, as :func:`~spmsm.fe.solver.solve` takes
     them, of the dq current (i_d, i_q) A with the d axis at ``theta_e``
-    (rad, electrical): :func:`spmsm.model.frames.dq_to_abc`."""
+    (rad, electrical): :func:`spmsm.base.frames.dq_to_abc`."""
     return np.array(dq_to_abc(i_d, i_q, theta_e))
 
 
 def dq_flux(psi_abc: np.ndarray, theta_e: float) -> tuple[float, float]:
     """(psi_d, psi_q), Wb, of the phase flux linkages ``psi_abc`` (3,) Wb
     with the d axis at ``theta_e`` (rad, electrical):
-    :func:`spmsm.model.frames.abc_to_dq`."""
+    :func:`spmsm.base.frames.abc_to_dq`."""
     psi_d, psi_q = abc_to_dq(psi_abc[0], psi_abc[1], psi_abc[2], theta_e)
     return float(psi_d), float(psi_q)
 

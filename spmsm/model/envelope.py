@@ -53,14 +53,14 @@ from spmsm.model.envelope_points import (BINDING, COLUMNS, METHODS, MTPV_SPEED_S
                                          speed_grid)
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.flux_map_files import read_flux_map
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s
+from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s
 from spmsm.model.rated import rated_torque
 from spmsm.model.steady_state import (SteadyMotor, check_limits, dq_flux,
                                       field_weakening_currents, id0_limit_speed,
                                       id_at_voltage_limit, map_flux, position_mean,
                                       steady_motor, steady_u, voltage_circle,
                                       voltage_limit_speed)
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 
 def closed_form_envelope(params=None, speeds_rpm: Sequence[float] | None = None,

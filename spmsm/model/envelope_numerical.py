@@ -20,10 +20,10 @@ import numpy as np
 
 from spmsm.model.envelope_points import Envelope, envelope_point, region_of, speed_grid
 from spmsm.model.flux_map import FluxMap
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s
+from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s
 from spmsm.model.rated import rated_torque
 from spmsm.model.steady_state import FluxFunction, check_limits, dq_flux, map_flux, steady_motor
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 BINDING_RTOL = 1e-6
 """A limit binds where the point is within this fraction of it."""

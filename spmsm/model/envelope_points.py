@@ -11,8 +11,8 @@ from typing import Sequence
 
 import numpy as np
 
-from spmsm.model.frames import rpm_to_rad_s
-from spmsm.model.values import ParameterError
+from spmsm.base.frames import rpm_to_rad_s
+from spmsm.base.values import ParameterError
 
 REGIONS = ("constant_torque", "field_weakening", "mtpv")
 """The regions of the envelope, by the limits that bind there."""

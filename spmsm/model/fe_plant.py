@@ -57,8 +57,8 @@ import math
 
 import numpy as np
 
-from spmsm.model.frames import inverse_clarke, inverse_park_cs, park_cs
-from spmsm.model.jit import compiled
+from spmsm.base.frames import inverse_clarke, inverse_park_cs, park_cs
+from spmsm.base.jit import compiled
 
 
 @compiled(inline=True)

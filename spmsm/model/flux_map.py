@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 COLUMNS = ("id_A", "iq_A", "theta_e_deg", "psi_d_Wb", "psi_q_Wb", "T_Nm")
 """The columns of a map's file

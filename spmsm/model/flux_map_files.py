@@ -4,7 +4,7 @@
 ``fe_maps: DIR`` reads them.  The table's columns are
 :data:`spmsm.model.flux_map.COLUMNS`, one row per grid point, sorted
 id-major, then iq, then theta; every reading error is a one-line
-:class:`~spmsm.model.values.ParameterError` naming the file.
+:class:`~spmsm.base.values.ParameterError` naming the file.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from spmsm.model.flux_map import COLUMNS, FluxMap, flux_map_from_table, flux_map_table
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 FLUX_MAP_FILE = "flux_map.csv"
 """The map's file in a maps folder (written by ``python -m spmsm fe-maps``)."""

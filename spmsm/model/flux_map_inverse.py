@@ -23,7 +23,7 @@ import numpy as np
 
 from spmsm.model.flux_map import (FluxMap, bilinear, band_limited, fine_positions, forward,
                                   periodic_resample)
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 PSI_NODES = 81
 """Nodes of the inverse map's flux grid along psi_d and along psi_q."""

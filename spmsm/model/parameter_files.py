@@ -100,6 +100,3 @@ def parse_assignment(text: str) -> tuple[str, str]:
         raise ParameterError(f"'{text}' is not of the form NAME=VALUE")
     return name, value.strip()
 
-
-load = load_parameters
-"""Former name of :func:`load_parameters`."""

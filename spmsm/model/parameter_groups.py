@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from spmsm.model.parameter_rules import coerce_fields, in_range, whole_ratio
 from spmsm.model.temperature import (ALPHA_BR_RANGE, ALPHA_BR_SMCO5, T_RANGE_C, T_REF_C,
                                      remanence_factor, resistance_factor)
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@
 Which words a choice takes (:data:`CHOICES`), which numbers must be
 positive, non-negative or whole, and which may be ``None`` (derived later)
 form :data:`RULES`; :func:`coerce_fields` applies them to each field of a
-group when it is built (:func:`spmsm.model.values.coerce`).  The checks
+group when it is built (:func:`spmsm.base.values.coerce`).  The checks
 between fields (:func:`whole_ratio`, :func:`in_range`) raise a
-:class:`~spmsm.model.values.ParameterError` of one line that names the
+:class:`~spmsm.base.values.ParameterError` of one line that names the
 parameter and the rule.
 """
 
@@ -14,10 +14,10 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from spmsm.model.options import (AntiWindup, DeadTimeCompensation, FieldWeakening, Integrator,
+from spmsm.base.options import (AntiWindup, DeadTimeCompensation, FieldWeakening, Integrator,
                                  InverterModel, PlantModel, SpeedMeasurement, SpeedObserver,
                                  VoltageLimit, words)
-from spmsm.model.values import ParameterError, ValueRules, coerce
+from spmsm.base.values import ParameterError, ValueRules, coerce
 
 WHOLE_RATIO_RTOL = 1e-9
 """Relative tolerance within which Tsi/h and Tsw/Tsi must be whole numbers."""
@@ -75,7 +75,7 @@ OPTIONAL = frozenset(FOLLOWS_MOTOR) | frozenset(MANUAL_GAINS) | frozenset(READIN
 
 RULES = ValueRules(choices=CHOICES, positive=POSITIVE, non_negative=NON_NEGATIVE,
                    integers=INTEGERS, optional=OPTIONAL, strings=frozenset({"fe_maps"}))
-"""The rules of every name (:func:`spmsm.model.values.coerce` applies them)."""
+"""The rules of every name (:func:`spmsm.base.values.coerce` applies them)."""
 
 
 def coerce_fields(group: Any) -> None:

@@ -25,7 +25,7 @@ each value are :mod:`spmsm.model.parameter_rules`:
   finite-element flux map.
 
 Rules.  Each group checks and converts its own fields when it is built
-(:func:`spmsm.model.values.coerce` for each value, then the rules between
+(:func:`spmsm.base.values.coerce` for each value, then the rules between
 fields of the group), and :class:`Parameters` checks the rules between
 groups, so every way of making parameters — direct construction,
 :func:`from_flat`, :meth:`Parameters.updated`,
@@ -52,7 +52,7 @@ from spmsm.model.parameter_rules import (FOLLOWS_MOTOR, READING_OPTIONS, READING
 from spmsm.model.rated import rated_iq, rated_torque
 from spmsm.model.reading import (READING_PRESETS, Reading, delay_seconds, preset_values,
                                  speed_delay_samples)
-from spmsm.model.values import ParameterError, ValueRules, coerce
+from spmsm.base.values import ParameterError, ValueRules, coerce
 
 __all__ = ["DEAD_TIME_OF_CARRIER_MAX", "DEFAULTS", "DESCRIPTIONS", "FOLLOWS_MOTOR", "GROUPS",
            "IQ_MAX_OVER_RATED", "Inverter", "LEGACY_NAMES", "ManualGains", "Motor", "NAMES",

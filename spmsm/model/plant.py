@@ -22,15 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spmsm.model.frames import inverse_clarke, inverse_park_cs, park_cs
-from spmsm.model.jit import compiled
-
-
-@compiled(inline=True)
-def torque(i_d, i_q, psi, Ld, Lq, p):
-    """Electromagnetic torque of Eq. 7, N m (currents in A, flux linkage in
-    Wb, inductances in H, ``p`` pole pairs)."""
-    return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)
+from spmsm.base.frames import inverse_clarke, inverse_park_cs, park_cs
+from spmsm.base.jit import compiled
+from spmsm.model.torque import torque
 
 
 @compiled(inline=True)

@@ -48,5 +48,5 @@ def rated_iq(motor: Motor, T_load: float | None = None) -> float:
 
 def rated_speed_rad_s(motor: Motor) -> float:
     """Rated mechanical speed, rad/s."""
-    from spmsm.model.frames import rpm_to_rad_s   # here: the parameter rules import this module
+    from spmsm.base.frames import rpm_to_rad_s   # here: the parameter rules import this module
     return rpm_to_rad_s(motor.n_N)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from spmsm.model.parameter_rules import WHOLE_RATIO_RTOL, coerce_fields
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 if TYPE_CHECKING:
     from spmsm.model.parameter_groups import Timing

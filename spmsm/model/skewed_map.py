@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from spmsm.model.flux_map import FluxMap, band_limited, forward
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 
 def slice_offsets_deg(skew_deg: float, slices: int) -> np.ndarray:

@@ -12,7 +12,7 @@ of a flux map (:func:`map_flux`), and the torque of Eq. 7 (the map's own
 mean torque for a map).  The limits are the kernel's:
 
 * voltage |u| <= u_max = Vdc/sqrt(3), the linear-region SVPWM limit
-  (:func:`spmsm.model.frames.u_max`, the radius the kernel's current loop
+  (:func:`spmsm.base.frames.u_max`, the radius the kernel's current loop
   limits |u*| to);
 * current |i| <= I_max = ``iq_max``, the speed loop's clip of i_q* (with
   i_d* = 0 the same as a current circle; with field weakening the kernel
@@ -33,9 +33,9 @@ from typing import Callable
 import numpy as np
 
 from spmsm.model.flux_map import FluxMap
-from spmsm.model.frames import u_max
-from spmsm.model.jit import compiled
-from spmsm.model.values import ParameterError
+from spmsm.base.frames import u_max
+from spmsm.base.jit import compiled
+from spmsm.base.values import ParameterError
 
 
 @dataclass(frozen=True)

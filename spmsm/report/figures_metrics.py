@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from spmsm.model.frames import u_max
+from spmsm.base.frames import u_max
 from spmsm.model.parameters import Parameters
 from spmsm.report.figures import FIGURE_WIDTH_IN, legend_below
 from spmsm.report.labels import SCHEME_COLORS, SCHEME_LABELS

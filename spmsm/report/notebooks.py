@@ -254,7 +254,7 @@ def execute_all(notebooks: Sequence[Path], dest: Path, parameters: dict[str, Any
 
 def compile_kernel() -> float:
     """Compile the simulation kernel in this process, or load it from its
-    cache (:mod:`spmsm.model.jit`), before notebooks start side by side: on
+    cache (:mod:`spmsm.base.jit`), before notebooks start side by side: on
     a machine that has never compiled it, each kernel process would
     otherwise compile the same machine code at once (30-45 s each, on the
     same cores).  Returns the seconds it took (0.3 s when it was cached)."""
@@ -284,9 +284,9 @@ def _report(outcomes: Iterator[tuple[Path, tuple[str | None, float, bool]]],
 
 def _send_stderr_to(path: str, parent: int) -> None:
     """In a worker process: end with the book's process
-    (:func:`spmsm.model.processes.die_with_parent`), and file descriptor 2
+    (:func:`spmsm.base.processes.die_with_parent`), and file descriptor 2
     (inherited by the kernels) to ``path``, for good."""
-    from spmsm.model.processes import die_with_parent
+    from spmsm.base.processes import die_with_parent
     die_with_parent(parent)
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
     os.dup2(fd, 2)

@@ -8,7 +8,7 @@ scenario-steps per second; then the same for the switching inverter, with
 the ratios to the average model measured in the same run, and for the
 flux-map plant (``plant=fe``, :func:`fe_bench_map`).  And, in fresh
 processes (:func:`compile_times`), what the compiled cache
-(:mod:`spmsm.model.jit`) saves: the first run of a process with an empty
+(:mod:`spmsm.base.jit`) saves: the first run of a process with an empty
 cache (numba compiles the kernel) against the first run with the cache
 (numba loads it).  Numbers only: the project never enforces them in a test,
 since these machines are shared and their timings noisy.

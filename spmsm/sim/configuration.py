@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spmsm.control.tuning import Gains
-from spmsm.model import options
+from spmsm.base import options
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.flux_map_inverse import InverseMap
 from spmsm.model.parameters import Parameters
@@ -129,7 +129,7 @@ def map_feedforward_table(params: Parameters, flux_map: FluxMap | None) -> np.nd
     if flux_map is None or params.reading.field_weakening != "feedforward":
         return None
     from spmsm.control.field_weakening import feedforward_table, table_top_speed
-    from spmsm.model.frames import u_max
+    from spmsm.base.frames import u_max
     m = params.motor
     u_target = params.reading.fw_margin * float(u_max(m.Vdc))
     key = (id(flux_map), m.Rs, u_target, float(m.iq_max), table_top_speed(params))
@@ -146,7 +146,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
                   ) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's shared configuration and option arrays, built by name
     (:data:`spmsm.sim.layout.CFG`, :data:`~spmsm.sim.layout.OPT`); each named
-    option as its code (:mod:`spmsm.model.options`); ``inverse`` the
+    option as its code (:mod:`spmsm.base.options`); ``inverse`` the
     inverse flux map of ``plant=fe`` (its grid goes into the configuration;
     the bound of the ripple it forces is per row, :func:`forced_floors`);
     ``fw_limits`` the envelope's verdict on the reference for field

@@ -44,10 +44,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spmsm.model.frames import clarke, dq_to_abc, inverse_clarke, inverse_park_cs
-from spmsm.model.jit import compiled
+from spmsm.base.frames import clarke, dq_to_abc, inverse_clarke, inverse_park_cs
+from spmsm.base.jit import compiled
 from spmsm.model.fe_plant import fe_rk4_step_stationary
-from spmsm.model.options import DeadTimeCompensation
+from spmsm.base.options import DeadTimeCompensation
 from spmsm.model.plant import rk4_step_stationary
 
 EDGES_PER_PERIOD = 12

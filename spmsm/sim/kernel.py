@@ -40,12 +40,12 @@ numba is used because a fixed-step run of 30 000 plant steps with a
 multi-rate controller cannot be vectorised over time; compiled, one run takes
 about 2 ms and a batch uses every core.  The compiled code is cached on disk
 keyed on the content of every module it is compiled from
-(:mod:`spmsm.model.jit`), so an edit of any of them recompiles it.
+(:mod:`spmsm.base.jit`), so an edit of any of them recompiles it.
 
 Inputs and outputs are plain arrays whose layout :mod:`spmsm.sim.layout`
 names: the kernel reads ``row[R.Kpi]``, ``cfg[C.h]``, ``opt[O.anti_windup]``
 and writes ``metrics[M.load_drop_rpm]``, ``trace[k, T.n_rpm]``; an option is
-compared with its code table (:mod:`spmsm.model.options`).  Under the
+compared with its code table (:mod:`spmsm.base.options`).  Under the
 average inverter the stationary-frame trace columns (i_a, u_a) are left to
 :func:`spmsm.sim.run.add_stationary_columns`, which derives them from the dq
 columns after the run; under the switching inverter the kernel writes them.
@@ -131,12 +131,13 @@ import numpy as np
 
 from spmsm.control.field_weakening import fw_feedforward, fw_feedforward_table, fw_voltage_loop
 from spmsm.control.pi import anti_windup, limit_voltage, pi_step
-from spmsm.model.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
-from spmsm.model.jit import compiled
+from spmsm.base.frames import dq_to_abc, rad_s_to_rpm, rpm_to_rad_s, u_max
+from spmsm.base.jit import compiled
 from spmsm.model.fe_plant import CELL_SIZE, fe_rk4_step, grid_args, lookup
-from spmsm.model.options import (FieldWeakening, InverterModel, PlantModel, SpeedMeasurement,
+from spmsm.base.options import (FieldWeakening, InverterModel, PlantModel, SpeedMeasurement,
                                  SpeedObserver)
-from spmsm.model.plant import rk4_step, torque
+from spmsm.model.plant import rk4_step
+from spmsm.model.torque import torque
 from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step, plan_carrier,
                                 poles, switching_step)
 from spmsm.sim.layout import C, M, O, R, T

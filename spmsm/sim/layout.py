@@ -6,7 +6,7 @@ of names, and everything else is derived from the names:
 
 * :data:`ROW` -- one float row per scenario (plant, controller, gains, limits);
 * :data:`CFG` -- the configuration shared by a batch (steps, scenario);
-* :data:`OPT` -- the integer options (codes of :mod:`spmsm.model.options`,
+* :data:`OPT` -- the integer options (codes of :mod:`spmsm.base.options`,
   and the delays in samples);
 * :data:`METRICS` -- one float row out per scenario; :data:`TRACE` -- the
   columns of a recorded run.
@@ -75,7 +75,7 @@ electrical speed (rad/s)."""
 OPT = ("current_integrator", "current_delay", "anti_windup",
        "speed_measurement", "speed_integrator", "voltage_limit", "inverter",
        "dead_time_comp", "speed_observer", "plant", "field_weakening")
-"""The options: codes of :mod:`spmsm.model.options` for the named ones, and
+"""The options: codes of :mod:`spmsm.base.options` for the named ones, and
 the current loop's computation delay in samples."""
 
 # -- outputs ------------------------------------------------------------------

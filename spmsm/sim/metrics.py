@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spmsm.model.jit import compiled
+from spmsm.base.jit import compiled
 
 NAN = math.nan
 

@@ -143,7 +143,7 @@ from __future__ import annotations
 
 import math
 
-from spmsm.model.jit import compiled
+from spmsm.base.jit import compiled
 
 OSC_WINDOWS = 4
 OSC_MIN_REVERSALS = 2

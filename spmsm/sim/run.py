@@ -34,7 +34,7 @@ import pandas as pd
 from spmsm.control.tuning import Gains, check_tuning_resolved
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.flux_map_inverse import inverse_of
-from spmsm.model.frames import inverse_park_cs
+from spmsm.base.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.sim import kernel, layout, status
 from spmsm.sim.configuration import (NO_FW_TABLE, FieldWeakeningLimits, field_weakening_limits,

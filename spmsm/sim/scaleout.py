@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from spmsm.model.parameters import Parameters
-from spmsm.model.processes import CONNECT_TIMEOUT_S
+from spmsm.base.processes import CONNECT_TIMEOUT_S
 from spmsm.sim.run import run_rows
 
 DEFAULT_CHUNK = 256

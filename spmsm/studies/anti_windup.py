@@ -23,12 +23,12 @@ import numpy as np
 import pandas as pd
 
 from spmsm.control.tuning import Gains
-from spmsm.model.frames import rpm_to_rad_s
+from spmsm.base.frames import rpm_to_rad_s
 from spmsm.model.parameters import Parameters
 from spmsm.sim.run import simulate
 
 STRATEGIES = ("clamp", "backcalc", "none")
-"""The anti-windup strategies compared (:class:`spmsm.model.options.AntiWindup`)."""
+"""The anti-windup strategies compared (:class:`spmsm.base.options.AntiWindup`)."""
 
 
 def saturating_tests(params: Parameters) -> dict[str, dict]:

@@ -15,12 +15,12 @@ that two chapters show is computed once.
   (:func:`canonical`): a dataclass such as
   :class:`~spmsm.model.parameters.Parameters` by the values of its fields,
   a set sorted, a mapping in its order, an array by its content;
-* :func:`spmsm.model.caching.package_source_hash`, the hash of every file of
+* :func:`spmsm.base.caching.package_source_hash`, the hash of every file of
   the package: joblib sees only the arguments, not the code a study calls,
   so the code is an argument too, and an edit of any file misses; for the
   finite-element studies (:data:`CLOSURE_KEYED_MODULES`) the hash of their
   own import closure instead
-  (:func:`spmsm.model.caching.closure_source_hash`), so that an edit outside
+  (:func:`spmsm.base.caching.closure_source_hash`), so that an edit outside
   the FE code does not recompute minutes of FE;
 * :func:`environment`: Python's and the numerical libraries' versions.
 
@@ -67,7 +67,7 @@ from typing import Any, Callable, TypeVar
 from joblib import Memory
 from joblib import hash as joblib_hash
 
-from spmsm.model.caching import cache_root, closure_source_hash, package_source_hash
+from spmsm.base.caching import cache_root, closure_source_hash, package_source_hash
 from spmsm.studies import fe_data
 from spmsm.studies.key_lock import key_lock
 
@@ -195,7 +195,7 @@ CLOSURE_KEYED_MODULES = ("spmsm.fe.study", "spmsm.fe.maps", "spmsm.fe.calibratio
                          "spmsm.studies.stability_map", "spmsm.studies.montecarlo",
                          "spmsm.studies.worst_case")
 """Modules whose cached studies are keyed on the source of their own import
-closure (:func:`spmsm.model.caching.closure_source_hash`) instead of the
+closure (:func:`spmsm.base.caching.closure_source_hash`) instead of the
 whole package's: the finite-element model (tens of seconds to minutes; its
 studies of the inductance gap, the cogging sweep and the load sampling too), the
 optimiser and its seed study (chapter 07b's five seeds, about a minute), the stability map and
@@ -209,7 +209,7 @@ would miss their code): ``tests/test_cache.py`` checks it."""
 
 FE_OPAQUE_MODULES = ("spmsm.model.parameters",)
 """Modules left out of the finite-element studies' closure
-(:func:`spmsm.model.caching.import_closure`'s ``opaque``): the FE code sees
+(:func:`spmsm.base.caching.import_closure`'s ``opaque``): the FE code sees
 a :class:`~spmsm.model.parameters.Parameters` only through the values of
 :func:`spmsm.fe.parameters.fe_motor_inputs` (the motor group, the magnets'
 temperature and coefficient), and their key holds those values instead of

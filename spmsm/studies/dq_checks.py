@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
+from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.parameters import Motor
-from spmsm.model.plant import rk4_run, steady_state, torque
+from spmsm.model.plant import rk4_run, steady_state
+from spmsm.model.torque import torque
 from spmsm.model.rated import torque_constant
 
 

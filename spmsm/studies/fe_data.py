@@ -12,7 +12,7 @@ no pickle) that holds
 * ``inputs_hash``, the hash of what the FE reads of those arguments (the
   same view as the results cache's key, :func:`spmsm.studies.cache._fe_view`);
 * ``code_hash``, the hash of the FE code's import closure
-  (:func:`spmsm.model.caching.closure_source_hash`);
+  (:func:`spmsm.base.caching.closure_source_hash`);
 * the library versions and the time it took (provenance, not key).
 
 A cached FE study (:func:`spmsm.studies.cache.cached`) returns the shipped

@@ -30,8 +30,8 @@ import pandas as pd
 from spmsm.model.envelope import envelope, load_limit
 from spmsm.model.steady_state import id_at_voltage_limit, steady_motor
 from spmsm.model.flux_map import FluxMap
-from spmsm.model.frames import rpm_to_rad_s
-from spmsm.model.options import FieldWeakening, words
+from spmsm.base.frames import rpm_to_rad_s
+from spmsm.base.options import FieldWeakening, words
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import rated_torque
 from spmsm.sim.run import simulate

@@ -20,7 +20,7 @@ import numpy as np
 
 from spmsm.fe.parameters import FEParams
 from spmsm.model.flux_map import FluxMap, check_invertible, forward
-from spmsm.model.values import ParameterError
+from spmsm.base.values import ParameterError
 
 
 def doubled_grid(fe: FEParams) -> FEParams:

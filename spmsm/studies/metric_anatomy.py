@@ -31,7 +31,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from spmsm.model.frames import rad_s_to_rpm
+from spmsm.base.frames import rad_s_to_rpm
 from spmsm.model.parameters import Parameters
 from spmsm.paper import inputs
 from spmsm.sim.batch import simulate_batch

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
-from spmsm.model.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
+from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.parameters import PAPER, Parameters
 from spmsm.model.rated import torque_constant
 

@@ -36,7 +36,7 @@ from joblib import hash as joblib_hash
 from spmsm.control.tuning import Gains
 from spmsm.fe.maps import FluxMapData, write_maps
 from spmsm.fe.parameters import FEParams
-from spmsm.model.caching import cache_root
+from spmsm.base.caching import cache_root
 from spmsm.model.flux_map import FluxMap, flux_map_from_table, inductances
 from spmsm.model.parameters import PAPER, Motor, Parameters, from_flat
 from spmsm.model.rated import rated_iq
@@ -45,7 +45,7 @@ from spmsm.sim import run as sim_run
 from spmsm.studies import cache
 
 MAPS_DIR = "flux_maps"
-"""Folder of :func:`maps_folder`'s maps under :func:`spmsm.model.caching.cache_root`."""
+"""Folder of :func:`maps_folder`'s maps under :func:`spmsm.base.caching.cache_root`."""
 
 
 def map_inputs(params: Parameters) -> Parameters:

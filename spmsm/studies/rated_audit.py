@@ -21,7 +21,7 @@ from typing import Mapping
 
 import pandas as pd
 
-from spmsm.model.frames import SQRT3, u_max
+from spmsm.base.frames import SQRT3, u_max
 from spmsm.model.parameters import Parameters
 from spmsm.model.plant import steady_state
 from spmsm.model.rated import (pole_pairs, rated_iq, rated_speed_rad_s, rated_torque,

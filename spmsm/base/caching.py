@@ -2,7 +2,7 @@
 
 Two caches live under one folder, :func:`cache_root`:
 
-* ``numba/<hash>/`` -- the compiled simulation kernel (:mod:`spmsm.model.jit`),
+* ``numba/<hash>/`` -- the compiled simulation kernel (:mod:`spmsm.base.jit`),
   keyed on the content of every module compiled code can reach
   (:func:`compiled_source_hash`);
 * ``results/`` -- study results of the book (:mod:`spmsm.studies.cache`),
@@ -23,13 +23,16 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import io
 import os
+import re
+import tokenize
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 """The folder of the ``spmsm`` package whose files are hashed."""
 
-COMPILER_MODULE = "spmsm.model.jit"
+COMPILER_MODULE = "spmsm.base.jit"
 """The module every compiled module imports; the modules that import it are
 the roots of :func:`compiled_modules`."""
 
@@ -127,6 +130,62 @@ def source_hash(files: list[Path], base: Path) -> str:
     return digest.hexdigest()
 
 
+_SKIPPED = frozenset({tokenize.COMMENT, tokenize.NL, tokenize.ENCODING})
+_STATEMENT_START = frozenset({tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT,
+                              tokenize.ENCODING})
+_F_STRING = re.compile(r"[rRbBuU]*[fF]")
+
+
+def _prose_spans(text: str) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """The (start, end) positions (row from 1, column) of the comments and
+    docstrings of ``text``: every string literal that is a statement of its
+    own, f-strings excepted (Python 3.12 tokenizes those differently)."""
+    toks = list(tokenize.generate_tokens(io.StringIO(text).readline))
+    spans = []
+    previous = tokenize.ENCODING
+    for i, tok in enumerate(toks):
+        if tok.type == tokenize.COMMENT:
+            spans.append((tok.start, tok.end))
+        if tok.type in _SKIPPED:
+            continue
+        following = next((t.type for t in toks[i + 1:] if t.type not in _SKIPPED),
+                         tokenize.ENDMARKER)
+        if (tok.type == tokenize.STRING and not _F_STRING.match(tok.string)
+                and previous in _STATEMENT_START
+                and following in (tokenize.NEWLINE, tokenize.ENDMARKER)):
+            spans.append((tok.start, tok.end))
+        previous = tok.type
+    return spans
+
+
+def code_text(path: Path) -> bytes:
+    """The Python file ``path`` without its comments, docstrings, blank lines
+    and trailing spaces: what the interpreter runs, so that an edit of the
+    prose leaves it and an edit of the code changes it."""
+    text = path.read_text(encoding="utf-8")
+    lines = [list(line) for line in text.splitlines()]
+    for (r0, c0), (r1, c1) in _prose_spans(text):
+        for r in range(r0, r1 + 1):
+            row = lines[r - 1]
+            lo = c0 if r == r0 else 0
+            hi = c1 if r == r1 else len(row)
+            row[lo:hi] = " " * (hi - lo)
+    kept = ("".join(row).rstrip() for row in lines)
+    return "\n".join(line for line in kept if line.strip()).encode()
+
+
+def code_hash(files: list[Path], base: Path) -> str:
+    """SHA-256 (hex) of the relative names of ``files`` and of their code:
+    :func:`code_text` of a Python file, the bytes of any other (data)."""
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(str(path.relative_to(base)).encode())
+        digest.update(b"\0")
+        digest.update(code_text(path) if path.suffix == ".py" else path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
 @functools.lru_cache(maxsize=None)
 def compiled_source_hash(package_dir: Path = PACKAGE_DIR) -> str:
     """The key of the compiled kernel: :func:`source_hash` of
@@ -172,11 +231,12 @@ def import_closure(module: str, package_dir: Path = PACKAGE_DIR,
 @functools.lru_cache(maxsize=None)
 def closure_source_hash(module: str, package_dir: Path = PACKAGE_DIR,
                         opaque: tuple[str, ...] = ()) -> str:
-    """:func:`source_hash` of :func:`import_closure` of ``module`` (``opaque``
+    """:func:`code_hash` of :func:`import_closure` of ``module`` (``opaque``
     as that takes it): the key of a result that only that code can change
     (the finite-element studies, whose cost makes recomputing them after an
-    unrelated edit expensive)."""
-    return source_hash(import_closure(module, package_dir, opaque), package_dir.parent)
+    unrelated edit expensive, or after an edit of their comments and
+    docstrings, which the hash leaves out)."""
+    return code_hash(import_closure(module, package_dir, opaque), package_dir.parent)
 
 
 @functools.lru_cache(maxsize=None)

@@ -7,7 +7,7 @@ other modules; with numba's key, an edit of ``plant.py`` would leave the old
 machine code running until ``kernel.py`` changed.  Here every compiled
 function of the package is cached under one folder named after the hash of
 every module compiled code can reach
-(:func:`spmsm.model.caching.compiled_source_hash`): an edit of any of them
+(:func:`spmsm.base.caching.compiled_source_hash`): an edit of any of them
 is a new folder, hence a fresh compile, and an unchanged copy of the package
 (the installed wheel, a test's temporary copy) finds the machine code
 compiled for the checkout.
@@ -26,7 +26,7 @@ from typing import Any, Callable
 import numba
 from numba.core import caching as _numba_caching
 
-from spmsm.model.caching import PACKAGE_DIR, cache_root, compiled_source_hash
+from spmsm.base.caching import PACKAGE_DIR, cache_root, compiled_source_hash
 
 
 def kernel_cache_dir() -> Path:

@@ -12,7 +12,7 @@ Conventions of the whole package (the kernel, the inverter, the FE model):
 * the largest phase voltage a two-level inverter gives in its linear range
   (SVPWM) is Vdc/sqrt(3) (peak, against the neutral).
 
-The functions are compiled (:func:`spmsm.model.jit.compiled`, inlined into
+The functions are compiled (:func:`spmsm.base.jit.compiled`, inlined into
 the kernel) and work on floats and on numpy arrays alike.  Those that rotate
 take the angle's cosine and sine where a caller rotates several vectors by
 one angle (the kernel computes them once per step).
@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from spmsm.model.jit import compiled
+from spmsm.base.jit import compiled
 
 SQRT3 = math.sqrt(3.0)
 """sqrt(3)."""
