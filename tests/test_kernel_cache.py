@@ -4,8 +4,8 @@ numba keys a cached function on its own source file only; the kernel inlines
 the plant, the PI, the inverter and more.  Here a temporary copy of the
 package is run in a fresh process three times: unchanged (it must load the
 machine code the checkout compiled: same content, same key), with one
-constant of ``model/plant.py`` edited and ``sim/kernel.py`` untouched (it
-must compile anew and give another result), and restored (the first result
+constant of ``model/torque.py`` (Eq. 7, which the plant integrates) edited and
+``sim/kernel.py`` untouched (it must compile anew and give another result), and restored (the first result
 again, from the cache).  Cost: one cold compile of the kernel, about 45 s
 of one core; it runs in a background process started when the tests are
 collected (``tests/conftest.py``), beside the other tests on the second
@@ -43,7 +43,7 @@ print(json.dumps({"load_drop_rpm": run.metrics["load_drop_rpm"],
 """
 
 TORQUE = "return 1.5 * p * (psi * i_q + (Ld - Lq) * i_d * i_q)"
-"""The line of Eq. 7 in model/plant.py that the test edits."""
+"""The line of Eq. 7 in model/torque.py that the test edits."""
 
 
 def _env(root: Path) -> dict:
@@ -71,18 +71,18 @@ def _copy_package(root: Path) -> Path:
 
 EDITED: dict = {}
 """The copy with Eq. 7 edited (``root``, the original ``text`` of its
-plant.py) and its probe's process (``proc``), started by
+torque.py) and its probe's process (``proc``), started by
 :func:`start_edited_probe`."""
 
 
 def start_edited_probe() -> None:
     """Copy the package, edit the torque constant of Eq. 7 in its
-    model/plant.py (5/6 of it) and start the probe on it in a background
+    model/torque.py (5/6 of it) and start the probe on it in a background
     process: its cold compile runs while other tests do."""
     if EDITED:
         return
     root = _copy_package(Path(tempfile.mkdtemp(prefix="spmsm-edited-")))
-    plant = root / "spmsm" / "model" / "plant.py"
+    plant = root / "spmsm" / "model" / "torque.py"
     text = plant.read_text(encoding="utf-8")
     assert text.count(TORQUE) == 1
     plant.write_text(text.replace(TORQUE, TORQUE.replace("1.5 *", "1.25 *")), encoding="utf-8")
@@ -120,7 +120,7 @@ def test_an_edit_of_the_plant_recompiles_the_kernel(package_copy: Path) -> None:
         # 5/6 of the torque per ampere: the load drop grows (by about 20 %)
         assert edited["load_drop_rpm"] > 1.1 * here
 
-        (root / "spmsm" / "model" / "plant.py").write_text(EDITED["text"], encoding="utf-8")
+        (root / "spmsm" / "model" / "torque.py").write_text(EDITED["text"], encoding="utf-8")
         restored = _probe(root)
         assert restored["load_drop_rpm"] == here and restored["misses"] == 0
         shutil.rmtree(edited["cache_dir"], ignore_errors=True)  # the edited kernel is nobody's
@@ -134,7 +134,8 @@ def test_the_key_covers_every_module_compiled_code_reaches() -> None:
     statuses, the frames and the option tables), and nothing of the layers
     above (a change there must not cost a recompile)."""
     names = {str(p.relative_to(caching.PACKAGE_DIR)) for p in caching.compiled_modules()}
-    for module in ("sim/kernel.py", "model/plant.py", "control/pi.py", "sim/inverter.py",
+    for module in ("sim/kernel.py", "sim/controller.py", "sim/evidence.py", "sim/records.py",
+                   "model/plant.py", "model/torque.py", "control/pi.py", "sim/inverter.py",
                    "sim/metrics.py", "sim/oscillation.py", "sim/status.py", "base/frames.py",
                    "base/options.py", "sim/layout.py", "base/jit.py"):
         assert module in names, module
