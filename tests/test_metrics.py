@@ -9,7 +9,7 @@ from spmsm.sim import metrics
 from spmsm.control import tuning
 from spmsm.studies import schemes
 from spmsm.model.parameters import PAPER
-from spmsm.sim.run import previous_rule_status, simulate
+from spmsm.sim.run import simulate
 
 
 def test_sustained_band_entry_interpolates_the_last_crossing():
@@ -108,14 +108,3 @@ def test_limit_times_count_the_limited_samples_of_the_trace(values):
     assert run.metrics["limit"] == ("voltage+current" if n_i else "voltage")
 
 
-def test_previous_rule_flags_equal_the_trace():
-    p = PAPER.updated({"n_ref": 4640, "T_load": 2.0})
-    run = simulate(p, tuning.matched(p))
-    tr, s = run.trace, p.scenario
-    k0 = p.n_steps - (p.n_steps - round(s.t_load_off / p.timing.h)) // 4
-    final = tr.iloc[k0:]
-    out = ((final.n_rpm < s.n_ref * (1 - s.band)) | (final.n_rpm > s.n_ref * (1 + s.band))).any()
-    at_u = (np.hypot(final.ud_V, final.uq_V) >= p.motor.Vdc / math.sqrt(3) * (1 - 1e-12)).any()
-    assert run.metrics["out_of_band_in_final_quarter"] == float(out) == 0.0
-    assert run.metrics["limit_in_final_quarter"] == float(at_u) == 1.0
-    assert previous_rule_status(run.metrics) == "unstable"     # what the old rule said

@@ -16,7 +16,7 @@ from spmsm.control import tuning
 from spmsm.model.parameters import PAPER
 from spmsm.sim import status
 from spmsm.sim.layout import INDICATORS
-from spmsm.sim.run import TABLE5_METRICS, previous_rule_status, simulate
+from spmsm.sim.run import TABLE5_METRICS, simulate
 from spmsm.studies import schemes
 
 U_MAX = PAPER.motor.Vdc / math.sqrt(3)           # 311.77 V, linear-region SVPWM
@@ -44,7 +44,6 @@ def test_at_4640_rpm_and_light_load_the_drive_is_limited_with_every_metric():
     assert m["shortfall_rpm"] == 0.0
     n_end = tr.n_rpm.iloc[-1]
     assert n_end == pytest.approx(4640 * (1 - 0.0053), rel=5e-4)   # below n_ref, in band
-    assert previous_rule_status(m) == status.UNSTABLE               # what the old rule said
 
 
 def test_at_4400_rpm_the_reference_is_reached():

@@ -190,10 +190,9 @@ def _shortfall(e, n_end, limit_at_end):
 def status_of(e, m, lim, diverged, oscillating):
     """The status code (:mod:`spmsm.sim.status`) and the shortfall (r/min;
     NaN when unstable, 0 for every other status but ``not_reached``).
-    Returns ``(code, shortfall, start and recovery times defined)``."""
-    times_defined = not (math.isnan(m.start_entry) or math.isnan(m.rec_entry - e.t_on))
+    Returns ``(code, shortfall)``."""
     if diverged or oscillating:
-        return CODE_UNSTABLE, math.nan, times_defined
+        return CODE_UNSTABLE, math.nan
     worst = -1.0
     for s in (_shortfall(e, m.n_end0, lim.lim0 and e.beyond_u),
               _shortfall(e, m.n_end1, lim.lim1 and e.beyond_l),
@@ -201,12 +200,12 @@ def status_of(e, m, lim, diverged, oscillating):
         if not math.isnan(s) and s > worst:
             worst = s
     if worst >= 0.0:
-        return CODE_NOT_REACHED, worst, times_defined
-    if not times_defined or m.out_final:
-        return CODE_NOT_SETTLED, 0.0, times_defined
+        return CODE_NOT_REACHED, worst
+    if math.isnan(m.start_entry) or math.isnan(m.rec_entry - e.t_on) or m.out_final:
+        return CODE_NOT_SETTLED, 0.0
     if lim.n_v_limited > 0 or lim.n_i_limited > 0:
-        return CODE_LIMITED, 0.0, times_defined
-    return CODE_OK, 0.0, times_defined
+        return CODE_LIMITED, 0.0
+    return CODE_OK, 0.0
 
 
 @compiled(inline=True)
@@ -219,7 +218,7 @@ def _indicator(code, value):
 def write_metrics(metrics, e, m, lim, c, diverged, oscillating, swing_n, swing_i):
     """Fill one metrics row (:data:`spmsm.sim.layout.METRICS`) but the
     energies; ``c`` the :class:`~spmsm.sim.records.ControllerValues`."""
-    code, shortfall, times_defined = status_of(e, m, lim, diverged, oscillating)
+    code, shortfall = status_of(e, m, lim, diverged, oscillating)
     t_run = e.n_steps * e.h
     metrics[M.status] = code
     metrics[M.start_time_s] = _indicator(code, m.start_entry)
@@ -243,6 +242,3 @@ def write_metrics(metrics, e, m, lim, c, diverged, oscillating, swing_n, swing_i
     metrics[M.osc_iq_pp_A] = swing_i
     metrics[M.diverged] = 1.0 if diverged else 0.0
     metrics[M.oscillating] = 1.0 if oscillating else 0.0
-    metrics[M.limit_in_final_quarter] = 1.0 if lim.lim2 else 0.0
-    metrics[M.out_of_band_in_final_quarter] = 1.0 if m.out_final else 0.0
-    metrics[M.start_and_recovery_defined] = 1.0 if times_defined else 0.0

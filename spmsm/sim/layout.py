@@ -85,8 +85,7 @@ INDICATORS = ("start_time_s", "overshoot_pct", "load_drop_rpm",
               "iq_peak_A", "u_peak_V", "itae_load", "shortfall_rpm")
 """Indicators of the run (NaN when the run is unstable)."""
 EVIDENCE = ("v_limit_time_s", "i_limit_time_s", "osc_speed_pp_rpm", "osc_iq_pp_A",
-            "diverged", "oscillating", "limit_in_final_quarter",
-            "out_of_band_in_final_quarter", "start_and_recovery_defined")
+            "diverged", "oscillating")
 """What the status was decided on (written for every run; flags are 1.0/0.0)."""
 ENERGIES = ("energy_dc_J", "energy_copper_J", "energy_load_J", "energy_friction_J")
 """Energy over the run of the switching model, J (NaN for the average model):

@@ -10,9 +10,8 @@ plant and controller alike.
 Single runs and batches go through the same compiled kernel
 (:mod:`spmsm.sim.kernel`), so a scenario gives the same numbers in either.
 Each run has one status of :mod:`spmsm.sim.status` (``ok``, ``limited``,
-``not_settled``, ``not_reached``, ``unstable``); the kernel decides it (its
-module text gives the rules) and :func:`previous_rule_status` gives what the
-project's earlier, coarser rule would have said.
+``not_settled``, ``not_reached``, ``unstable``); the kernel decides it
+(:mod:`spmsm.sim.status` gives the rules).
 
 With ``plant=fe`` the plant is a flux map (:mod:`spmsm.model.flux_map`):
 either given to :func:`simulate`, :func:`run_rows` (and
@@ -173,25 +172,6 @@ def _metrics_frame(raw: np.ndarray) -> pd.DataFrame:
     return df
 
 
-def previous_rule_status(metrics):
-    """The status the project's earlier rule gave a run: ``unstable`` when it
-    diverged, when a limit acted or the speed left the band in the last
-    quarter of the unloaded end; else ``not_settled`` when a start or
-    recovery time is undefined; else ``ok``.
-
-    ``metrics``: a metrics frame (returns an array of names) or one run's
-    metrics dict (returns a name).
-    """
-    def flag(name):
-        return np.asarray(metrics[name], dtype=float) > 0.5
-    old_unstable = flag("diverged") | flag("limit_in_final_quarter") | \
-        flag("out_of_band_in_final_quarter")
-    names = np.where(old_unstable, status.UNSTABLE,
-                     np.where(flag("start_and_recovery_defined"), status.OK,
-                              status.NOT_SETTLED)).astype(object)
-    return str(names) if names.ndim == 0 else names
-
-
 @dataclass
 class Run:
     """One simulated scenario.
@@ -318,6 +298,6 @@ def scenario_rows(params: Parameters, gains: Sequence[Gains],
 __all__ = ["PLANT_NAMES", "PERTURB_ALIASES", "TABLE5_METRICS", "REPORTED_METRICS",
            "LIMIT_METRICS", "JSON_METRICS", "TRACE_COLUMNS", "Perturbation", "FE_FIXED",
            "FE_SKIP_REASON", "replaced_by_map", "check_perturbation", "check_gains",
-           "scenario_row", "limit_name", "previous_rule_status", "Run", "run_rows", "simulate",
+           "scenario_row", "limit_name", "Run", "run_rows", "simulate",
            "add_stationary_columns", "scenario_rows", "resolve_flux_map", "kernel_config",
            "forced_floors", "field_weakening_limits", "FieldWeakeningLimits"]

@@ -72,12 +72,6 @@ bounded before the run from the linear loops:
 :mod:`spmsm.control.forced_ripple`), which is locked to the rotor position,
 so not an instability.
 
-The previous rule, kept as evidence so that a study can count what changed:
-a run was unstable when it diverged, when any limit acted in the last quarter
-of the unloaded end (``limit_in_final_quarter``) or when the speed left the
-band there (``out_of_band_in_final_quarter``); else not settled when a start
-or recovery time was undefined (``start_and_recovery_defined`` = 0).
-
 Which metrics are written (:mod:`spmsm.sim.evidence` keeps the books): the evidence (:data:`spmsm.sim.layout.EVIDENCE`) always, for an
 unstable run up to its stop; the indicators (:data:`~spmsm.sim.layout.INDICATORS`) for every
 status but ``unstable``, NaN where the indicator itself is undefined (a start
