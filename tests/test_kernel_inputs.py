@@ -15,7 +15,7 @@ from spmsm.control.tuning import Gains
 from spmsm.base import options
 from spmsm.model.parameters import PAPER, READING_OPTIONS, from_flat
 from spmsm.sim import layout
-from spmsm.sim.configuration import kernel_config
+from spmsm.sim.configuration import kernel_config, switching_values
 from spmsm.sim.run import scenario_row
 
 PACKAGE = Path(__file__).resolve().parents[1] / "spmsm"
@@ -40,8 +40,11 @@ def test_each_option_reaches_the_kernel_as_its_code(name):
     """Every word of every option, set as a parameter, is the code at the
     option's position of the kernel's option array."""
     for word in options.words(options.OPTIONS[name]):
-        extra = {"inverter": "switching"} if name == "dead_time_comp" else {}
-        _, opt = kernel_config(from_flat({name: word, **extra}))
+        if name == "dead_time_comp":            # the switching inverter's own values
+            pwm = switching_values(from_flat({name: word, "inverter": "switching"}))
+            assert pwm.comp == options.OPTIONS[name][word]
+            continue
+        _, opt = kernel_config(from_flat({name: word}))
         assert opt[layout.O._asdict()[name]] == options.OPTIONS[name][word]
 
 

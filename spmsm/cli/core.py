@@ -172,6 +172,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--batch", default="1000", metavar="N", help="scenarios in the batch (1000)")
     p.add_argument("--repeats", default="20", metavar="N", help="timed single runs (20)")
     p.add_argument("--compile-times", action=argparse.BooleanOptionalAction, default=True,
-                   help="also time the kernel's cold compile and warm load in fresh "
-                        "processes (about 40 s; default: yes)")
+                   help="also time the kernel's cold compile of each path and its warm "
+                        "load in fresh processes (about 2 min; default: yes)")
     p.set_defaults(func=cmd_bench)

@@ -98,39 +98,56 @@ def _batch_time(params, rows, flux_map=None) -> float:
     return time.perf_counter() - t0
 
 
+KERNEL_PATHS: tuple[tuple[str, str], ...] = (("dq", "average"), ("dq", "switching"),
+                                             ("fe", "average"), ("fe", "switching"))
+"""The kernel's compiled variants, (plant, inverter): each compiles apart
+(:func:`spmsm.sim.kernel.run_batch`), the first a user runs first."""
+
 _FIRST_RUN = """
-import json, time
+import json, sys, time
 t0 = time.perf_counter()
 from spmsm.model.parameters import PAPER
+from spmsm.sim.bench import fe_bench_map
 from spmsm.sim.run import simulate
+plant, inverter = sys.argv[1:3]
+params = PAPER.updated({"plant": plant, "inverter": inverter})
+fmap = fe_bench_map(params) if plant == "fe" else None
 t1 = time.perf_counter()
-simulate(PAPER)
+simulate(params, flux_map=fmap)
 t2 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1}))
+simulate(params, flux_map=fmap)
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "first_run_s": t2 - t1, "second_run_s": t3 - t2}))
 """
 
 
-def _first_run(cache_dir: str) -> dict:
-    """Import time and first nominal run of a fresh process whose spmsm
-    cache folder is ``cache_dir``."""
+def _first_run(cache_dir: str, plant: str = "dq", inverter: str = "average") -> dict:
+    """Import time, first and second run of the nominal scenario on one
+    kernel path in a fresh process whose spmsm cache folder is ``cache_dir``."""
     env = dict(os.environ, SPMSM_CACHE_DIR=cache_dir)
     env.pop("NUMBA_CACHE_DIR", None)
-    out = subprocess.run([sys.executable, "-c", _FIRST_RUN], env=env, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", _FIRST_RUN, plant, inverter], env=env,
+                         capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def compile_times() -> dict:
-    """The first run of a fresh process with an empty cache folder (numba
-    compiles the kernel: ``kernel_cold_compile_s``) and then with that
-    folder filled (numba loads the machine code: ``kernel_warm_load_s``),
-    each without the imports (``import_s``, from the warm process)."""
-    with tempfile.TemporaryDirectory(prefix="spmsm-bench-") as folder:
-        cold = _first_run(folder)
-        warm = _first_run(folder)
-    return {"kernel_cold_compile_s": cold["first_run_s"],
-            "kernel_warm_load_s": warm["first_run_s"],
-            "import_s": warm["import_s"]}
+    """For each path of :data:`KERNEL_PATHS`, the first run of a fresh
+    process with an empty cache folder less its second run (numba compiles
+    that path's kernel: ``cold_compile_s_<plant>_<inverter>``); then for the
+    first path, with that folder filled, the first run (numba loads the
+    machine code: ``kernel_warm_load_s``), without the imports
+    (``import_s``, from the warm process)."""
+    out = {}
+    for plant, inverter in KERNEL_PATHS:
+        with tempfile.TemporaryDirectory(prefix="spmsm-bench-") as folder:
+            cold = _first_run(folder, plant, inverter)
+            out[f"cold_compile_s_{plant}_{inverter}"] = cold["first_run_s"] - cold["second_run_s"]
+            if (plant, inverter) == KERNEL_PATHS[0]:
+                warm = _first_run(folder, plant, inverter)
+                out["kernel_warm_load_s"] = warm["first_run_s"]
+                out["import_s"] = warm["import_s"]
+    return out
 
 
 def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) -> dict:
@@ -145,8 +162,8 @@ def run_benchmark(n_batch: int = 1000, repeats: int = 20, compile: bool = True) 
     slower; the FE batch's first run, which pays the forced-ripple bound once
     per scenario, is timed apart: ``fe_batch_first_s`` and
     ``fe_new_scenario_once_s``, that cost per scenario); with ``compile``,
-    the cold compile and warm load of :func:`compile_times` too (about 40 s
-    more)."""
+    the cold compile of each kernel path and the warm load of
+    :func:`compile_times` too (about 2 min more)."""
     params = PAPER
     gains = tuning.matched(params)
     simulate(params, gains)                                   # compile / load cache

@@ -18,6 +18,7 @@ from spmsm.model.flux_map_inverse import InverseMap
 from spmsm.model.parameters import Parameters
 from spmsm.sim import layout
 from spmsm.sim.plant_map import fe_config
+from spmsm.sim.records import SwitchingValues
 
 
 def observer_config(params: Parameters) -> dict[str, float]:
@@ -160,7 +161,7 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "t_ramp": s.t_ramp, "T_load": s.T_load, "k_on": round(s.t_load_on / t.h),
         "k_off": round(s.t_load_off / t.h), "band": s.band,
         "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
-        "t_dead": inv.t_dead, "encoder_counts": r.encoder_counts,
+        "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **observer_config(params),
         **fe_config(inverse), **_fw_config(params, fw_limits, fw_table)})
     words = {**vars(r), **vars(inv), **vars(params.plant)}   # the options' fields, by name
@@ -168,6 +169,16 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         name: options.code(name, words[name]) if name in options.OPTIONS else words[name]
         for name in layout.OPT}, dtype=np.int64)
     return cfg, opt
+
+
+def switching_values(params: Parameters) -> SwitchingValues | None:
+    """The switching inverter's values for the kernel (dead time, s, and the
+    code of its compensation), None for the average inverter: the kernel
+    compiles the switching code only for a run that has them."""
+    inv = params.inverter
+    if not inv.switching:
+        return None
+    return SwitchingValues(inv.t_dead, options.code("dead_time_comp", inv.dead_time_comp))
 
 
 def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.ndarray:
@@ -208,4 +219,5 @@ def _forced_bound(params: Parameters, fmap: FluxMap, Rs: float, J: float, B: flo
 
 
 __all__ = ["observer_config", "FieldWeakeningLimits", "field_weakening_limits",
-           "NO_FW_TABLE", "map_feedforward_table", "kernel_config", "forced_floors"]
+           "NO_FW_TABLE", "map_feedforward_table", "kernel_config", "switching_values",
+           "forced_floors"]

@@ -7,7 +7,8 @@ Each piece takes the controller's constant values (a
 :class:`~spmsm.sim.records.ControllerValues` ``c``) and its own state record,
 and returns the next state: the kernel (:mod:`spmsm.sim.kernel`) only
 sequences them.  They are inlined into the kernel (one call site each), but
-:func:`field_sample`, which takes the feedforward's table (an array).
+:func:`field_sample`, which takes the feedforward's table (an array) and
+runs only with field weakening.
 """
 
 from __future__ import annotations
@@ -84,13 +85,17 @@ def speed_sample(c, s, iq_lim, w, theta, i_q, t, k):
     return state, clipped, clipped and e_w * iq_cmd > 0.0
 
 
+@compiled(inline=True)
+def field_off(f, iq_dem):
+    """i_q* = the speed loop's i_q* without field weakening (i_d* stays 0)."""
+    return FieldState(f.id_ref, f.iq_lim, iq_dem, f.fw_I, f.fw_sat, f.u_ss)
+
+
 @compiled
 def field_sample(c, f, iq_dem, w_meas, fwt):
-    """i_d* and i_q* on the current circle, every Tsi
+    """i_d* and i_q* on the current circle, every Tsi, with field weakening
     (:mod:`spmsm.control.field_weakening`; ``fwt`` the flux map's
     feedforward table, read when ``c.fw_tab``)."""
-    if c.fw == FieldWeakening.none:
-        return FieldState(f.id_ref, f.iq_lim, iq_dem, f.fw_I, f.fw_sat, f.u_ss)
     fw_I = f.fw_I
     if c.fw == FieldWeakening.feedforward and c.fw_tab:
         id_ref, iq_lim = fw_feedforward_table(iq_dem, c.p * w_meas, fwt, c.fw_w_top, c.iq_max)

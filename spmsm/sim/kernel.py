@@ -46,7 +46,9 @@ from spmsm.base.jit import compiled
 from spmsm.model.fe_plant import CELL_SIZE, fe_rk4_step, grid_args, lookup
 from spmsm.model.plant import rk4_step
 from spmsm.model.torque import torque
-from spmsm.sim.controller import current_sample, delayed_reference, field_sample, speed_sample
+from spmsm.base.options import FieldWeakening
+from spmsm.sim.controller import (current_sample, delayed_reference, field_off, field_sample,
+                                  speed_sample)
 from spmsm.sim.evidence import (iq_error_step, metrics_sample, new_metrics, oscillation,
                                 speed_limit, swing_sample, voltage_limit, voltage_peak,
                                 write_metrics)
@@ -58,16 +60,16 @@ from spmsm.sim.records import (CurrentState, FieldState, LimitState, PlantState,
                                SwingState, controller_values, plant_values, run_schedule)
 
 
-@compiled(inline=True)
-def _initial_plant(e, P, cfg, inv, g):
-    """The plant at rest: zero currents and speed; with ``plant=fe`` the
-    initial flux linkages of the configuration and the map's currents and
-    torque there."""
+@compiled
+def _initial_plant(P, cfg, inv, g):
+    """The plant at rest: zero currents and speed; with a flux map ``inv``
+    (``plant=fe``) the initial flux linkages of the configuration and the
+    map's currents and torque there."""
     psi_d, psi_q = cfg[C.fe_psi_d_init], cfg[C.fe_psi_q_init]
-    if e.fe:
-        i_d, i_q, T_e = lookup(psi_d, psi_q, 0.0, P.p, inv, g[0], g[1], g[2], g[3], g[4], g[5])
-        return PlantState(i_d, i_q, 0.0, 0.0, psi_d, psi_q, T_e)
-    return PlantState(0.0, 0.0, 0.0, 0.0, psi_d, psi_q, 0.0)
+    if inv is None:
+        return PlantState(0.0, 0.0, 0.0, 0.0, psi_d, psi_q, 0.0)
+    i_d, i_q, T_e = lookup(psi_d, psi_q, 0.0, P.p, inv, g[0], g[1], g[2], g[3], g[4], g[5])
+    return PlantState(i_d, i_q, 0.0, 0.0, psi_d, psi_q, T_e)
 
 
 @compiled(inline=True)
@@ -97,7 +99,7 @@ def _switching_step(e, P, x, T_L, t, carrier, inv, cell, g):
     the switching instants' arrays and the dead time.  Returns ``(state,
     DC-link energy J, copper loss J, int omega^2, mean u_a V)``."""
     edges, bounds, t_dead, latch_edge, latch_i = carrier
-    if e.fe:
+    if inv is not None:
         (psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean, i_d, i_q,
          T_e) = fe_switching_step(x.psi_d, x.psi_q, x.w, x.theta, x.i_d, x.i_q, x.T_e, T_L, P.Rs,
                                   P.J, P.B, P.p, P.Vdc, t, e.h, edges, bounds, t_dead, latch_edge,
@@ -110,7 +112,7 @@ def _switching_step(e, P, x, T_L, t, carrier, inv, cell, g):
 
 
 @compiled
-def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L, carrier):
+def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L):
     """Row ``k`` of the trace (:data:`spmsm.sim.layout.TRACE`) at time ``t``."""
     trace[k, T.t_s] = t
     trace[k, T.n_rpm] = rad_s_to_rpm(x.w)
@@ -134,12 +136,19 @@ def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L, carrier):
     trace[k, T.iq_int_A] = spd.I_w
     trace[k, T.TL_hat_Nm] = spd.tl_est
     trace[k, T.id_ref_A] = fs.id_ref
-    if e.switching:                               # u_a instantaneous; the step's mean later
-        edges, _, t_dead, _, _ = carrier
-        i_a, i_b, i_c = dq_to_abc(x.i_d, x.i_q, P.p * x.theta)
-        s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)
-        trace[k, T.ia_A] = i_a
-        trace[k, T.ua_V] = alpha_beta(s_a, s_b, s_c, P.Vdc)[0]
+
+
+@compiled
+def _record_switching(trace, k, t, P, x, carrier, ua_ref):
+    """The stationary-frame columns of trace row ``k`` under the switching
+    inverter: i_a, u_a at the instant (the step's mean replaces it after the
+    step) and the modulator's reference u_a*."""
+    edges, _, t_dead, _, _ = carrier
+    i_a, i_b, i_c = dq_to_abc(x.i_d, x.i_q, P.p * x.theta)
+    s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)
+    trace[k, T.ia_A] = i_a
+    trace[k, T.ua_V] = alpha_beta(s_a, s_b, s_c, P.Vdc)[0]
+    trace[k, T.ua_ref_V] = ua_ref
 
 
 @compiled(inline=True)
@@ -154,22 +163,29 @@ def _diverged(e, x, i_clip_now):
 
 
 @compiled
-def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
+def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt, pwm):
     """Simulate one scenario; fill ``metrics`` (len(METRICS),) and, when
     ``record``, ``trace`` (n_steps+1, len(TRACE)).  ``inv``: the inverse
     flux map (n_theta, n_psi_d, n_psi_q, 3) of ``plant=fe``
-    (:class:`spmsm.model.flux_map_inverse.InverseMap`; not read with
-    ``plant=dq``); ``fwt``: the field-weakening feedforward's table of the
-    flux map (read only when the configuration's ``fw_table`` is 1)."""
+    (:class:`spmsm.model.flux_map_inverse.InverseMap`), None for the dq
+    plant; ``fwt``: the field-weakening feedforward's table of the flux map
+    (read only when the configuration's ``fw_table`` is 1); ``pwm``: the
+    switching inverter's :class:`~spmsm.sim.records.SwitchingValues`, None
+    for the average inverter.  numba compiles a variant per type of ``inv``
+    and ``pwm`` and drops the branches of a None (:func:`run_batch`)."""
     P = plant_values(row)
     c = controller_values(row, cfg, opt)
     e = run_schedule(row, cfg, opt, c)
     g = grid_args(cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0], cfg[C.fe_dpsi_q],
                   cfg[C.fe_theta0], cfg[C.fe_dtheta])
-    x = _initial_plant(e, P, cfg, inv, g)
+    x = _initial_plant(P, cfg, inv, g)
     cell = np.full(CELL_SIZE, math.nan)           # the map's interpolation cell (NaN: none)
     edges = np.zeros(EDGES_PER_PERIOD)            # the carrier period's switching instants
-    carrier = (edges, np.zeros(EDGES_PER_PERIOD + 2), cfg[C.t_dead],
+    if pwm is None:
+        t_dead = 0.0
+    else:
+        t_dead = pwm.t_dead
+    carrier = (edges, np.zeros(EDGES_PER_PERIOD + 2), t_dead,
                np.full(3, -1.0), np.zeros(3))     # per leg: the last dead interval, its current
     spd = SpeedState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     fs = FieldState(0.0, c.iq_max, 0.0, 0.0, False, 0.0)
@@ -194,28 +210,31 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
                                                      t, k)
                 lim = speed_limit(e, lim, k, clipped, towards)
             w_count -= 1
-            fs = field_sample(c, fs, spd.iq_dem, spd.w_meas, fwt)
+            if c.fw == FieldWeakening.none:
+                fs = field_off(fs, spd.iq_dem)
+            else:
+                fs = field_sample(c, fs, spd.iq_dem, spd.w_meas, fwt)
             cur, fs, limited = current_sample(c, cur, fs, x.i_d, x.i_q, x.w)
             lim = voltage_limit(e, lim, k, limited)
             m = voltage_peak(m, cur.u_d, cur.u_q)
         i_count -= 1
-        if e.switching:                           # 2. a carrier period starts
+        if pwm is not None:                       # 2. a carrier period starts
             if pwm_count == 0:
                 pwm_count = e.Np
                 ua_ref = plan_carrier(edges, cur.u_d, cur.u_q, fs.iq_ref, x.w, x.theta, P.p,
-                                      P.Vdc, t, e.Np * e.h, carrier[2], opt[O.dead_time_comp])
+                                      P.Vdc, t, e.Np * e.h, t_dead, pwm.comp)
             pwm_count -= 1
         T_L = e.T_load if (k >= e.k_on and k < e.k_off) else 0.0
         err_iq = x.i_q - fs.iq_ref                # 3. at t_k, the reference held over the step
         m = metrics_sample(e, m, k, t, x.w, x.i_q)
         sw = swing_sample(e, sw, k, m.n_prev, x.i_q)
         if record:
-            _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L, carrier)
-            if e.switching:
-                trace[k, T.ua_ref_V] = ua_ref
+            _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L)
+            if pwm is not None:
+                _record_switching(trace, k, t, P, x, carrier, ua_ref)
         if k == e.n_steps:
             break
-        if e.switching:                           # 4. the plant over [t_k, t_k+1]
+        if pwm is not None:                       # 4. the plant over [t_k, t_k+1]
             theta0 = x.theta
             x, de_dc, de_cu, q_w2, ua_mean = _switching_step(e, P, x, T_L, t, carrier, inv,
                                                              cell, g)
@@ -223,7 +242,7 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
                         energies[2] + T_L * (x.theta - theta0), energies[3] + P.B * q_w2)
             if record:
                 trace[k, T.ua_V] = ua_mean
-        elif e.fe:
+        elif inv is not None:
             x = _map_step(e, P, x, cur.u_d, cur.u_q, T_L, inv, cell, g)
         else:
             x = _dq_step(e, P, x, cur.u_d, cur.u_q, T_L)
@@ -239,21 +258,23 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt):
     write_metrics(metrics, e, m, lim, c, diverged, oscillating, swing_n, swing_i)
     for j, name in enumerate((M.energy_dc_J, M.energy_copper_J, M.energy_load_J,
                               M.energy_friction_J)):
-        metrics[name] = energies[j] if e.switching else math.nan
+        metrics[name] = math.nan if pwm is None else energies[j]
 
 
 @compiled(parallel=True)
-def run_batch(rows, cfg, opt, metrics, trace, n_record, inv, fwt):
+def run_batch(rows, cfg, opt, metrics, trace, n_record, inv, fwt, pwm):
     """Simulate every row of ``rows`` (shape (n, len(ROW)), the layout of
     :mod:`spmsm.sim.layout`); ``inv`` the inverse flux map of ``plant=fe``
-    (shared by the batch; any (1, 2, 2, 3) array with ``plant=dq``); ``fwt``
-    the feedforward's table of that map (any (2, 4) array when not read).
+    (shared by the batch), None for the dq plant; ``fwt`` the feedforward's
+    table of that map (any (2, 4) array when not read); ``pwm`` the
+    switching inverter's :class:`~spmsm.sim.records.SwitchingValues`, None
+    for the average inverter.  A None compiles a variant without the code
+    of the map or of the switching inverter: a run compiles only its path.
 
     ``metrics`` (n, len(METRICS)) is filled in place; the first ``n_record``
     scenarios also fill ``trace[s]`` (shape (n_steps+1, len(TRACE))).
     """
     for s in prange(rows.shape[0]):
-        if s < n_record:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[s], True, inv, fwt)
-        else:
-            _run_one(rows[s], cfg, opt, metrics[s], trace[0], False, inv, fwt)
+        record = s < n_record                     # a variable, not a literal: one compiled run
+        j = np.int64(s) if record else np.int64(0)   # the trace written to, if any
+        _run_one(rows[s], cfg, opt, metrics[s], trace[j], record, inv, fwt, pwm)

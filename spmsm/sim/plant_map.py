@@ -16,10 +16,6 @@ from spmsm.model.flux_map_inverse import InverseMap
 from spmsm.model.parameters import ParameterError, Parameters
 from spmsm.model.temperature import T_REF_C
 
-NO_MAP = np.zeros((1, 2, 2, 3))
-"""The kernel's flux-map argument with ``plant=dq`` (not read)."""
-
-
 @functools.lru_cache(maxsize=8)
 def _read_cached(folder: str, stamp: tuple[int, int]) -> FluxMap:
     """:func:`read_flux_map` once per file version (``stamp``: the CSV's
@@ -90,4 +86,4 @@ def fe_config(inverse: InverseMap | None) -> dict[str, float]:
             "fe_psi_d_init": v.psi_d_init_Wb, "fe_psi_q_init": v.psi_q_init_Wb}
 
 
-__all__ = ["NO_MAP", "resolve_flux_map", "check_magnet_temperature", "fe_config"]
+__all__ = ["resolve_flux_map", "check_magnet_temperature", "fe_config"]

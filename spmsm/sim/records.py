@@ -93,6 +93,10 @@ samples, voltage-limited samples of the last oscillation window, whether a
 limit acted in the last quarter of each phase, and whether the last speed
 sample was clipped pushing towards the reference."""
 
+SwitchingValues = namedtuple("SwitchingValues", "t_dead comp")
+"""The switching inverter: the dead time (s) and the code of its
+compensation (:class:`spmsm.base.options.DeadTimeCompensation`)."""
+
 SwingState = namedtuple("SwingState", "osc_n osc_i win_end n_closed")
 """The swing trackers of n and i_q (:mod:`spmsm.sim.oscillation`), the first
 step of the next window and the windows closed."""

@@ -37,9 +37,10 @@ from spmsm.base.frames import inverse_park_cs
 from spmsm.model.parameters import PAPER, ParameterError, Parameters
 from spmsm.sim import kernel, layout, status
 from spmsm.sim.configuration import (NO_FW_TABLE, FieldWeakeningLimits, field_weakening_limits,
-                                     forced_floors, kernel_config, map_feedforward_table)
+                                     forced_floors, kernel_config, map_feedforward_table,
+                                     switching_values)
 from spmsm.sim.metrics import cost_F
-from spmsm.sim.plant_map import NO_MAP, resolve_flux_map
+from spmsm.sim.plant_map import resolve_flux_map
 
 PLANT_NAMES = ("Rs", "Ld", "Lq", "psi_f", "J", "B")
 """Motor values a perturbation may scale."""
@@ -226,7 +227,6 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
     """
     fmap = resolve_flux_map(params, flux_map)
     inverse = None if fmap is None else inverse_of(fmap)
-    table = NO_MAP if inverse is None else inverse.table
     fw_limits = None if params.reading.field_weakening == "none" else \
         field_weakening_limits(params, fmap)
     rows = np.ascontiguousarray(rows, dtype=np.float64)
@@ -239,8 +239,9 @@ def run_rows(params: Parameters, rows: np.ndarray, n_record: int = 0,
             forced_floors(params, rows, fmap)
     fw_table = map_feedforward_table(params, fmap)
     cfg, opt = kernel_config(params, inverse, fw_limits, fw_table is not None)
-    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record, table,
-                     NO_FW_TABLE if fw_table is None else fw_table)
+    kernel.run_batch(rows, cfg, opt, metrics, trace, n_record,
+                     None if inverse is None else inverse.table,
+                     NO_FW_TABLE if fw_table is None else fw_table, switching_values(params))
     frame = _metrics_frame(metrics)
     if fw_limits is not None:      # not_reached with field weakening: the envelope's constraint
         frame.loc[frame["status"] == status.NOT_REACHED, "limit"] = fw_limits.limit()
