@@ -15,42 +15,32 @@ name.
 ``unstable``    divergence or a sustained oscillation; no metric is defined
 =============== ===============================================================
 
-With field weakening (parameter ``field_weakening`` not ``none``) a limit
-acts at every speed above base speed by design, so ``not_reached`` means
-that the operating envelope (:func:`spmsm.model.envelope.load_limit`)
-puts the reference beyond the drive, and the run's ``limit`` then names the
-envelope's binding constraint; a run that falls short of a point within the
-envelope is ``not_settled``.
-
-Status rules
-------------
-The kernel (:mod:`spmsm.sim.evidence`) decides; the first match wins.
+**The rules.**  The kernel (:mod:`spmsm.sim.evidence`) decides; the first
+match wins.
 
 ``unstable``
-    the state diverged (|i_d| or |i_q| > 3 iq_max, |omega_m| > 3 omega_ref, or
-    NaN; the run stops there), or it oscillates in a sustained way at the end
-    of the run (*Oscillation test* below).  A speed beyond 3 omega_ref with
-    bounded currents while the speed PI demands its full iq_max towards the
-    reference is not a divergence: the load is beyond the drive's torque
-    (T_L > K_t iq_max) and drives the motor backwards; the run goes on and is
-    ``not_reached``.
+    the state diverged (``|i_d|`` or ``|i_q|`` > 3 iq_max, ``|omega_m|`` > 3
+    omega_ref, or NaN; the run stops there), or it oscillates in a sustained
+    way at the end of the run (the oscillation test below).  A speed beyond
+    3 omega_ref with bounded currents while the speed PI demands its full
+    iq_max towards the reference is not a divergence: the load is beyond the
+    drive's torque (T_L > K_t iq_max) and drives the motor backwards; the run
+    goes on and is ``not_reached``.
 ``not_reached``
-    at the end of a phase — the start-up window [0, t_load_on), the load
-    window [t_load_on, t_load_off), the unloaded end [t_load_off, t_end] —
-    the speed is below the band while a limit (the voltage limit
-    |u| > Vdc/sqrt(3), or the iq_max clip of the speed PI) acted in the last
+    at the end of a phase -- the start-up window [0, t_load_on), the load
+    window [t_load_on, t_load_off), the unloaded end [t_load_off, t_end] --
+    the speed is below the band while a limit (the voltage limit ``|u|`` >
+    Vdc/sqrt(3), or the iq_max clip of the speed PI) acted in the last
     quarter of that phase: the drive runs out of voltage or current, not of
     gain.  ``shortfall_rpm`` = n_ref - n at the end of the worst such phase
-    (0 for every other bounded status).  With field weakening
-    (``field_weakening`` not ``none``) a limit acts at every speed above
-    base speed by design, so a phase counts only where the envelope also
-    puts n_ref beyond the drive at that phase's load
-    (:func:`spmsm.model.envelope.load_limit` of the plant: unloaded for
-    start-up and the end, T_load for the load window; ``fw_beyond_*`` of
-    the configuration); a run that falls short of a point within the
-    envelope is the controller's failure, not the drive's, and is
-    ``not_settled``.  The ``limit`` of such a ``not_reached`` run names
-    the envelope's binding constraint (:func:`spmsm.sim.run.run_rows`).
+    (0 for every other bounded status).  With field weakening a limit acts
+    at every speed above base speed by design, so a phase counts only where
+    the envelope (:func:`spmsm.model.envelope.load_limit`: unloaded for
+    start-up and the end, T_load for the load window) also puts n_ref beyond
+    the drive; a run that falls short of a point within the envelope is the
+    controller's failure, not the drive's, and is ``not_settled``.  The
+    ``limit`` of such a ``not_reached`` run names the envelope's binding
+    constraint.
 ``not_settled``
     no limit to blame, but the start or the recovery time is undefined (the
     speed does not stay in the band until the end of its window), or the
@@ -61,21 +51,18 @@ The kernel (:mod:`spmsm.sim.evidence`) decides; the first match wins.
 ``ok``
     otherwise.
 
-Oscillation test
-----------------
-The swing tracker of :mod:`spmsm.sim.oscillation` follows the speed error
-and i_q over the second half of the unloaded end; its module text gives the
-windows, floors and thresholds, and how they were checked; with
-``plant=fe`` the speed floor also covers the ripple the map forces through
-the position-locked torque and the back-EMF harmonics (``fe_forced_pp_rpm``,
-bounded before the run from the linear loops:
-:mod:`spmsm.control.forced_ripple`), which is locked to the rotor position,
-so not an instability.
+**The oscillation test.**  A swing tracker (:mod:`spmsm.sim.oscillation`,
+whose text gives its windows, floors and thresholds) follows the speed
+error and i_q over the second half of the unloaded end.  With ``plant=fe``
+its speed floor also covers the ripple the map forces, locked to the rotor
+position (bounded before the run from the linear loops,
+:mod:`spmsm.control.forced_ripple`), which is not an instability.
 
-Which metrics are written (:mod:`spmsm.sim.evidence` keeps the books): the evidence (:data:`spmsm.sim.layout.EVIDENCE`) always, for an
-unstable run up to its stop; the indicators (:data:`~spmsm.sim.layout.INDICATORS`) for every
-status but ``unstable``, NaN where the indicator itself is undefined (a start
-or recovery time that never came).
+The evidence (:data:`spmsm.sim.layout.EVIDENCE`) is written for every run,
+up to its stop for an unstable one; the indicators
+(:data:`~spmsm.sim.layout.INDICATORS`) for every status but ``unstable``,
+NaN where the indicator itself is undefined (a start or recovery time that
+never came).
 """
 
 from __future__ import annotations
