@@ -30,9 +30,9 @@ def test_energy_balance_closes_to_1e_5(params, scheme):
     h = np.diff(tr.t_s.to_numpy())
     i_d, i_q, w = tr.id_A.to_numpy(), tr.iq_A.to_numpy(), tr.omega_m.to_numpy()
     u_d, u_q, T_L = tr.ud_V.to_numpy()[:-1], tr.uq_V.to_numpy()[:-1], tr.T_L_Nm.to_numpy()[:-1]
-    motor = (m.Rs, m.Ld, m.Lq, m.psi_f, m.J, m.B, m.p)
-    d0 = plant.derivatives(i_d[:-1], i_q[:-1], w[:-1], u_d, u_q, T_L, *motor)   # step start
-    d1 = plant.derivatives(i_d[1:], i_q[1:], w[1:], u_d, u_q, T_L, *motor)      # step end
+    motor = plant.dq_motor(m)
+    d0 = plant.derivatives(motor, i_d[:-1], i_q[:-1], w[:-1], u_d, u_q, T_L)   # step start
+    d1 = plant.derivatives(motor, i_d[1:], i_q[1:], w[1:], u_d, u_q, T_L)      # step end
 
     def stored(k):
         return 0.5 * m.J * w[k] ** 2 + 0.75 * (m.Ld * i_d[k] ** 2 + m.Lq * i_q[k] ** 2)

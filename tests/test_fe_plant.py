@@ -121,7 +121,7 @@ def _reference_rk4(state, u, T_L, Rs, J, B, p, h, tab, g, stationary=False):
     pd, pq, w, th = state
 
     def f(pd, pq, w, th):
-        i_d, i_q, T = fp.lookup(pd, pq, th, p, tab, *g)
+        i_d, i_q, T = fp.lookup(pd, pq, th, p, tab, g)
         ud, uq = park_cs(*u, math.cos(p * th), math.sin(p * th)) if stationary else u
         return ud - Rs * i_d + p * w * pq, uq - Rs * i_q - p * w * pd, (T - T_L - B * w) / J
 
@@ -135,7 +135,7 @@ def _reference_rk4(state, u, T_L, Rs, J, B, p, h, tab, g, stationary=False):
     nxt = [x + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
            for x, a, b, c, d in zip((pd, pq, w), k1, k2, k3, k4)]
     th = th + h / 6.0 * (w + 2.0 * w2 + 2.0 * w3 + w4)
-    return (*nxt, th, *fp.lookup(nxt[0], nxt[1], th, p, tab, *g))
+    return (*nxt, th), fp.lookup(nxt[0], nxt[1], th, p, tab, g)
 
 
 def test_the_cell_cached_rk4_steps_are_the_textbook_step_with_lookup():
@@ -152,7 +152,9 @@ def test_the_cell_cached_rk4_steps_are_the_textbook_step_with_lookup():
     tab = inv.table
     g = fp.grid_args(inv.psi_d0_Wb, inv.dpsi_d_Wb, inv.psi_q0_Wb, inv.dpsi_q_Wb,
                      inv.theta0_rad, inv.dtheta_rad)
+    from spmsm.model.plant import dq_motor
     m, p, h = PAPER.motor, float(PAPER.motor.p), PAPER.timing.h
+    motor = dq_motor(m)
     nd, nq = tab.shape[1:3]
     rng = np.random.default_rng(7)
     cell = fp.new_cell()
@@ -164,13 +166,18 @@ def test_the_cell_cached_rk4_steps_are_the_textbook_step_with_lookup():
         pq = inv.psi_q0_Wb + inv.dpsi_q_Wb * rng.uniform(-0.5, nq - 0.5)
         w, th = rng.uniform(-300.0, 300.0), rng.uniform(-50.0, 50.0)
         u = tuple(rng.uniform(-300.0, 300.0, 2))
-        i0 = fp.lookup(pd, pq, th, p, tab, *g)
-        args = (1.0, m.Rs, m.J, m.B, p, h)
+        i0 = fp.lookup(pd, pq, th, p, tab, g)
         for k, stationary in enumerate((False, True)):
-            want = np.array(_reference_rk4((pd, pq, w, th), u, *args, tab, g, stationary))
-            step = fp.fe_rk4_step_stationary if stationary else fp.fe_rk4_step
-            got = np.array(step(pd, pq, w, th, *i0, *u, *args, tab, cell, *g))
-            got = got[[0, 1, 2, 3, 9, 10, 11]] if stationary else got
+            want_state, want_values = _reference_rk4((pd, pq, w, th), u, 1.0, m.Rs, m.J, m.B, p,
+                                                     h, tab, g, stationary)
+            if stationary:
+                state, _, values = fp.fe_rk4_step_stationary(motor, (pd, pq, w, th), i0, *u, 1.0,
+                                                             h, tab, cell, g)
+            else:
+                state, values = fp.fe_rk4_step(motor, (pd, pq, w, th), i0, *u, 1.0, h, tab,
+                                               cell, g)
+            got = np.array([*state, *values])
+            want = np.array([*want_state, *want_values])
             worst[k] = max(worst[k], float(np.max(np.abs(got - want) / scale)))
     assert max(worst) < 1e-11
 

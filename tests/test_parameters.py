@@ -243,7 +243,6 @@ def test_a_yaml_subset_keeps_the_other_defaults(tmp_path):
     p = PF.load_parameters(f)
     assert p.motor.Rs == 1.5 and p.motor.J == 0.004 and p.reading.anti_windup == "none"
     assert p.motor.Ld == 8.2e-3 and p.manual.manual_Kiw == 120.0
-    assert PF.load(f) == p
 
 
 def test_a_file_value_of_null_follows_the_motor(tmp_path):

@@ -29,8 +29,7 @@ def _run(state, u_q, motor, h, n, locked=False):
 def test_steady_state_is_an_equilibrium(motor):
     w = 150.0
     ss = plant.steady_state(motor, w, -2.0, 8.0)
-    d = plant.derivatives(-2.0, 8.0, w, ss.u_d, ss.u_q, ss.T_L, motor.Rs, motor.Ld,
-                          motor.Lq, motor.psi_f, motor.J, motor.B, motor.p)
+    d = plant.derivatives(plant.dq_motor(motor), -2.0, 8.0, w, ss.u_d, ss.u_q, ss.T_L)
     assert np.allclose(d, 0.0, atol=1e-9)
     # u_q = Rs i_q + w_e (Ld i_d + psi_f), u_d = Rs i_d - w_e Lq i_q
     assert ss.u_q == pytest.approx(motor.Rs * 8 + motor.p * w * (motor.Ld * -2 + motor.psi_f))
@@ -79,16 +78,11 @@ def test_time_constants():
     assert plant.mechanical_time_constant(PAPER.motor) == pytest.approx(1.5)
 
 
-def _args(motor, J=None):
-    m = motor
-    return (m.Rs, m.Ld, m.Lq, m.psi_f, m.J if J is None else J, m.B, float(m.p))
-
-
 def test_rk4_step_leaves_a_steady_state_where_it_is():
     m = from_flat({"Ld": 13.0e-3, "Lq": 14.1e-3}).motor
     w, i_d, i_q = 150.0, -2.0, 8.0
     ss = plant.steady_state(m, w, i_d, i_q)
-    x = plant.rk4_step(i_d, i_q, w, 0.3, ss.u_d, ss.u_q, ss.T_L, *_args(m), 20e-6)
+    x = plant.rk4_step(plant.dq_motor(m), (i_d, i_q, w, 0.3), ss.u_d, ss.u_q, ss.T_L, 20e-6)
     assert x[:3] == pytest.approx((i_d, i_q, w), rel=1e-13, abs=1e-13)
     assert x[3] == pytest.approx(0.3 + w * 20e-6, rel=1e-13)      # theta advances by omega h
 
@@ -104,7 +98,7 @@ def test_rk4_locked_at_a_speed_matches_the_matrix_exponential():
     x0 = np.array([1.0, -2.0])
     E = expm(A * n * h)
     exact = E @ x0 + np.linalg.solve(A, (E - np.eye(2)) @ b)
-    x = plant.rk4_run(x0[0], x0[1], w, u_d, u_q, 0.0, *_args(m, J=math.inf), h, n)
+    x = plant.rk4_run(plant.dq_motor(m, J=math.inf), x0[0], x0[1], w, u_d, u_q, 0.0, h, n)
     assert x[-1, 2] == w                                                # locked exactly
     assert x[-1, :2] == pytest.approx(exact, rel=1e-9)
     assert np.abs(x[-1, :2] - x0).max() > 1.0                           # it did move
@@ -115,10 +109,11 @@ def test_rk4_global_error_falls_as_h_to_the_fourth():
     nonlinear Eq. 5-8), 4 ms: halving the step divides the error by 2^4."""
     m = PAPER.motor
     t_end = 4e-3
-    ref = plant.rk4_run(0.0, 0.0, 0.0, 0.0, 100.0, 0.0, *_args(m), t_end / 6400, 6400)[-1]
+    ref = plant.rk4_run(plant.dq_motor(m), 0.0, 0.0, 0.0, 0.0, 100.0, 0.0, t_end / 6400,
+                        6400)[-1]
     err = []
     for n in (50, 100, 200):
-        x = plant.rk4_run(0.0, 0.0, 0.0, 0.0, 100.0, 0.0, *_args(m), t_end / n, n)[-1]
+        x = plant.rk4_run(plant.dq_motor(m), 0.0, 0.0, 0.0, 0.0, 100.0, 0.0, t_end / n, n)[-1]
         err.append(np.abs((x - ref) / ref).max())
     assert err[0] > 1e-9                                   # large enough to measure
     for coarse, fine in zip(err, err[1:]):
@@ -131,7 +126,7 @@ def test_the_kernel_advances_its_plant_by_rk4_step():
     h = PAPER.timing.h
     for k in (0, 5000, 10007, 10013, 20000, 29998):           # start-up, load, EMF and limit
         r = tr.iloc[k]
-        x = plant.rk4_step(r.id_A, r.iq_A, r.omega_m, 0.0, r.ud_V, r.uq_V, r.T_L_Nm,
-                           *_args(m), h)
+        x = plant.rk4_step(plant.dq_motor(m), (r.id_A, r.iq_A, r.omega_m, 0.0), r.ud_V, r.uq_V,
+                           r.T_L_Nm, h)
         nxt = tr.iloc[k + 1]
         assert x[:3] == pytest.approx((nxt.id_A, nxt.iq_A, nxt.omega_m), rel=1e-14, abs=1e-14)

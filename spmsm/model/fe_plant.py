@@ -84,10 +84,11 @@ def _cell(x, n):
 
 
 @compiled
-def lookup(psi_d, psi_q, theta_m, p, inv, g0, g1, g2, g3, g4, g5):
+def lookup(psi_d, psi_q, theta_m, p, inv, g):
     """``(i_d A, i_q A, T N m)`` at the flux linkages (Wb) and the mechanical
     angle ``theta_m`` (rad) of a motor of ``p`` pole pairs: trilinear in the
-    inverse table ``inv``; ``g0..g5`` its grid (module text)."""
+    inverse table ``inv``; ``g`` = ``(g0, .., g5)`` its grid (module text)."""
+    g0, g1, g2, g3, g4, g5 = g
     n_th = inv.shape[0]
     jd, x = _cell((psi_d - g0) * g1, inv.shape[1])
     jq, y = _cell((psi_q - g2) * g3, inv.shape[2])
@@ -109,15 +110,16 @@ def lookup(psi_d, psi_q, theta_m, p, inv, g0, g1, g2, g3, g4, g5):
     c10 = w * x * (1.0 - y)
     c01 = w * (1.0 - x) * y
     c11 = w * x * y
-    return (_corners(inv, 0, k0, k1, jd, jq, b00, b10, b01, b11, c00, c10, c01, c11),
-            _corners(inv, 1, k0, k1, jd, jq, b00, b10, b01, b11, c00, c10, c01, c11),
-            _corners(inv, 2, k0, k1, jd, jq, b00, b10, b01, b11, c00, c10, c01, c11))
+    b = (b00, b10, b01, b11, c00, c10, c01, c11)
+    return (_corners(inv, 0, k0, k1, jd, jq, b), _corners(inv, 1, k0, k1, jd, jq, b),
+            _corners(inv, 2, k0, k1, jd, jq, b))
 
 
 @compiled(inline=True)
-def _corners(inv, m, k0, k1, jd, jq, b00, b10, b01, b11, c00, c10, c01, c11):
+def _corners(inv, m, k0, k1, jd, jq, b):
     """Quantity ``m`` (0: i_d, 1: i_q, 2: T) of the inverse table weighted
-    over the 8 corners of a cell of slices k0, k1."""
+    by ``b`` over the 8 corners of a cell of slices k0, k1."""
+    b00, b10, b01, b11, c00, c10, c01, c11 = b
     return (b00 * inv[k0, jd, jq, m] + b10 * inv[k0, jd + 1, jq, m]
             + b01 * inv[k0, jd, jq + 1, m] + b11 * inv[k0, jd + 1, jq + 1, m]
             + c00 * inv[k1, jd, jq, m] + c10 * inv[k1, jd + 1, jq, m]
@@ -208,14 +210,15 @@ def _cell_values(cell, x, y, w):
 
 
 @compiled
-def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, p, h, inv,
-                cell, g0, g1, g2, g3, g4, g5):
-    """One classical RK4 step of ``h`` (s) of the flux-map plant under dq
-    voltages and a load held over the step, theta a state of the same RK4
-    (the map depends on it); ``i_d, i_q, T_e`` (A, A, N m) are the map's
+def fe_rk4_step(m, state, values, u_d, u_q, T_L, h, inv, cell, grid):
+    """One classical RK4 step of ``h`` (s) of the flux-map plant from the
+    ``state`` = ``(psi_d, psi_q, omega_m, theta_m)`` under dq voltages and
+    a load held over the step, theta a state of the same RK4 (the map
+    depends on it); ``m`` the motor (:class:`spmsm.model.plant.DqMotor`: its
+    Rs, J, B, p); ``values`` = ``(i_d, i_q, T_e)`` (A, A, N m) the map's
     values at the initial state; ``cell`` the run's cell cache
-    (:func:`new_cell`, updated in place).  Returns ``(psi_d, psi_q,
-    omega_m, theta_m, i_d, i_q, T_e)`` after the step.
+    (:func:`new_cell`, updated in place), ``grid`` its ``g0..g5``.  Returns ``(state, (i_d, i_q, T_e))``
+    after the step.
 
     The stages run as a loop over the three stage points and the final
     state, each read from the map by one copy of :func:`_cell_lookup`:
@@ -223,6 +226,10 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
     copies cost more than a second of the kernel's cold compile.  The loop
     does the same arithmetic as the textbook RK4 (:func:`fe_rk4_step_stationary`,
     :func:`spmsm.model.plant.rk4_step`), in the same order."""
+    psi_d, psi_q, w, theta = state
+    i_d, i_q, T_e = values
+    Rs, J, B, p = m.Rs, m.J, m.B, m.p
+    g0, g1, g2, g3, g4, g5 = grid
     g = h / 6.0
     a = u_d - Rs * i_d + p * w * psi_q           # stage 1: Eq. 5-6 in flux form, Eq. 8
     b = u_q - Rs * i_q - p * w * psi_d
@@ -275,16 +282,19 @@ def fe_rk4_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_d, u_q, T_L, Rs, J, B, 
             sum_b = sum_b + k * b
             sum_c = sum_c + k * c
             sum_w = sum_w + k * w_s
-    return pd_s, pq_s, w + g * sum_c, theta_next, i_d, i_q, T_e
+    return (pd_s, pq_s, w + g * sum_c, theta_next), (i_d, i_q, T_e)
 
 
 @compiled(inline=True)
-def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p,
-                         i_d, i_q, T_e):
-    """One RK4 stage under a stationary-frame voltage (as
-    :func:`spmsm.model.plant.rk4_step_stationary`'s), given the map's
-    ``i_d, i_q, T_e`` (A, A, N m) at this state: the derivatives, the phase
-    currents (A), the copper loss 3/2 Rs |i|^2 (W) and omega_m^2."""
+def _fe_stationary_stage(m, state, u_alpha, u_beta, T_L, values):
+    """One RK4 stage of the motor ``m`` at ``state`` under a
+    stationary-frame voltage (as :func:`spmsm.model.plant.rk4_step_stationary`'s),
+    given the map's ``values`` = ``(i_d, i_q, T_e)`` (A, A, N m) there: the
+    derivatives, the phase currents (A), the copper loss 3/2 Rs |i|^2 (W)
+    and omega_m^2."""
+    psi_d, psi_q, w, theta = state
+    i_d, i_q, T_e = values
+    Rs, J, B, p = m.Rs, m.J, m.B, m.p
     c = math.cos(p * theta)
     s = math.sin(p * theta)
     u_d, u_q = park_cs(u_alpha, u_beta, c, s)
@@ -298,20 +308,20 @@ def _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B,
 
 
 @compiled
-def fe_rk4_step_stationary(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_beta, T_L, Rs, J,
-                           B, p, h, inv, cell, g0, g1, g2, g3, g4, g5):
+def fe_rk4_step_stationary(m, state, values, u_alpha, u_beta, T_L, h, inv, cell, grid):
     """One RK4 step of the flux-map plant under a voltage held constant in
     the stationary frame (V, amplitude-invariant Clarke), as the switching
-    inverter holds it between two switching instants; ``i_d, i_q, T_e`` the
-    map's values at the initial state, ``cell`` the run's cell cache (as
-    :func:`fe_rk4_step`).  Returns the state after the step, the step's
-    integrals by the RK4 weights of the phase currents (A s), the copper
-    loss (J) and omega_m^2 (rad^2/s), as
-    :func:`spmsm.model.plant.rk4_step_stationary`, and the map's i_d, i_q,
-    T_e at the final state.  Stages as a loop, as in :func:`fe_rk4_step`."""
+    inverter holds it between two switching instants; the other arguments as
+    :func:`fe_rk4_step`.  Returns ``(state, integrals, (i_d, i_q, T_e))``:
+    the state after the step, the step's integrals by the RK4 weights of the
+    phase currents (A s), the copper loss (J) and omega_m^2 (rad^2/s), as
+    :func:`spmsm.model.plant.rk4_step_stationary`, and the map's values at
+    the final state.  Stages as a loop, as in :func:`fe_rk4_step`."""
+    psi_d, psi_q, w, theta = state
+    p = m.p
+    g0, g1, g2, g3, g4, g5 = grid
     g = h / 6.0
-    k = _fe_stationary_stage(psi_d, psi_q, w, theta, u_alpha, u_beta, T_L, Rs, J, B, p,
-                             i_d, i_q, T_e)               # stage 1
+    k = _fe_stationary_stage(m, state, u_alpha, u_beta, T_L, values)   # stage 1
     sums = k                                      # k1 + 2 k2 + 2 k3 + k4, per entry
     sum_w = w
     w_s = w
@@ -339,15 +349,13 @@ def fe_rk4_step_stationary(psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_bet
             fx = x - cell[0]
             fy = y - cell[1]
             fw = u - cell[2]
-        i_d, i_q, T_e = _cell_values(cell, fx, fy, fw)
+        values = _cell_values(cell, fx, fy, fw)
         if s < 3:
-            k = _fe_stationary_stage(pd_s, pq_s, w_s, th_s, u_alpha, u_beta, T_L, Rs, J, B, p,
-                                     i_d, i_q, T_e)
-            m = 2.0 if s < 2 else 1.0
-            sums = (sums[0] + m * k[0], sums[1] + m * k[1], sums[2] + m * k[2],
-                    sums[3] + m * k[3], sums[4] + m * k[4], sums[5] + m * k[5],
-                    sums[6] + m * k[6], sums[7] + m * k[7])
-            sum_w = sum_w + m * w_s
-    return (pd_s, pq_s, w + g * sums[2], theta_next,
-            g * sums[3], g * sums[4], g * sums[5], g * sums[6], g * sums[7],
-            i_d, i_q, T_e)
+            k = _fe_stationary_stage(m, (pd_s, pq_s, w_s, th_s), u_alpha, u_beta, T_L, values)
+            r = 2.0 if s < 2 else 1.0
+            sums = (sums[0] + r * k[0], sums[1] + r * k[1], sums[2] + r * k[2],
+                    sums[3] + r * k[3], sums[4] + r * k[4], sums[5] + r * k[5],
+                    sums[6] + r * k[6], sums[7] + r * k[7])
+            sum_w = sum_w + r * w_s
+    return ((pd_s, pq_s, w + g * sums[2], theta_next),
+            (g * sums[3], g * sums[4], g * sums[5], g * sums[6], g * sums[7]), values)

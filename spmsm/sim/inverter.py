@@ -29,7 +29,8 @@ motor unchanged.  This module is the switching alternative that the kernel
   amplitude-invariant Clarke transform of the pole voltages, in which the
   common mode drops out, so that ``u_alpha`` is phase a's voltage against
   the motor's isolated neutral; the plant rotates it into dq with the rotor
-  angle at each RK4 stage (:func:`spmsm.model.plant.rk4_step_stationary`).
+  angle at each RK4 stage (:func:`spmsm.model.plant.rk4_step_stationary`,
+  :func:`spmsm.model.fe_plant.fe_rk4_step_stationary` for the flux map).
 
 The switching instants of a period are computed from the duties (no search):
 :func:`piece_bounds` lists, in time order, those that fall inside one plant
@@ -213,20 +214,32 @@ def latched_pole(x, t_mid, edges, t_dead, i_now, latch_edge, latch_i):
 
 
 @compiled
-def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
-                    t_a, h, edges, bounds, t_dead, latch_edge, latch_i):
-    """Advance the plant over one plant step [t_a, t_a + h] under the
-    switching inverter: one RK4 step of
-    :func:`spmsm.model.plant.rk4_step_stationary` over each piece between
-    consecutive switching instants; in a dead interval a pole follows the
-    current latched at the interval's start (``latch_edge``, ``latch_i``:
-    per leg, that start in s and the current in A, kept across steps).
+def switching_step(m, state, values, T_L, Vdc, t_a, h, carrier, inv, cell, grid):
+    """Advance the plant of the motor ``m`` (:class:`spmsm.model.plant.DqMotor`)
+    over one plant step [t_a, t_a + h] under the switching inverter on the
+    DC link ``Vdc`` (V): one RK4 step under a stationary-frame voltage over
+    each piece between consecutive switching instants; in a dead interval a
+    pole follows the current latched at the interval's start.  ``carrier`` =
+    ``(edges, bounds, t_dead, latch_edge, latch_i)``: the period's switching
+    instants, room for a step's piece bounds, the dead time (s), and per
+    leg the last dead interval's start (s) and the current latched there
+    (A), kept across steps.
 
-    Returns the state after the step, the step's DC-link energy Vdc sum
-    s_x int i_x (J), its copper loss (J), int omega_m^2 (rad^2/s) and the
-    mean phase-a voltage over the step (V).  (int omega_m over the step is
-    the change of theta.)
+    The dq plant (``inv`` None): ``state`` = ``(i_d, i_q, omega_m, theta_m)``,
+    each piece one step of :func:`spmsm.model.plant.rk4_step_stationary`.
+    The flux-map plant: ``state`` = ``(psi_d, psi_q, omega_m, theta_m)``,
+    each piece one step of :func:`spmsm.model.fe_plant.fe_rk4_step_stationary`
+    on the inverse map ``inv`` (its ``cell`` cache and ``grid``), ``values``
+    = ``(i_d, i_q, T_e)`` the map's at the initial state.  (numba compiles
+    one variant per plant: a None ``inv`` drops the map's branch.)
+
+    Returns ``(state, values, (e_dc, e_cu, q_w2, u_a))``: after the step,
+    the map's values there (``values`` as given for the dq plant), and the
+    step's DC-link energy Vdc sum s_x int i_x (J), its copper loss (J), int
+    omega_m^2 (rad^2/s) and the mean phase-a voltage (V).  (int omega_m over
+    the step is the change of theta.)
     """
+    edges, bounds, t_dead, latch_edge, latch_i = carrier
     n = piece_bounds(edges, t_a, t_a + h, bounds)
     e_dc = 0.0
     e_cu = 0.0
@@ -237,58 +250,27 @@ def switching_step(i_d, i_q, w, theta, T_L, Rs, Ld, Lq, psi, J, B, p, Vdc,
         dt = bounds[j + 1] - t0
         if dt <= 0.0:
             continue
-        i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
+        if inv is None:
+            i_d, i_q = state[0], state[1]
+        else:
+            i_d, i_q = values[0], values[1]
+        i_a, i_b, i_c = dq_to_abc(i_d, i_q, m.p * state[3])
         t_mid = t0 + 0.5 * dt
         s_a = latched_pole(0, t_mid, edges, t_dead, i_a, latch_edge, latch_i)
         s_b = latched_pole(1, t_mid, edges, t_dead, i_b, latch_edge, latch_i)
         s_c = latched_pole(2, t_mid, edges, t_dead, i_c, latch_edge, latch_i)
         u_alpha, u_beta = alpha_beta(s_a, s_b, s_c, Vdc)
-        i_d, i_q, w, theta, q_a, q_b, q_c, cu, w2 = rk4_step_stationary(
-            i_d, i_q, w, theta, u_alpha, u_beta, T_L, Rs, Ld, Lq, psi, J, B, p, dt)
+        if inv is None:
+            state, (q_a, q_b, q_c, cu, w2) = rk4_step_stationary(m, state, u_alpha, u_beta,
+                                                                 T_L, dt)
+        else:
+            state, (q_a, q_b, q_c, cu, w2), values = fe_rk4_step_stationary(
+                m, state, values, u_alpha, u_beta, T_L, dt, inv, cell, grid)
         e_dc += Vdc * (s_a * q_a + s_b * q_b + s_c * q_c)
         e_cu += cu
         q_w2 += w2
         va_int += u_alpha * dt                    # phase a against the neutral
-    return i_d, i_q, w, theta, e_dc, e_cu, q_w2, va_int / h
-
-
-@compiled
-def fe_switching_step(psi_d, psi_q, w, theta, i_d, i_q, T_e, T_L, Rs, J, B, p, Vdc, t_a, h,
-                      edges, bounds, t_dead, latch_edge, latch_i, inv, cell, g0, g1, g2, g3, g4,
-                      g5):
-    """:func:`switching_step` for the flux-map plant (``plant=fe``): the
-    state is ``(psi_d, psi_q, omega_m, theta_m)`` (Wb, Wb, rad/s, rad), each
-    piece one step of :func:`spmsm.model.fe_plant.fe_rk4_step_stationary`,
-    the phase currents that decide a dead interval read from the inverse map
-    (``inv``, grid ``g0..g5``, the run's cell cache ``cell``) at the piece's
-    start; ``i_d, i_q, T_e`` (A, A, N m) the map's values at the initial
-    state.  Returns what
-    :func:`switching_step` does, with the flux linkages for the currents,
-    then the map's i_d, i_q, T_e at the final state."""
-    n = piece_bounds(edges, t_a, t_a + h, bounds)
-    e_dc = 0.0
-    e_cu = 0.0
-    q_w2 = 0.0
-    va_int = 0.0
-    for j in range(n):
-        t0 = bounds[j]
-        dt = bounds[j + 1] - t0
-        if dt <= 0.0:
-            continue
-        i_a, i_b, i_c = dq_to_abc(i_d, i_q, p * theta)
-        t_mid = t0 + 0.5 * dt
-        s_a = latched_pole(0, t_mid, edges, t_dead, i_a, latch_edge, latch_i)
-        s_b = latched_pole(1, t_mid, edges, t_dead, i_b, latch_edge, latch_i)
-        s_c = latched_pole(2, t_mid, edges, t_dead, i_c, latch_edge, latch_i)
-        u_alpha, u_beta = alpha_beta(s_a, s_b, s_c, Vdc)
-        psi_d, psi_q, w, theta, q_a, q_b, q_c, cu, w2, i_d, i_q, T_e = fe_rk4_step_stationary(
-            psi_d, psi_q, w, theta, i_d, i_q, T_e, u_alpha, u_beta, T_L, Rs, J, B, p, dt, inv,
-            cell, g0, g1, g2, g3, g4, g5)
-        e_dc += Vdc * (s_a * q_a + s_b * q_b + s_c * q_c)
-        e_cu += cu
-        q_w2 += w2
-        va_int += u_alpha * dt
-    return psi_d, psi_q, w, theta, e_dc, e_cu, q_w2, va_int / h, i_d, i_q, T_e
+    return state, values, (e_dc, e_cu, q_w2, va_int / h)
 
 
 def period_edges(u_alpha: float, u_beta: float, Vdc: float, t0: float, Tp: float,

@@ -24,9 +24,11 @@ the input arrays (:mod:`spmsm.sim.layout`) and, at each plant step of h:
 At the end the status and the metrics row (:mod:`spmsm.sim.status` states
 the rules).  The pieces that take only scalars and records are inlined by
 numba (one call site each); those that take arrays are compiled as functions
-of their own, since an array passed into an inlined piece is reference
-counted, with atomic operations, at every step.
-The compiled code is cached on disk keyed on the content of every module it
+of their own and called from the loop itself, since an array passed into an
+inlined piece, or through one more call, is reference counted, with atomic
+operations, at every step.  The flux map and the switching inverter arrive
+as arguments that are None when not used: numba then compiles a variant
+without their code (:func:`run_batch`).  The compiled code is cached on disk keyed on the content of every module it
 is compiled from (:mod:`spmsm.base.jit`).  Under the average inverter the
 stationary-frame trace columns (i_a, u_a) are left to
 :func:`spmsm.sim.run.add_stationary_columns`; under the switching inverter
@@ -52,67 +54,55 @@ from spmsm.sim.controller import (current_sample, delayed_reference, field_off, 
 from spmsm.sim.evidence import (iq_error_step, metrics_sample, new_metrics, oscillation,
                                 speed_limit, swing_sample, voltage_limit, voltage_peak,
                                 write_metrics)
-from spmsm.sim.inverter import (EDGES_PER_PERIOD, alpha_beta, fe_switching_step, plan_carrier,
-                                poles, switching_step)
-from spmsm.sim.layout import C, M, O, T
+from spmsm.sim.inverter import EDGES_PER_PERIOD, alpha_beta, plan_carrier, poles, switching_step
+from spmsm.sim.layout import C, M, R, T
 from spmsm.sim.oscillation import osc_start
 from spmsm.sim.records import (CurrentState, FieldState, LimitState, PlantState, SpeedState,
                                SwingState, controller_values, plant_values, run_schedule)
 
 
 @compiled
-def _initial_plant(P, cfg, inv, g):
+def _initial_plant(m, cfg, inv, grid):
     """The plant at rest: zero currents and speed; with a flux map ``inv``
     (``plant=fe``) the initial flux linkages of the configuration and the
     map's currents and torque there."""
     psi_d, psi_q = cfg[C.fe_psi_d_init], cfg[C.fe_psi_q_init]
     if inv is None:
         return PlantState(0.0, 0.0, 0.0, 0.0, psi_d, psi_q, 0.0)
-    i_d, i_q, T_e = lookup(psi_d, psi_q, 0.0, P.p, inv, g[0], g[1], g[2], g[3], g[4], g[5])
+    i_d, i_q, T_e = lookup(psi_d, psi_q, 0.0, m.p, inv, grid)
     return PlantState(i_d, i_q, 0.0, 0.0, psi_d, psi_q, T_e)
 
 
 @compiled(inline=True)
-def _dq_step(e, P, x, u_d, u_q, T_L):
+def _dq_step(e, m, x, u_d, u_q, T_L):
     """The dq plant over one step under the command (u_d, u_q) V held and the
     load T_L (N m): one RK4 step of Eq. 5-8."""
-    i_d, i_q, w, theta = rk4_step(x.i_d, x.i_q, x.w, x.theta, u_d, u_q, T_L, P.Rs, P.Ld, P.Lq,
-                                  P.psi, P.J, P.B, P.p, e.h)
+    i_d, i_q, w, theta = rk4_step(m, (x.i_d, x.i_q, x.w, x.theta), u_d, u_q, T_L, e.h)
     return PlantState(i_d, i_q, w, theta, x.psi_d, x.psi_q, x.T_e)
 
 
-@compiled
-def _map_step(e, P, x, u_d, u_q, T_L, inv, cell, g):
-    """The flux-map plant over one step: one RK4 step of the flux form
-    (:func:`spmsm.model.fe_plant.fe_rk4_step`), with the map's currents and
-    torque of the new state."""
-    psi_d, psi_q, w, theta, i_d, i_q, T_e = fe_rk4_step(
-        x.psi_d, x.psi_q, x.w, x.theta, x.i_d, x.i_q, x.T_e, u_d, u_q, T_L, P.Rs, P.J, P.B,
-        P.p, e.h, inv, cell, g[0], g[1], g[2], g[3], g[4], g[5])
-    return PlantState(i_d, i_q, w, theta, psi_d, psi_q, T_e)
+@compiled(inline=True)
+def _states(x, fe):
+    """The plant's state and the map's values as the plant steps take them:
+    ``(i_d, i_q, omega_m, theta_m)``, or with the flux map (``fe``) the flux
+    linkages for the currents, and ``(i_d, i_q, T_e)``."""
+    if fe:
+        return (x.psi_d, x.psi_q, x.w, x.theta), (x.i_d, x.i_q, x.T_e)
+    return (x.i_d, x.i_q, x.w, x.theta), (x.i_d, x.i_q, x.T_e)
+
+
+@compiled(inline=True)
+def _stepped(x, state, values, fe):
+    """The :class:`~spmsm.sim.records.PlantState` after a plant step that
+    gave ``state`` and ``values`` (as :func:`_states`)."""
+    if fe:
+        return PlantState(values[0], values[1], state[2], state[3], state[0], state[1],
+                          values[2])
+    return PlantState(state[0], state[1], state[2], state[3], x.psi_d, x.psi_q, x.T_e)
 
 
 @compiled
-def _switching_step(e, P, x, T_L, t, carrier, inv, cell, g):
-    """The plant over [t, t + h] under the switching inverter, one RK4 step
-    per piece of constant voltage (:mod:`spmsm.sim.inverter`); ``carrier``
-    the switching instants' arrays and the dead time.  Returns ``(state,
-    DC-link energy J, copper loss J, int omega^2, mean u_a V)``."""
-    edges, bounds, t_dead, latch_edge, latch_i = carrier
-    if inv is not None:
-        (psi_d, psi_q, w, theta, de_dc, de_cu, q_w2, ua_mean, i_d, i_q,
-         T_e) = fe_switching_step(x.psi_d, x.psi_q, x.w, x.theta, x.i_d, x.i_q, x.T_e, T_L, P.Rs,
-                                  P.J, P.B, P.p, P.Vdc, t, e.h, edges, bounds, t_dead, latch_edge,
-                                  latch_i, inv, cell, g[0], g[1], g[2], g[3], g[4], g[5])
-        return PlantState(i_d, i_q, w, theta, psi_d, psi_q, T_e), de_dc, de_cu, q_w2, ua_mean
-    i_d, i_q, w, theta, de_dc, de_cu, q_w2, ua_mean = switching_step(
-        x.i_d, x.i_q, x.w, x.theta, T_L, P.Rs, P.Ld, P.Lq, P.psi, P.J, P.B, P.p, P.Vdc, t, e.h,
-        edges, bounds, t_dead, latch_edge, latch_i)
-    return PlantState(i_d, i_q, w, theta, x.psi_d, x.psi_q, x.T_e), de_dc, de_cu, q_w2, ua_mean
-
-
-@compiled
-def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L):
+def _record(trace, k, t, e, c, m, x, spd, fs, cur, T_L):
     """Row ``k`` of the trace (:data:`spmsm.sim.layout.TRACE`) at time ``t``."""
     trace[k, T.t_s] = t
     trace[k, T.n_rpm] = rad_s_to_rpm(x.w)
@@ -125,9 +115,9 @@ def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L):
         trace[k, T.psi_d_Wb] = x.psi_d
         trace[k, T.psi_q_Wb] = x.psi_q
     else:
-        trace[k, T.Te_Nm] = torque(x.i_d, x.i_q, P.psi, P.Ld, P.Lq, P.p)
-        trace[k, T.psi_d_Wb] = P.Ld * x.i_d + P.psi
-        trace[k, T.psi_q_Wb] = P.Lq * x.i_q
+        trace[k, T.Te_Nm] = torque(x.i_d, x.i_q, m.psi, m.Ld, m.Lq, m.p)
+        trace[k, T.psi_d_Wb] = m.Ld * x.i_d + m.psi
+        trace[k, T.psi_q_Wb] = m.Lq * x.i_q
     trace[k, T.ud_V] = cur.u_d
     trace[k, T.uq_V] = cur.u_q
     trace[k, T.omega_m] = x.w
@@ -139,15 +129,15 @@ def _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L):
 
 
 @compiled
-def _record_switching(trace, k, t, P, x, carrier, ua_ref):
+def _record_switching(trace, k, t, m, Vdc, x, carrier, ua_ref):
     """The stationary-frame columns of trace row ``k`` under the switching
     inverter: i_a, u_a at the instant (the step's mean replaces it after the
     step) and the modulator's reference u_a*."""
     edges, _, t_dead, _, _ = carrier
-    i_a, i_b, i_c = dq_to_abc(x.i_d, x.i_q, P.p * x.theta)
+    i_a, i_b, i_c = dq_to_abc(x.i_d, x.i_q, m.p * x.theta)
     s_a, s_b, s_c = poles(t, edges, t_dead, i_a, i_b, i_c)
     trace[k, T.ia_A] = i_a
-    trace[k, T.ua_V] = alpha_beta(s_a, s_b, s_c, P.Vdc)[0]
+    trace[k, T.ua_V] = alpha_beta(s_a, s_b, s_c, Vdc)[0]
     trace[k, T.ua_ref_V] = ua_ref
 
 
@@ -173,12 +163,13 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt, pwm):
     switching inverter's :class:`~spmsm.sim.records.SwitchingValues`, None
     for the average inverter.  numba compiles a variant per type of ``inv``
     and ``pwm`` and drops the branches of a None (:func:`run_batch`)."""
-    P = plant_values(row)
+    motor = plant_values(row)
+    Vdc = row[R.Vdc]
     c = controller_values(row, cfg, opt)
     e = run_schedule(row, cfg, opt, c)
     g = grid_args(cfg[C.fe_psi_d0], cfg[C.fe_dpsi_d], cfg[C.fe_psi_q0], cfg[C.fe_dpsi_q],
                   cfg[C.fe_theta0], cfg[C.fe_dtheta])
-    x = _initial_plant(P, cfg, inv, g)
+    x = _initial_plant(motor, cfg, inv, g)
     cell = np.full(CELL_SIZE, math.nan)           # the map's interpolation cell (NaN: none)
     edges = np.zeros(EDGES_PER_PERIOD)            # the carrier period's switching instants
     if pwm is None:
@@ -221,31 +212,36 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt, pwm):
         if pwm is not None:                       # 2. a carrier period starts
             if pwm_count == 0:
                 pwm_count = e.Np
-                ua_ref = plan_carrier(edges, cur.u_d, cur.u_q, fs.iq_ref, x.w, x.theta, P.p,
-                                      P.Vdc, t, e.Np * e.h, t_dead, pwm.comp)
+                ua_ref = plan_carrier(edges, cur.u_d, cur.u_q, fs.iq_ref, x.w, x.theta, motor.p,
+                                      Vdc, t, e.Np * e.h, t_dead, pwm.comp)
             pwm_count -= 1
         T_L = e.T_load if (k >= e.k_on and k < e.k_off) else 0.0
         err_iq = x.i_q - fs.iq_ref                # 3. at t_k, the reference held over the step
         m = metrics_sample(e, m, k, t, x.w, x.i_q)
         sw = swing_sample(e, sw, k, m.n_prev, x.i_q)
         if record:
-            _record(trace, k, t, e, c, P, x, spd, fs, cur, T_L)
+            _record(trace, k, t, e, c, motor, x, spd, fs, cur, T_L)
             if pwm is not None:
-                _record_switching(trace, k, t, P, x, carrier, ua_ref)
+                _record_switching(trace, k, t, motor, Vdc, x, carrier, ua_ref)
         if k == e.n_steps:
             break
         if pwm is not None:                       # 4. the plant over [t_k, t_k+1]
             theta0 = x.theta
-            x, de_dc, de_cu, q_w2, ua_mean = _switching_step(e, P, x, T_L, t, carrier, inv,
-                                                             cell, g)
+            state, values = _states(x, e.fe)
+            state, values, (de_dc, de_cu, q_w2, ua_mean) = switching_step(
+                motor, state, values, T_L, Vdc, t, e.h, carrier, inv, cell, g)
+            x = _stepped(x, state, values, e.fe)
             energies = (energies[0] + de_dc, energies[1] + de_cu,
-                        energies[2] + T_L * (x.theta - theta0), energies[3] + P.B * q_w2)
+                        energies[2] + T_L * (x.theta - theta0), energies[3] + motor.B * q_w2)
             if record:
                 trace[k, T.ua_V] = ua_mean
-        elif inv is not None:
-            x = _map_step(e, P, x, cur.u_d, cur.u_q, T_L, inv, cell, g)
+        elif inv is not None:                     # called here: no wrapper to count the arrays
+            state, values = _states(x, True)
+            state, values = fe_rk4_step(motor, state, values, cur.u_d, cur.u_q, T_L, e.h, inv,
+                                        cell, g)
+            x = _stepped(x, state, values, True)
         else:
-            x = _dq_step(e, P, x, cur.u_d, cur.u_q, T_L)
+            x = _dq_step(e, motor, x, cur.u_d, cur.u_q, T_L)
         m = iq_error_step(e, m, k, err_iq, x.i_q - fs.iq_ref)
         if _diverged(e, x, lim.i_clip_now):       # 5. diverged (or NaN): stop early
             diverged = True

@@ -8,7 +8,8 @@ Records that do not change during a run are built once from the kernel's
 input arrays (:mod:`spmsm.sim.layout`); the states are rebuilt by the piece
 that advances them, so each piece shows what it changes.
 
-* :class:`PlantValues` -- the plant's true values (SI, ``p`` pole pairs);
+* :class:`~spmsm.model.plant.DqMotor` -- the plant's true values (SI, ``p``
+  pole pairs), of :func:`plant_values`;
 * :class:`ControllerValues` -- the sampled cascade's gains, limits, options
   and rates (:mod:`spmsm.sim.controller`);
 * :class:`RunSchedule` -- the run's steps, phases, band and thresholds
@@ -26,13 +27,10 @@ from collections import namedtuple
 from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.base.jit import compiled
 from spmsm.base.options import FieldWeakening, InverterModel, PlantModel, SpeedMeasurement, SpeedObserver
+from spmsm.model.plant import DqMotor
 from spmsm.sim.layout import C, O, R
 from spmsm.sim.oscillation import (OSC_ENCODER_STEPS, OSC_FLOOR_OF_BAND, OSC_FORCED_MARGIN,
                                    OSC_FLOOR_SWITCHING_OF_BAND, OSC_IQ_FLOOR_OF_MAX, OSC_WINDOWS)
-
-PlantValues = namedtuple("PlantValues", "Rs Ld Lq psi J B p Vdc")
-"""The plant's (possibly perturbed) values: ohm, H, H, Wb, kg m^2, N m s,
-pole pairs, V."""
 
 ControllerValues = namedtuple("ControllerValues", (
     "p", "Rs_c", "Ld_c", "Lq_c", "psi_c", "Kpi", "KiT_i", "Kpw", "KiT_w", "iq_max",
@@ -104,9 +102,8 @@ step of the next window and the windows closed."""
 
 @compiled
 def plant_values(row):
-    """:class:`PlantValues` of a scenario row."""
-    return PlantValues(row[R.Rs], row[R.Ld], row[R.Lq], row[R.psi_f], row[R.J], row[R.B],
-                       row[R.p], row[R.Vdc])
+    """The plant's :class:`~spmsm.model.plant.DqMotor` of a scenario row."""
+    return DqMotor(row[R.Rs], row[R.Ld], row[R.Lq], row[R.psi_f], row[R.J], row[R.B], row[R.p])
 
 
 @compiled

@@ -11,7 +11,7 @@ import pandas as pd
 
 from spmsm.base.frames import rad_s_to_rpm, rpm_to_rad_s, u_max
 from spmsm.model.parameters import Motor
-from spmsm.model.plant import rk4_run, steady_state
+from spmsm.model.plant import dq_motor, rk4_run, steady_state
 from spmsm.model.torque import torque
 from spmsm.model.rated import torque_constant
 
@@ -113,9 +113,8 @@ def open_loop_run(motor: Motor, u_d: float, u_q: float, T_L: float = 0.0,
     m = motor
     n = int(round(t_end / h))
     J = math.inf if locked_rotor else m.J
-    x = rk4_run(float(state0[0]), float(state0[1]), float(state0[2]), float(u_d),
-                float(u_q), float(T_L), m.Rs, m.Ld, m.Lq, m.psi_f, J, m.B, float(m.p),
-                float(h), n)
+    x = rk4_run(dq_motor(m, J), float(state0[0]), float(state0[1]), float(state0[2]),
+                float(u_d), float(u_q), float(T_L), float(h), n)
     df = pd.DataFrame({"t_s": np.arange(n + 1) * h, "id_A": x[:, 0], "iq_A": x[:, 1],
                        "omega_m": x[:, 2]})
     df["n_rpm"] = rad_s_to_rpm(df["omega_m"].to_numpy())
