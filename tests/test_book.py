@@ -45,6 +45,7 @@ INJECTED = "injected-parameters"
 sys.path.insert(0, str(ROOT))
 from spmsm.report import book as spbook  # noqa: E402
 from spmsm.report import notebooks as spnotebooks  # noqa: E402
+from spmsm.report import parameters_cell  # noqa: E402
 
 
 # -- helpers -----------------------------------------------------------------
@@ -110,7 +111,7 @@ def test_source_notebook_is_clean(path: Path) -> None:
               if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1, f"{path.name}: {len(tagged)} cells tagged 'parameters' (need 1)"
     assert nb.cells[tagged[0]].cell_type == "code", f"{path.name}: the parameters cell is not code"
-    assert nb.cells[tagged[0]].source == spnotebooks.parameters_cell_source(path.stem), (
+    assert nb.cells[tagged[0]].source == parameters_cell.parameters_cell_source(path.stem), (
         f"{path.name}: the parameters cell is not the one generated from the parameter "
         "definitions; run `python -m spmsm book --sync-parameters`")
 
@@ -138,7 +139,7 @@ def test_the_generated_parameters_cell_defines_every_name_with_the_papers_value(
     the parameters they make are the paper's."""
     from spmsm.model.parameters import NAMES, PAPER, from_namespace
     namespace: dict[str, Any] = {}
-    exec(spnotebooks.parameters_cell_source(), {}, namespace)
+    exec(parameters_cell.parameters_cell_source(), {}, namespace)
     assert sorted(namespace) == sorted(NAMES)
     assert from_namespace(namespace) == PAPER
 

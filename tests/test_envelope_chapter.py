@@ -1,5 +1,5 @@
 """Tests of the studies behind the chapter "The operating envelope"
-(:mod:`spmsm.studies.field_weakening`): the closed loop's largest load
+(:mod:`spmsm.studies.field_weakening`, :mod:`spmsm.studies.envelope_check`): the closed loop's largest load
 against the envelope, the i_d = 0 limit curve, the model dependence of the
 feedforward.  Tolerances sit just above what is achieved (stated per test)."""
 
@@ -13,6 +13,7 @@ import pytest
 from spmsm.model.steady_state import steady_motor
 from spmsm.base.frames import rad_s_to_rpm
 from spmsm.model.parameters import PAPER
+from spmsm.studies import envelope_check as ec
 from spmsm.studies import field_weakening as fw
 
 
@@ -20,7 +21,7 @@ from spmsm.studies import field_weakening as fw
 def check():
     """The envelope check at 1.5 x base speed (above base) and 0.5 x base
     (below), both methods: 4 bisections, about 70 kernel runs."""
-    return fw.envelope_check(PAPER, speeds_over_base=(0.5, 1.5))
+    return ec.envelope_check(PAPER, speeds_over_base=(0.5, 1.5))
 
 
 def test_above_base_speed_the_closed_loop_holds_the_envelopes_load(check):
@@ -51,10 +52,10 @@ def test_the_held_load_is_held_and_a_little_more_is_not():
     """The bisection's answer brackets the truth: at 1.5 x base the
     feedforward holds 99.9 % of the held load and not 100.1 %."""
     n = 1.5 * fw.base_speed_rpm(PAPER)
-    T, runs = fw.held_load(PAPER, n, "feedforward")
+    T, runs = ec.held_load(PAPER, n, "feedforward")
     assert runs > 10
-    assert fw.holds_load(PAPER, n, 0.999 * T, "feedforward")
-    assert not fw.holds_load(PAPER, n, 1.001 * T, "feedforward")
+    assert ec.holds_load(PAPER, n, 0.999 * T, "feedforward")
+    assert not ec.holds_load(PAPER, n, 1.001 * T, "feedforward")
 
 
 def test_the_id0_limit_curve_is_the_envelope_below_base_and_ends_at_the_back_emf_limit():

@@ -1,9 +1,11 @@
 """The package's architecture: layers import downwards only, no import cycle,
+modules of one concept, a kernel of small pieces that compiles only what runs,
 and the public API of ``import spmsm``."""
 
 from __future__ import annotations
 
 import ast
+import os
 from pathlib import Path
 
 import pytest
@@ -116,3 +118,65 @@ def test_the_public_api():
     assert set(spmsm.__all__) <= set(dir(spmsm))
     assert isinstance(spmsm.matched(spmsm.PAPER), spmsm.Gains)
     assert set(spmsm.schemes(spmsm.PAPER)) == {"manual", "matched", "optimized"}
+
+
+MAX_MODULE_LINES = 450
+"""One concept per module: no module of the package is longer."""
+
+MAX_COMPILED_LINES = 120
+MAX_COMPILED_ARGS = 12
+"""No compiled function (``@compiled``) is longer or takes more arguments:
+the kernel is a sequence of small pieces, their inputs records."""
+
+
+def test_every_module_is_one_concept_of_at_most_450_lines():
+    long = {m: n for m, p in MODULES.items()
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines: {long}"
+
+
+def _compiled_functions():
+    for name, path in sorted(MODULES.items()):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and any(
+                    "compiled" in ast.unparse(d) for d in node.decorator_list):
+                yield name, node
+
+
+def test_no_compiled_function_is_over_120_lines_or_12_arguments():
+    found = list(_compiled_functions())
+    assert len(found) > 40                        # the check sees the kernel's pieces
+    big = [f"{m}.{f.name}: {f.end_lineno - f.lineno + 1} lines, {len(f.args.args)} arguments"
+           for m, f in found if f.end_lineno - f.lineno + 1 > MAX_COMPILED_LINES
+           or len(f.args.args) > MAX_COMPILED_ARGS]
+    assert not big, big
+
+
+FIRST_RUNS = """
+from spmsm.model import fe_plant
+from spmsm.model.parameters import PAPER
+from spmsm.sim import inverter
+from spmsm.sim.run import simulate
+for change in ({}, {"inverter": "switching"}):
+    run = simulate(PAPER.updated(change))
+    print(len(fe_plant.fe_rk4_step.signatures), len(fe_plant.lookup.signatures),
+          len(inverter.switching_step.signatures), len(inverter.plan_carrier.signatures))
+"""
+
+
+def test_the_first_run_compiles_no_code_of_the_map_or_the_switching_inverter(tmp_path):
+    """A fresh process with an empty kernel cache: its first run, the
+    paper's (dq plant, average inverter), compiles none of the flux map's or
+    the switching inverter's compiled functions; anti-test: a second run
+    with the switching inverter compiles the inverter's, and still none of
+    the map's.  (One cold compile of two kernel paths: about 30 s.)"""
+    import subprocess
+    import sys
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    env.update(PYTHONPATH=str(ROOT), SPMSM_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", FIRST_RUNS], capture_output=True, text=True,
+                         env=env, timeout=900, check=True).stdout.split()
+    counts = [int(n) for n in out]
+    assert counts[:4] == [0, 0, 0, 0], counts
+    assert counts[4:6] == [0, 0] and counts[6] > 0 and counts[7] > 0, counts

@@ -101,13 +101,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> None:
-    from spmsm.report import book, notebooks
+    from spmsm.report import book, parameters_cell
 
     root = Path(args.root).resolve()
     if not (root / "_config.yml").is_file():
         raise book.BookError(f"no _config.yml in '{root}': not the book's root", 2)
     if args.sync_parameters:
-        changed = notebooks.sync_parameter_cells(root)
+        changed = parameters_cell.sync_parameter_cells(root)
         print(f"parameters cell rewritten in {len(changed)} notebook(s)")
         return
     if args.html_only and args.no_html:

@@ -282,7 +282,7 @@ MAP_AND_SKEW_NAMES: tuple[str, ...] = ("skew_deg", "skew_slices", "map_n_id", "m
 
 NOTEBOOK_NAMES: tuple[str, ...] = tuple(n for n in FE_NAMES if n not in MAP_AND_SKEW_NAMES)
 """The FE names listed in the FE chapter's ``parameters`` cell
-(:func:`spmsm.report.notebooks.parameters_cell_source`).  The names of
+(:func:`spmsm.report.parameters_cell.parameters_cell_source`).  The names of
 :data:`MAP_AND_SKEW_NAMES` are read from a notebook's namespace all the
 same (:func:`fe_from_namespace`); they join the cell with the chapter that
 shows them (then ``python -m spmsm book --sync-parameters``)."""

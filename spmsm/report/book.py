@@ -35,8 +35,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from spmsm.report.notebooks import (BUDGET_NAME, SOURCE_DIR, BookError, execute_all,
-                                    source_notebooks)
+from spmsm.report.notebooks import SOURCE_DIR, BookError, execute_all, source_notebooks
+from spmsm.report.parameters_cell import BUDGET_NAME
 
 #: Folder of the book's pages and executed notebooks, relative to the root.
 BOOK_DIR = "book"

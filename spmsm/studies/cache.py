@@ -370,7 +370,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "fe_map_axes": ("spmsm.studies.fe_map_convergence", "axis_attribution"),
     "fe_map_theta_check": ("spmsm.studies.fe_map_convergence", "theta_interpolation_check"),
     "fe_closed_loop": ("spmsm.studies.field_weakening", "fe_closed_loop"),
-    "envelope_check": ("spmsm.studies.field_weakening", "envelope_check"),
+    "envelope_check": ("spmsm.studies.envelope_check", "envelope_check"),
 }
 """The studies the book caches: ``cache.NAME`` is the study ``module.function``
 of ``STUDIES[NAME]``, :func:`cached` (see that function for its arguments and
