@@ -8,8 +8,6 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-import numpy as np
-
 from spmsm.model.flux_map import FluxMap
 from spmsm.model.flux_map_files import read_flux_map, recorded_magnet_temperature
 from spmsm.model.flux_map_inverse import InverseMap
