@@ -1,22 +1,11 @@
-"""The one vocabulary of a run's outcome.
+"""The one vocabulary of a run's outcome, and its rules.
 
 Every layer uses these names; the compiled kernel writes the float code of
 the same name (:data:`CODE`), and :func:`name_of` turns a code back into its
-name.
-
-=============== ===============================================================
-``ok``          bounded, settles in the speed band, no limit acts
-``limited``     bounded, settles in the band, a limit acts (voltage or current;
-                which one is in the metrics); every metric is computed
-``not_settled`` bounded, not at a limit, but the speed does not stay in the band
-                (a start or recovery time is undefined)
-``not_reached`` bounded, but the reference cannot be reached within the limits;
-                the metrics that are defined are kept, with the shortfall
-``unstable``    divergence or a sustained oscillation; no metric is defined
-=============== ===============================================================
-
-**The rules.**  The kernel (:mod:`spmsm.sim.evidence`) decides; the first
-match wins.
+name.  The kernel (:mod:`spmsm.sim.evidence`) decides by these rules; the
+first match wins.  Every metric is defined for ``ok`` and ``limited`` runs
+(:data:`VALID`), those that are defined are kept for ``not_settled`` and
+``not_reached``, none for ``unstable``.
 
 ``unstable``
     the state diverged (``|i_d|`` or ``|i_q|`` > 3 iq_max, ``|omega_m|`` > 3
