@@ -70,9 +70,10 @@ def test_the_configuration_holds_each_value_at_its_named_position():
     C, s = layout.C, PAPER.scenario
     assert cfg[C.h] == PAPER.timing.h and cfg[C.n_steps] == PAPER.n_steps
     assert cfg[C.k_on] == round(s.t_load_on / PAPER.timing.h) and cfg[C.T_load] == s.T_load
-    assert cfg[C.steps_per_pwm] == 0                           # the average inverter
-    sw = PAPER.updated({"inverter": "switching"})
-    assert kernel_config(sw)[0][C.steps_per_pwm] == sw.steps_per_carrier
+    assert switching_values(PAPER) is None                     # the average inverter
+    sw = PAPER.updated({"inverter": "switching", "t_dead": 3e-6})
+    assert switching_values(sw).steps_per_period == sw.steps_per_carrier
+    assert switching_values(sw).t_dead == 3e-6
 
 
 def test_pack_refuses_a_missing_or_an_unknown_name():

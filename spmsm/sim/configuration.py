@@ -160,7 +160,6 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
         "i_per_w": params.current_samples_per_speed_sample, "n_ref_rpm": s.n_ref,
         "t_ramp": s.t_ramp, "T_load": s.T_load, "k_on": round(s.t_load_on / t.h),
         "k_off": round(s.t_load_off / t.h), "band": s.band,
-        "steps_per_pwm": params.steps_per_carrier if inv.switching else 0,
         "encoder_counts": r.encoder_counts,
         "speed_delay_i": params.speed_delay_samples, **observer_config(params),
         **fe_config(inverse), **_fw_config(params, fw_limits, fw_table)})
@@ -172,13 +171,15 @@ def kernel_config(params: Parameters, inverse: InverseMap | None = None,
 
 
 def switching_values(params: Parameters) -> SwitchingValues | None:
-    """The switching inverter's values for the kernel (dead time, s, and the
-    code of its compensation), None for the average inverter: the kernel
+    """The switching inverter's values for the kernel (dead time, s, the code
+    of its compensation, plant steps per carrier period), None for the
+    average inverter: the kernel
     compiles the switching code only for a run that has them."""
     inv = params.inverter
     if not inv.switching:
         return None
-    return SwitchingValues(inv.t_dead, options.code("dead_time_comp", inv.dead_time_comp))
+    return SwitchingValues(inv.t_dead, options.code("dead_time_comp", inv.dead_time_comp),
+                           params.steps_per_carrier)
 
 
 def forced_floors(params: Parameters, rows: np.ndarray, fmap: FluxMap) -> np.ndarray:

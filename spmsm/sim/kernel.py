@@ -211,9 +211,9 @@ def _run_one(row, cfg, opt, metrics, trace, record, inv, fwt, pwm):
         i_count -= 1
         if pwm is not None:                       # 2. a carrier period starts
             if pwm_count == 0:
-                pwm_count = e.Np
+                pwm_count = pwm.steps_per_period
                 ua_ref = plan_carrier(edges, cur.u_d, cur.u_q, fs.iq_ref, x.w, x.theta, motor.p,
-                                      Vdc, t, e.Np * e.h, t_dead, pwm.comp)
+                                      Vdc, t, pwm.steps_per_period * e.h, t_dead, pwm.comp)
             pwm_count -= 1
         T_L = e.T_load if (k >= e.k_on and k < e.k_off) else 0.0
         err_iq = x.i_q - fs.iq_ref                # 3. at t_k, the reference held over the step

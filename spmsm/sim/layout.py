@@ -45,7 +45,7 @@ with the current loop open (A peak to peak, ``iq_open_pp_A`` there), which
 its current floor covers while the voltage limit holds the current PIs."""
 
 CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
-       "T_load", "k_on", "k_off", "band", "steps_per_pwm", "encoder_counts",
+       "T_load", "k_on", "k_off", "band", "encoder_counts",
        "speed_delay_i", "obs_a", "obs_b", "obs_kt", "obs_m1", "obs_m2",
        "fe_psi_d0", "fe_dpsi_d", "fe_psi_q0", "fe_dpsi_q", "fe_theta0", "fe_dtheta",
        "fe_psi_d_init", "fe_psi_q_init",
@@ -55,8 +55,7 @@ CFG = ("h", "n_steps", "steps_per_i", "i_per_w", "n_ref_rpm", "t_ramp",
 steps per current sample, current samples per speed sample, the speed
 reference (r/min), the end of its ramp (s), the load step (N m), the plant
 steps at which the load is applied and removed, the band (fraction of
-n_ref), plant steps per carrier period (0 for the average inverter), the
-encoder's counts per revolution, and the current samples from
+n_ref), the encoder's counts per revolution, and the current samples from
 a speed sample to the first current sample that uses its i_q*
 (``speed_delay_s`` / Tsi); the load-torque observer's model and gains
 (:class:`spmsm.control.observer.ObserverDesign`: a, b, K_t, m1, m2); with

@@ -44,11 +44,11 @@ limits (A, V; ``u_fw`` the voltage field weakening aims at), option codes
 weakening, and the speed reference's final value (rad/s) and ramp (s)."""
 
 RunSchedule = namedtuple("RunSchedule", (
-    "h", "n_steps", "Ni", "Nw", "Np", "k_on", "k_off", "t_on", "T_load", "n_ref", "lo", "hi",
+    "h", "n_steps", "Ni", "Nw", "k_on", "k_off", "t_on", "T_load", "n_ref", "lo", "hi",
     "k_steady0", "k_load_q", "k_final0", "k_obs0", "win_len", "k_last0", "delta_n", "delta_i",
     "delta_i_held", "i_div", "w_div", "beyond_u", "beyond_l", "switching", "fe"))
 """The run: plant step (s), steps, plant steps per current sample, current
-samples per speed sample, plant steps per carrier period, the load steps,
+samples per speed sample, the load steps,
 the reference (r/min) and its band, the phases' last quarters and the
 oscillation windows (steps), the swing floors (r/min, A), the divergence
 thresholds (A, rad/s), whether the envelope puts n_ref beyond the drive
@@ -91,9 +91,10 @@ samples, voltage-limited samples of the last oscillation window, whether a
 limit acted in the last quarter of each phase, and whether the last speed
 sample was clipped pushing towards the reference."""
 
-SwitchingValues = namedtuple("SwitchingValues", "t_dead comp")
-"""The switching inverter: the dead time (s) and the code of its
-compensation (:class:`spmsm.base.options.DeadTimeCompensation`)."""
+SwitchingValues = namedtuple("SwitchingValues", "t_dead comp steps_per_period")
+"""The switching inverter: the dead time (s), the code of its compensation
+(:class:`spmsm.base.options.DeadTimeCompensation`) and the plant steps per
+carrier period."""
 
 SwingState = namedtuple("SwingState", "osc_n osc_i win_end n_closed")
 """The swing trackers of n and i_q (:mod:`spmsm.sim.oscillation`), the first
@@ -161,7 +162,7 @@ def run_schedule(row, cfg, opt, c):
     if fe:
         delta_i_held = max(delta_i, OSC_FORCED_MARGIN * row[R.fe_forced_iq_pp_A])
     return RunSchedule(
-        h, n_steps, Ni, int(cfg[C.i_per_w]), int(cfg[C.steps_per_pwm]), k_on, k_off,
+        h, n_steps, Ni, int(cfg[C.i_per_w]), k_on, k_off,
         k_on * h, cfg[C.T_load], n_ref, n_ref * (1.0 - band), n_ref * (1.0 + band),
         k_on - (k_on // 4), k_off - (k_off - k_on) // 4, n_steps - (n_steps - k_off) // 4,
         k_obs0, win_len, k_obs0 + (OSC_WINDOWS - 1) * win_len, delta_n, delta_i,
